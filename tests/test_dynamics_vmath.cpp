@@ -1,6 +1,7 @@
 // The batched sin/cos of the Euler angles (vmath.hpp) against std::sin and
 // std::cos: within 2 ulp on angles a quadrotor sees and on every quadrant up to 1e5 rad; the
-// fallback for huge, infinite and NaN angles.
+// fallback for huge, infinite and NaN angles. The stage sums of the
+// steppers (linear_combination) against the scalar expression, bit for bit.
 #include <slung/dynamics/vmath.hpp>
 
 #include <gtest/gtest.h>
@@ -8,6 +9,8 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <stdexcept>
+#include <vector>
 
 namespace slung {
 namespace {
@@ -70,6 +73,61 @@ TEST(Sincos3, FallsBackOutsideItsRange) {
   EXPECT_EQ(sincos3_avx2(x, s2, c2), false);  // out of range: not taken
   sincos3_std(y, s2, c2);
   for (int k = 0; k < 3; ++k) EXPECT_EQ(s2[k], std::sin(y[k]));
+}
+
+// What odeint's default_operations compute per entry: a1·x1 + a2·x2 + … left
+// to right, one multiply and one add per term (no FMA on generic x86-64).
+double scalar_sum(int n, const std::vector<std::vector<double>>& x, const std::vector<double>& a, long i) {
+  double acc = a[0] * x[0][i];
+  for (int j = 1; j < n; ++j) acc = acc + a[j] * x[j][i];
+  return acc;
+}
+
+TEST(LinearCombination, EqualsTheScalarSumBitForBitOnBothPaths) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  for (long size : {0L, 1L, 3L, 4L, 5L, 7L, 204L, 1001L})
+    for (int n = 1; n <= 8; ++n) {
+      std::vector<std::vector<double>> x(n, std::vector<double>(size));
+      std::vector<double> a(n);
+      for (auto& v : x)
+        for (double& e : v) e = u(rng) * std::pow(10.0, u(rng));  // mixed magnitudes: rounding matters
+      for (double& e : a) e = u(rng);
+      std::vector<const double*> xp;
+      for (const auto& v : x) xp.push_back(v.data());
+      std::vector<double> fast(size, -1.0), portable(size, -1.0);
+      linear_combination(fast.data(), size, n, xp.data(), a.data());
+      linear_combination_portable(portable.data(), size, n, xp.data(), a.data());
+      for (long i = 0; i < size; ++i) {
+        const double want = scalar_sum(n, x, a, i);
+        ASSERT_EQ(fast[i], want) << "n " << n << " size " << size << " i " << i;
+        ASSERT_EQ(portable[i], want) << "n " << n << " size " << size << " i " << i;
+      }
+    }
+}
+
+TEST(LinearCombination, OutputMayBeOneOfTheInputs) {
+  // runge_kutta4's last stage writes the state it reads (x = x + h/6 (k1 + 2k2 + 2k3 + k4)).
+  const long size = 37;
+  std::vector<std::vector<double>> x(3, std::vector<double>(size));
+  for (int j = 0; j < 3; ++j)
+    for (long i = 0; i < size; ++i) x[j][i] = std::sin(1.0 + j + 0.37 * static_cast<double>(i));
+  const std::vector<double> a = {1.0, 0.1, -0.7};
+  std::vector<double> want(size);
+  for (long i = 0; i < size; ++i) want[i] = scalar_sum(3, x, a, i);
+  for (int alias : {0, 2}) {
+    auto y = x;
+    const double* xp[3] = {y[0].data(), y[1].data(), y[2].data()};
+    linear_combination(y[alias].data(), size, 3, xp, a.data());
+    EXPECT_EQ(y[alias], want) << "output is input " << alias;
+  }
+}
+
+TEST(LinearCombination, RejectsTermCountsItHasNoKernelFor) {
+  double out = 0, x = 1, a = 1;
+  const double* xp[1] = {&x};
+  EXPECT_THROW(linear_combination(&out, 1, 0, xp, &a), std::invalid_argument);
+  EXPECT_THROW(linear_combination(&out, 1, 9, xp, &a), std::invalid_argument);
 }
 
 }  // namespace

@@ -213,9 +213,11 @@ State ClosedLoop::initial_state() const {
   return x;
 }
 
-void ClosedLoop::operator()(const State& x, State& dxdt, double t) const {
+void ClosedLoop::operator()(const State& x, State& dxdt, double t) const { (*this)(x.data(), dxdt.data(), t); }
+
+void ClosedLoop::operator()(const double* x, double* dxdt, double t) const {
   ++impl_->evals;
-  impl_->eval(x.data(), t, dxdt.data(), nullptr);
+  impl_->eval(x, t, dxdt, nullptr);
 }
 
 Diagnostics ClosedLoop::make_diagnostics() const {

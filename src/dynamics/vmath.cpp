@@ -4,6 +4,8 @@
 #include "simd_kernels.hpp"
 
 #include <cmath>
+#include <stdexcept>
+#include <utility>
 
 namespace slung {
 
@@ -42,6 +44,67 @@ bool sincos3_avx2(const double* x, double* s, double* c) {
 
 void sincos3(const double* x, double* s, double* c) {
   if (!sincos3_avx2(x, s, c)) sincos3_std(x, s, c);
+}
+
+namespace {
+
+// One loop, vectorised by the compiler for whichever target it is inlined
+// into. ivdep: entries are independent even where out is one of the inputs.
+template <int N>
+[[gnu::always_inline]] inline void combine(double* out, long size, const double* const* x, const double* a) {
+#pragma GCC ivdep
+  for (long i = 0; i < size; ++i) {
+    double acc = a[0] * x[0][i];
+    for (int j = 1; j < N; ++j) acc = acc + a[j] * x[j][i];
+    out[i] = acc;
+  }
+}
+
+template <int N>
+void combine_portable(double* out, long size, const double* const* x, const double* a) {
+  combine<N>(out, size, x, a);
+}
+
+#ifdef SLUNG_HAVE_AVX2
+// "avx2" without "fma": the compiler may not contract a·x + acc.
+template <int N>
+__attribute__((target("avx2"))) void combine_avx2(double* out, long size, const double* const* x, const double* a) {
+  combine<N>(out, size, x, a);
+}
+#endif
+
+using CombineFn = void (*)(double*, long, const double* const*, const double*);
+
+template <int... N>
+const CombineFn* combine_table(std::integer_sequence<int, N...>, bool avx2_if_present) {
+#ifdef SLUNG_HAVE_AVX2
+  static const CombineFn avx2[] = {combine_avx2<N + 1>...};
+  if (avx2_if_present && cpu_has_avx2_fma()) return avx2;
+#else
+  (void)avx2_if_present;
+#endif
+  static const CombineFn portable[] = {combine_portable<N + 1>...};
+  return portable;
+}
+
+constexpr int kMaxTerms = 8;
+
+void check_terms(int n) {
+  if (n < 1 || n > kMaxTerms) throw std::invalid_argument("linear_combination: 1 to 8 terms");
+}
+
+}  // namespace
+
+void linear_combination(double* out, long size, int n, const double* const* x, const double* a) {
+  static const CombineFn* const table = combine_table(std::make_integer_sequence<int, kMaxTerms>{}, true);
+  check_terms(n);
+  table[n - 1](out, size, x, a);
+}
+
+void linear_combination_portable(double* out, long size, int n, const double* const* x, const double* a) {
+  static const CombineFn* const table = combine_table(std::make_integer_sequence<int, kMaxTerms>{}, false);
+  check_terms(n);
+  table[n - 1](out, size, x, a);
 }
 
 }  // namespace slung

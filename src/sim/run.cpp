@@ -8,7 +8,10 @@
 #include <slung/sim/trajectory.hpp>
 #include <slung/sim/uub.hpp>
 
+#include <slung/sim/stage_operations.hpp>
+
 #include <boost/numeric/odeint.hpp>
+#include <boost/numeric/odeint/external/eigen/eigen.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -52,15 +55,26 @@ struct StopRun {
   std::string message;
 };
 
+/// What the steppers integrate: an Eigen vector under odeint's
+/// vector_space_algebra, so that each stage sum is one call over the whole
+/// state (StageOperations) instead of range_algebra's scalar loop. Same
+/// operations in the same order per entry, so the same results.
+using OdeState = Eigen::VectorXd;
+using Rk4 = odeint::runge_kutta4<OdeState, double, OdeState, double, odeint::vector_space_algebra, StageOperations>;
+using Dopri5 =
+    odeint::runge_kutta_dopri5<OdeState, double, OdeState, double, odeint::vector_space_algebra, StageOperations>;
+
 /// The odeint system: the closed loop plus a count of the stepper's calls.
 struct CountingSystem {
   const ClosedLoop* cl;
   long evals = 0;
-  void operator()(const State& x, State& dxdt, double t) {
+  void operator()(const OdeState& x, OdeState& dxdt, double t) {
     ++evals;
-    (*cl)(x, dxdt, t);
+    (*cl)(x.data(), dxdt.data(), t);
   }
 };
+
+void copy_to(const OdeState& from, State& to) { std::copy(from.data(), from.data() + from.size(), to.begin()); }
 
 std::string fmt(double v) {
   std::ostringstream o;
@@ -162,8 +176,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   const long n_out = static_cast<long>(std::floor(ip.t_end / dt_out + 1e-9));
 
   RunResult res;
-  State x = cl.initial_state();
-  State x_obs = x;  // the state handed to the observer
+  State x_obs = cl.initial_state();  // the state handed to the observer
+  OdeState x = Eigen::Map<const OdeState>(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
   CountingSystem sys{&cl};
   Observer obs(cl, s, opt, start, static_cast<std::size_t>(n_out + 1));
   RunCost cost;
@@ -176,7 +190,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
       // Equal sub-steps h ≤ dt that land exactly on every sample time.
       const long n_sub = std::max(1L, static_cast<long>(std::ceil(dt_out / ip.dt - 1e-9)));
       const double h = dt_out / static_cast<double>(n_sub);
-      odeint::runge_kutta4<State> rk;
+      Rk4 rk;
       for (long k = 1; k <= n_out; ++k) {
         const double t0 = static_cast<double>(k - 1) * dt_out;
         for (long j = 0; j < n_sub; ++j) {
@@ -186,13 +200,14 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           if ((j & 1023) == 1023) obs.check_wall(t_stepper);
         }
         t_stepper = static_cast<double>(k) * dt_out;
-        x_obs = x;
+        copy_to(x, x_obs);
         obs(x_obs, t_stepper);
       }
     } else {
-      auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, odeint::runge_kutta_dopri5<State>());
+      auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, Dopri5());
       stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
       odeint::max_step_checker checker(max_steps);
+      OdeState x_dense(x.size());
       for (long k = 1; k <= n_out; ++k) {
         const double t_obs = static_cast<double>(k) * dt_out;
         while (stepper.current_time() < t_obs) {
@@ -206,7 +221,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
                                                       fmt(t_stepper) + " s"};
         }
         checker.reset();
-        stepper.calc_state(t_obs, x_obs);
+        stepper.calc_state(t_obs, x_dense);
+        copy_to(x_dense, x_obs);
         obs(x_obs, t_obs);
       }
     }

@@ -62,6 +62,8 @@ class ClosedLoop {
 
   /// odeint system: dxdt = f(x, t). Allocates nothing.
   void operator()(const State& x, State& dxdt, double t) const;
+  /// The same on raw arrays of layout().size() entries (other state types).
+  void operator()(const double* x, double* dxdt, double t) const;
 
   /// Same evaluation, also filling diagnostics (may be slower).
   void evaluate(const State& x, double t, State* dxdt, Diagnostics& diag) const;

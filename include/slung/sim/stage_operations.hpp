@@ -1,0 +1,57 @@
+#pragma once
+/// \file stage_operations.hpp
+/// Boost.Odeint operations for Eigen::VectorXd states under its
+/// vector_space_algebra: the stage sums x = Σ a_j x_j of the Runge–Kutta
+/// steppers (MODEL.md §7) go to slung::linear_combination, which runs AVX2
+/// where the CPU has it. odeint's default_operations would evaluate them as
+/// Eigen expressions compiled for the generic x86-64 target (two lanes); the
+/// same sums in the same order, so the same results. Everything else
+/// (rel_error, norm) is odeint's own for Eigen.
+#include <slung/dynamics/vmath.hpp>
+
+#include <boost/numeric/odeint/algebra/default_operations.hpp>
+
+namespace slung {
+
+struct StageOperations : boost::numeric::odeint::default_operations {
+  template <int N>
+  struct Sum {
+    double a[N];
+    template <class Out, class... In>
+    void operator()(Out& out, const In&... in) const {
+      static_assert(sizeof...(In) == N, "one coefficient per term");
+      const double* x[N] = {in.data()...};
+      linear_combination(out.data(), static_cast<long>(out.size()), N, x, a);
+    }
+    using result_type = void;
+  };
+
+  // odeint's names and constructor signatures (default_operations.hpp).
+  template <class F1 = double, class F2 = F1>
+  struct scale_sum2 : Sum<2> {
+    scale_sum2(F1 a1, F2 a2) : Sum<2>{{a1, a2}} {}
+  };
+  template <class F1 = double, class F2 = F1, class F3 = F2>
+  struct scale_sum3 : Sum<3> {
+    scale_sum3(F1 a1, F2 a2, F3 a3) : Sum<3>{{a1, a2, a3}} {}
+  };
+  template <class F1 = double, class F2 = F1, class F3 = F2, class F4 = F3>
+  struct scale_sum4 : Sum<4> {
+    scale_sum4(F1 a1, F2 a2, F3 a3, F4 a4) : Sum<4>{{a1, a2, a3, a4}} {}
+  };
+  template <class F1 = double, class F2 = F1, class F3 = F2, class F4 = F3, class F5 = F4>
+  struct scale_sum5 : Sum<5> {
+    scale_sum5(F1 a1, F2 a2, F3 a3, F4 a4, F5 a5) : Sum<5>{{a1, a2, a3, a4, a5}} {}
+  };
+  template <class F1 = double, class F2 = F1, class F3 = F2, class F4 = F3, class F5 = F4, class F6 = F5>
+  struct scale_sum6 : Sum<6> {
+    scale_sum6(F1 a1, F2 a2, F3 a3, F4 a4, F5 a5, F6 a6) : Sum<6>{{a1, a2, a3, a4, a5, a6}} {}
+  };
+  template <class F1 = double, class F2 = F1, class F3 = F2, class F4 = F3, class F5 = F4, class F6 = F5,
+            class F7 = F6>
+  struct scale_sum7 : Sum<7> {
+    scale_sum7(F1 a1, F2 a2, F3 a3, F4 a4, F5 a5, F6 a6, F7 a7) : Sum<7>{{a1, a2, a3, a4, a5, a6, a7}} {}
+  };
+};
+
+}  // namespace slung

@@ -1,0 +1,81 @@
+// slung's stepper configuration (Eigen state, vector_space_algebra,
+// StageOperations; include/slung/sim/stage_operations.hpp) against Boost.Odeint's
+// default one (std::vector, range_algebra, default_operations) on a nonlinear
+// system: the same dense-output dopri5 and rk4 trajectories, bit for bit.
+#include <slung/sim/stage_operations.hpp>
+
+#include <boost/numeric/odeint.hpp>
+#include <boost/numeric/odeint/external/eigen/eigen.hpp>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace {
+
+namespace odeint = boost::numeric::odeint;
+using Vec = Eigen::VectorXd;
+using Std = std::vector<double>;
+
+// A chain of 13 coupled pendulums (26 states: not a multiple of the vector
+// width, so the kernels' tails run too), driven, with some damping.
+constexpr int kN = 13;
+template <class X>
+void chain(const X& x, X& dxdt, double t) {
+  for (int i = 0; i < kN; ++i) {
+    const double left = i > 0 ? x[2 * (i - 1)] : 0.0, right = i + 1 < kN ? x[2 * (i + 1)] : 0.0;
+    dxdt[2 * i] = x[2 * i + 1];
+    dxdt[2 * i + 1] = -std::sin(x[2 * i]) + 0.5 * (left + right - 2.0 * x[2 * i]) - 0.05 * x[2 * i + 1] +
+                      (i == 0 ? 0.3 * std::cos(1.3 * t) : 0.0);
+  }
+}
+
+template <class X>
+X start() {
+  X x(2 * kN);
+  for (int i = 0; i < 2 * kN; ++i) x[i] = 0.1 * std::sin(1.0 + i);
+  return x;
+}
+
+using SlungDopri5 = odeint::runge_kutta_dopri5<Vec, double, Vec, double, odeint::vector_space_algebra,
+                                               slung::StageOperations>;
+using SlungRk4 = odeint::runge_kutta4<Vec, double, Vec, double, odeint::vector_space_algebra, slung::StageOperations>;
+
+TEST(StageOperations, DenseOutputDopri5MatchesOdeintDefaultBitForBit) {
+  auto ours = odeint::make_dense_output(1e-8, 1e-8, SlungDopri5());
+  auto theirs = odeint::make_dense_output(1e-8, 1e-8, odeint::runge_kutta_dopri5<Std>());
+  ours.initialize(start<Vec>(), 0.0, 0.01);
+  theirs.initialize(start<Std>(), 0.0, 0.01);
+  Vec a(2 * kN);
+  Std b(2 * kN);
+  int steps = 0;
+  for (int k = 1; k <= 200; ++k) {
+    const double t = 0.1 * k;
+    while (ours.current_time() < t) {
+      ours.do_step(chain<Vec>);
+      theirs.do_step(chain<Std>);
+      ++steps;
+      ASSERT_EQ(ours.current_time(), theirs.current_time()) << "step " << steps;
+      ASSERT_EQ(ours.current_time_step(), theirs.current_time_step()) << "step " << steps;
+    }
+    ours.calc_state(t, a);
+    theirs.calc_state(t, b);
+    for (int i = 0; i < 2 * kN; ++i) ASSERT_EQ(a[i], b[i]) << "t " << t << " entry " << i;
+  }
+  EXPECT_GT(steps, 100);  // the step control had something to do
+}
+
+TEST(StageOperations, InPlaceRk4MatchesOdeintDefaultBitForBit) {
+  SlungRk4 ours;
+  odeint::runge_kutta4<Std> theirs;
+  Vec a = start<Vec>();
+  Std b = start<Std>();
+  for (int k = 0; k < 2000; ++k) {
+    ours.do_step(chain<Vec>, a, 0.01 * k, 0.01);
+    theirs.do_step(chain<Std>, b, 0.01 * k, 0.01);
+  }
+  for (int i = 0; i < 2 * kN; ++i) ASSERT_EQ(a[i], b[i]) << "entry " << i;
+  EXPECT_GT(std::abs(a[0] - start<Vec>()[0]), 1e-3);  // it moved
+}
+
+}  // namespace
