@@ -50,8 +50,16 @@ namespace {
 
 // One loop, vectorised by the compiler for whichever target it is inlined
 // into. ivdep: entries are independent even where out is one of the inputs.
+// The coefficients and pointers are copied first: a store to out could
+// otherwise alias a[], and the loop would reload every coefficient.
 template <int N>
-[[gnu::always_inline]] inline void combine(double* out, long size, const double* const* x, const double* a) {
+[[gnu::always_inline]] inline void combine(double* out, long size, const double* const* x_in, const double* a_in) {
+  double a[N];
+  const double* x[N];
+  for (int j = 0; j < N; ++j) {
+    a[j] = a_in[j];
+    x[j] = x_in[j];
+  }
 #pragma GCC ivdep
   for (long i = 0; i < size; ++i) {
     double acc = a[0] * x[0][i];
@@ -89,6 +97,20 @@ const CombineFn* combine_table(std::integer_sequence<int, N...>, bool avx2_if_pr
 
 constexpr int kMaxTerms = 8;
 
+[[gnu::always_inline]] inline void scaled_error(double* err, long size, const double* x, const double* dxdt,
+                                                double eps_abs, double eps_rel, double a_x, double a_dxdt) {
+#pragma GCC ivdep
+  for (long i = 0; i < size; ++i)
+    err[i] = std::abs(err[i]) / (eps_abs + eps_rel * (a_x * std::abs(x[i]) + a_dxdt * std::abs(dxdt[i])));
+}
+
+#ifdef SLUNG_HAVE_AVX2
+__attribute__((target("avx2"))) void scaled_error_avx2(double* err, long size, const double* x, const double* dxdt,
+                                                       double eps_abs, double eps_rel, double a_x, double a_dxdt) {
+  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
+}
+#endif
+
 void check_terms(int n) {
   if (n < 1 || n > kMaxTerms) throw std::invalid_argument("linear_combination: 1 to 8 terms");
 }
@@ -105,6 +127,19 @@ void linear_combination_portable(double* out, long size, int n, const double* co
   static const CombineFn* const table = combine_table(std::make_integer_sequence<int, kMaxTerms>{}, false);
   check_terms(n);
   table[n - 1](out, size, x, a);
+}
+
+void relative_error(double* err, long size, const double* x, const double* dxdt, double eps_abs, double eps_rel,
+                    double a_x, double a_dxdt) {
+#ifdef SLUNG_HAVE_AVX2
+  if (cpu_has_avx2_fma()) return scaled_error_avx2(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
+#endif
+  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
+}
+
+void relative_error_portable(double* err, long size, const double* x, const double* dxdt, double eps_abs,
+                             double eps_rel, double a_x, double a_dxdt) {
+  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
 }
 
 }  // namespace slung

@@ -30,4 +30,12 @@ void linear_combination(double* out, long size, int n, const double* const* x, c
 /// The portable path of linear_combination (SSE2), for tests.
 void linear_combination_portable(double* out, long size, int n, const double* const* x, const double* a);
 
+/// err[i] = |err[i]| / (eps_abs + eps_rel·(a_x·|x[i]| + a_dxdt·|dxdt[i]|)), the
+/// scaled error of Boost.Odeint's default error checker, operation for
+/// operation (so the same bits on both paths).
+void relative_error(double* err, long size, const double* x, const double* dxdt, double eps_abs, double eps_rel,
+                    double a_x, double a_dxdt);
+void relative_error_portable(double* err, long size, const double* x, const double* dxdt, double eps_abs,
+                             double eps_rel, double a_x, double a_dxdt);
+
 }  // namespace slung

@@ -5,8 +5,9 @@
 /// steppers (MODEL.md §7) go to slung::linear_combination, which runs AVX2
 /// where the CPU has it. odeint's default_operations would evaluate them as
 /// Eigen expressions compiled for the generic x86-64 target (two lanes); the
-/// same sums in the same order, so the same results. Everything else
-/// (rel_error, norm) is odeint's own for Eigen.
+/// same sums in the same order, so the same results. The error checker's
+/// rel_error goes to slung::relative_error the same way; the norm and the
+/// rest are odeint's own for Eigen.
 #include <slung/dynamics/vmath.hpp>
 
 #include <boost/numeric/odeint/algebra/default_operations.hpp>
@@ -27,6 +28,19 @@ struct StageOperations : boost::numeric::odeint::default_operations {
   };
 
   // odeint's names and constructor signatures (default_operations.hpp).
+  template <class F1 = double>
+  struct rel_error {
+    F1 eps_abs, eps_rel, a_x, a_dxdt;
+    rel_error(F1 eps_abs_, F1 eps_rel_, F1 a_x_, F1 a_dxdt_)
+        : eps_abs(eps_abs_), eps_rel(eps_rel_), a_x(a_x_), a_dxdt(a_dxdt_) {}
+    // err ← |err| / (eps_abs + eps_rel (a_x |x| + a_dxdt |dxdt|)), odeint's argument order.
+    template <class X, class D, class E>
+    void operator()(E& err, const X& x, const D& dxdt) const {
+      relative_error(err.data(), static_cast<long>(err.size()), x.data(), dxdt.data(), eps_abs, eps_rel, a_x, a_dxdt);
+    }
+    using result_type = void;
+  };
+
   template <class F1 = double, class F2 = F1>
   struct scale_sum2 : Sum<2> {
     scale_sum2(F1 a1, F2 a2) : Sum<2>{{a1, a2}} {}
