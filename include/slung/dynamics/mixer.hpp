@@ -60,9 +60,9 @@ class Mixer {
     } else {
       out.u = u_wanted;
     }
-    const double s1 = std::sqrt(std::max(out.w[0], 0.0)), s2 = std::sqrt(std::max(out.w[1], 0.0));
-    const double s3 = std::sqrt(std::max(out.w[2], 0.0)), s4 = std::sqrt(std::max(out.w[3], 0.0));
-    out.omega_residual = s1 - s2 + s3 - s4;
+    // One packed square root for the four rotors (IEEE sqrt: the same bits as four std::sqrt).
+    const Eigen::Vector4d omega = out.w.cwiseMax(0.0).cwiseSqrt();
+    out.omega_residual = omega[0] - omega[1] + omega[2] - omega[3];
     return out;
   }
 
