@@ -1,6 +1,6 @@
 // The batched sin/cos of the Euler angles (vmath.hpp) against std::sin and
-// std::cos: within 2 ulp on angles a quadrotor sees and on every quadrant up to 1e5 rad; the
-// fallback for huge, infinite and NaN angles. The stage sums of the
+// std::cos: within 2 ulp on angles a quadrotor sees, on every quadrant up to 1e5 rad, and on
+// huge ones; NaN for infinite and NaN angles. The stage sums of the
 // steppers (linear_combination) against the scalar expression, bit for bit.
 #include <slung/dynamics/vmath.hpp>
 
@@ -59,18 +59,19 @@ TEST(Sincos3, WithinOneUlpOfStd) {
   std::printf("worst: %.3f ulp at x = %.17g\n", worst, g_worst_x);
 }
 
-TEST(Sincos3, FallsBackOutsideItsRange) {
+TEST(Sincos3, HugeAndNonFiniteAngles) {
   const double inf = std::numeric_limits<double>::infinity();
   const double x[3] = {1e6, std::numeric_limits<double>::quiet_NaN(), -inf};
   double s[3], c[3];
   sincos3(x, s, c);
-  EXPECT_EQ(s[0], std::sin(1e6));
-  EXPECT_EQ(c[0], std::cos(1e6));
+  EXPECT_LE(std::max(ulps(s[0], std::sin(1e6)), ulps(c[0], std::cos(1e6))), 2.0);
   EXPECT_TRUE(std::isnan(s[1]) && std::isnan(c[1]));
   EXPECT_TRUE(std::isnan(s[2]) && std::isnan(c[2]));
-  const double y[3] = {0.1, 0.2, 0.3};
+  const double y[3] = {1e300, -1e22, 0x1p60};  // far beyond any angle a UAV reaches: full reduction
+  sincos3(y, s, c);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_LE(std::max(ulps(s[k], std::sin(y[k])), ulps(c[k], std::cos(y[k]))), 2.0) << y[k];
   double s2[3], c2[3];
-  EXPECT_EQ(sincos3_avx2(x, s2, c2), false);  // out of range: not taken
   sincos3_std(y, s2, c2);
   for (int k = 0; k < 3; ++k) EXPECT_EQ(s2[k], std::sin(y[k]));
 }

@@ -31,10 +31,7 @@ bool cpu_has_avx2_fma() {
 bool sincos3_avx2(const double* x, double* s, double* c) {
 #ifdef SLUNG_HAVE_AVX2
   if (!cpu_has_avx2_fma()) return false;
-  // The angles of a flying UAV; anything else (huge, NaN) takes std:: (the test compares there exactly).
-  for (int k = 0; k < 3; ++k)
-    if (!(std::abs(x[k]) <= 1e5)) return false;
-  simd::sincos3_avx2(x, s, c);
+  simd::sincos3_avx2(x, s, c);  // any argument: SLEEF reduces huge ones exactly, NaN/Inf give NaN
   return true;
 #else
   (void)x, (void)s, (void)c;

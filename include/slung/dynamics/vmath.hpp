@@ -4,7 +4,7 @@
 /// thrust direction R e3 needs cos and sin of φ, θ, ψ for every UAV at every
 /// RHS evaluation). SLEEF's 1.0-ulp sincos four lanes wide with AVX2+FMA where
 /// the CPU has it, else std::sin/std::cos; within 2 ulp of std::sin/std::cos for
-/// |x| ≤ 1e5, and std::sin/std::cos beyond (and for NaN/Inf). Like the RBF
+/// every finite x (both are within 1 ulp of the exact value), NaN for NaN/Inf. Like the RBF
 /// kernels, the result may differ in the last bit between CPUs, not between
 /// threads.
 
