@@ -127,6 +127,28 @@ Shard parse_shard(const std::string& text) {
   return Shard{k - 1, n};
 }
 
+namespace {
+
+/// SweepSource::extra_params into a resolved scenario's JSON.
+void merge_extra_params(nlohmann::json& resolved, const nlohmann::json& extra) {
+  for (const auto& [path, value] : extra.items()) {
+    if (!path.empty() && path[0] == '_') {
+      resolved[path] = value;
+      continue;
+    }
+    std::string pointer = "/" + path;
+    std::replace(pointer.begin(), pointer.end(), '.', '/');
+    try {
+      const nlohmann::json::json_pointer ptr(pointer);
+      if (!resolved.contains(ptr) || resolved.at(ptr).is_null()) resolved[ptr] = value;
+    } catch (const nlohmann::json::exception&) {
+      // a path through an array element the resolved scenario lacks: nothing to add
+    }
+  }
+}
+
+}  // namespace
+
 SweepSource source_from_plan(const SweepPlan& plan) {
   SweepSource s;
   s.size = plan.size();
@@ -134,8 +156,7 @@ SweepSource source_from_plan(const SweepPlan& plan) {
   s.seed = [plan](std::size_t i) { return plan.run(i).seed; };
   s.extra_params = [plan](std::size_t i) {
     nlohmann::json extra = nlohmann::json::object();
-    for (const auto& [path, value] : plan.run(i).varied)
-      if (!path.empty() && path[0] == '_') extra[path] = value;
+    for (const auto& [path, value] : plan.run(i).varied) extra[path] = value;
     return extra;
   };
   s.spec_text = plan.canonical_text();
@@ -394,7 +415,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
     } catch (const std::exception&) {
       j = nlohmann::json::object();  // an invalid run: no parameters to show
     }
-    if (src.extra_params) j.update(src.extra_params(done[row].run));
+    if (src.extra_params) merge_extra_params(j, src.extra_params(done[row].run));
     return j;
   };
   in.param_docs = opt.param_docs ? opt.param_docs : io::ParamDocs(default_param_docs);

@@ -137,3 +137,22 @@ def test_sim_writes_the_same_layout_with_one_run(tmp_path):
     # the sim file replays too
     p = slung("replay", out, "--run", 0, "-o", tmp_path / "again.h5")
     assert "yes" in p.stdout
+
+
+def test_a_derived_input_keeps_its_params_column(tmp_path):
+    # plant.load.cable_angle_deg is replaced by the cable lengths when a run's
+    # scenario is resolved; the file must still hold the angle the user varied.
+    spec = tmp_path / "angle.json"
+    spec.write_text(json.dumps({
+        "name": "py_cable_angle",
+        "base": {"integration": {"t_end": 1.0}},
+        "grid": {"plant.load.cable_angle_deg": [20, 30, 45]},
+    }))
+    out = tmp_path / "angle.h5"
+    slung("run", spec, "-o", out, "-j", 2)
+    with h5py.File(out, "r") as f:
+        angle = f["params/plant.load.cable_angle_deg"]
+        assert list(angle[:]) == [20, 30, 45]
+        assert angle.attrs["units"] in ("deg", b"deg")
+        length = f["params/plant.load.cable_length"][:]  # (n, 2): separation 1 m
+        np.testing.assert_allclose(length[:, 0], 0.5 / np.sin(np.radians([20, 30, 45])), rtol=1e-12)

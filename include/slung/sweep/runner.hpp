@@ -43,8 +43,11 @@ struct SweepSource {
   std::string spec_text, spec_hash, spec_name;
   std::vector<std::string> varied;
   TrajectorySelection trajectories;
-  /// Design bookkeeping stored as /params columns (e.g. `_saltelli.sample`):
-  /// an object {name: value}; optional.
+  /// Values stored as /params columns besides the resolved scenario's, an
+  /// object {dotted path: value}; optional. Design bookkeeping (paths
+  /// starting with `_`, e.g. `_saltelli.sample`) is always stored; any other
+  /// path only where the resolved scenario has no value there — a derived
+  /// input that resolution replaces (plant.load.cable_angle_deg → lengths).
   std::function<nlohmann::json(std::size_t)> extra_params;
   int n_uav = 0;  ///< of every run (metric columns depend on it)
 };
