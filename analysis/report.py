@@ -33,7 +33,7 @@ import numpy as np  # noqa: E402
 
 import sensitivity  # noqa: E402
 from slung_analysis import columns  # noqa: E402
-from slung_analysis.results import InputFileError, Results  # noqa: E402
+from slung_analysis.results import FLIPPED_OK, InputFileError, Results  # noqa: E402
 
 MAX_CATEGORIES = 10  # a parameter with more distinct values is binned
 N_BINS = 6           # quantile bins for continuous parameters
@@ -131,7 +131,7 @@ def short(label):
 
 # collisions in shades of red: light = UAV contact, dark = after a flip
 CAUSE_COLORS = {"collided: obstacle": "tab:red", "collided: UAVs": "#ff9896",
-                "collided: UAVs, flipped": "#7f0000"}
+                "collided: UAVs, flipped": "#7f0000", FLIPPED_OK: "#3d0c5c"}
 
 
 def cause_color(c):
@@ -256,7 +256,13 @@ class Report:
         ax.set_title("Run status (%d runs)" % r.n_runs)
         fig.tight_layout()
         s.fig(self.savefig(fig, "status_counts.png"), "Runs by status.")
-        fails = [(i, r.status[i], r.messages[i]) for i in np.flatnonzero(r.failed)]
+        tilt = r.column("tilt_max")[0] if "tilt_max" in r.metric_names() else None  # deg
+
+        def message(i):
+            if r.flipped_ok[i] and tilt is not None:
+                return ("max tilt %.0f° (status ok)" % tilt[i]) + ("; " + r.messages[i] if r.messages[i] else "")
+            return r.messages[i]
+        fails = [(i, r.status[i], message(i)) for i in np.flatnonzero(r.failed)]
         if not r.done.all():
             s.p("%d runs were not run (an unfinished sweep: `slung run --resume` completes it); "
                 "they are left out of every section." % np.count_nonzero(~r.done))
@@ -264,11 +270,19 @@ class Report:
         for c in self.cause[r.failed]:
             causes[c] = causes.get(c, 0) + 1
         self.summary["failure_causes"] = causes
+        n_flipped_ok = int(np.count_nonzero(r.flipped_ok))
+        self.summary["flipped_ok"] = n_flipped_ok
+        if n_flipped_ok:
+            s.p("%d run(s) ended with status `ok` although a UAV had flipped (max tilt > 90°): "
+                "it crashed without leaving divergence_radius or touching anything. They count as "
+                "failed, of kind `%s`, in every section below (and are left out of the "
+                "distributions of `ok` runs)." % (n_flipped_ok, FLIPPED_OK))
         if causes:
             s.p("Failure kinds. `collided` is split by what the metrics say touched: the obstacle "
                 "(clearance of a UAV, the load or a cable < 0), the UAVs each other (inter-agent "
                 "distance < 2·uav_radius), and of those the runs where a UAV had flipped first "
-                "(max tilt > 90°: it lost its attitude; the contact only ended the run).")
+                "(max tilt > 90°: it lost its attitude; the contact only ended the run). "
+                "`%s`: status `ok`, but a UAV flipped." % FLIPPED_OK)
             s.table(["failure kind", "runs", "share of all runs"],
                     [[c, n, "%.1f %%" % (100.0 * n / max(r.n_runs, 1))]
                      for c, n in sorted(causes.items(), key=lambda kv: -kv[1])])

@@ -11,6 +11,9 @@ import numpy as np
 from . import columns
 
 
+# Failure kind of a run whose status is `ok` but whose UAV flipped (tilt > 90°).
+FLIPPED_OK = "flipped (status ok)"
+
 class InputFileError(Exception):
     """Bad input (missing file, wrong layout, unknown run/metric): exit 2."""
 
@@ -57,7 +60,11 @@ class Results:
                  "cable_overstretched", "invalid", "not_run"]))
         self.status = np.array([self.status_names.get(int(c), "code%d" % c)
                                 for c in self.status_code], dtype=object)
-        self.ok = self.status == "ok"
+        # A run that ended `ok` with a UAV turned past 90° of tilt had crashed
+        # (lost its attitude, still within divergence_radius): it counts as
+        # failed, of kind FLIPPED_OK, though its status stays `ok`.
+        self.flipped_ok = (self.status == "ok") & self._tilt_past_90()
+        self.ok = (self.status == "ok") & ~self.flipped_ok
         # not_run: rows of an unfinished sweep (checkpoint); neither ok nor failed
         self.done = self.status != "not_run"
         self.failed = self.done & ~self.ok
@@ -73,6 +80,13 @@ class Results:
 
     def close(self):
         self.f.close()
+
+    def _tilt_past_90(self):
+        m = self.f["metrics"] if "metrics" in self.f else {}
+        if "tilt_max" not in m:
+            return np.zeros(self.n_runs, dtype=bool)
+        with np.errstate(invalid="ignore"):
+            return np.asarray(m["tilt_max"][()], np.float64) > np.pi / 2  # stored in rad
 
     # ---------------------------------------------------------------- params
     def _guess_n_uav(self):
@@ -222,8 +236,10 @@ class Results:
         "collided: UAVs" (inter-agent distance below 2·metrics.uav_radius),
         "collided: UAVs, flipped" (the same, after a UAV's tilt passed 90°:
         it had lost its attitude, the contact only ended the run);
-        other statuses are their own kind."""
+        other statuses are their own kind; FLIPPED_OK for a run that ended
+        `ok` after a UAV's tilt passed 90°."""
         cause = np.where(self.failed, self.status, "").astype(object)
+        cause[self.flipped_ok] = FLIPPED_OK
         coll = np.flatnonzero(self.status == "collided")
         if coll.size == 0:
             return cause

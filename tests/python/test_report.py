@@ -39,7 +39,9 @@ def direct(h5):
         names = {v: k for k, v in enum.items()}
         code = f["status"][()]
         status = np.array([names[int(c)] for c in code])
-        ok = status == "ok"
+        # a UAV past 90° of tilt crashed, whatever the status says (kind "flipped (status ok)")
+        flipped_ok = (status == "ok") & (f["metrics/tilt_max"][()] > np.pi / 2)
+        ok = (status == "ok") & ~flipped_ok
         done = status != "not_run"
         varied = json.loads(f.attrs["varied_params"])
         metrics = {k: f["metrics"][k][()] for k in f["metrics"]}
@@ -56,6 +58,7 @@ def direct(h5):
     clear = np.fmin.reduce([metrics.get(k, np.full(n, np.nan)) for k in
                             ("clearance_min_uav", "clearance_min_load", "clearance_min_cable")])
     cause = np.array([s if s not in ("ok", "not_run") else "" for s in status], dtype=object)
+    cause[flipped_ok] = "flipped (status ok)"
     for i in np.flatnonzero(status == "collided"):
         if clear[i] < 0:
             cause[i] = "collided: obstacle"

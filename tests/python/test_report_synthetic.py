@@ -271,3 +271,21 @@ def test_failed_runs_far_from_the_obstacle_sit_at_the_top(tmp_path):
     s = run_report(h5, tmp_path / "r")
     top = 1.25 * np.nanmax(cl[ok])
     assert s["obstacle"]["n_drawn_at_top"] == int(np.sum(cl > top)) >= 3
+
+
+def test_an_ok_run_whose_uav_flipped_counts_as_failed(synthetic, tmp_path):
+    # status ok, but a UAV turned past 90°: a crash inside divergence_radius
+    import shutil
+    import h5py
+    h5 = tmp_path / "flipped.h5"
+    shutil.copy(synthetic["grid"], h5)
+    with h5py.File(h5, "r+") as f:
+        ok_runs = np.flatnonzero(f["status"][()] == 0)
+        f["metrics/tilt_max"][ok_runs[:2]] = np.radians(175.0)
+    s = run_report(h5, tmp_path / "report")
+    check_numbers(h5, s)  # the direct computation counts them as failed too
+    assert s["flipped_ok"] == 2
+    assert s["failure_causes"]["flipped (status ok)"] == 2
+    assert s["status_counts"]["ok"] == len(ok_runs)  # the status itself is kept
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "max tilt 175° (status ok)" in text
