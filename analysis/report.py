@@ -344,8 +344,9 @@ class Report:
                     ax.legend(fontsize=7, title="failure kind", title_fontsize=7, loc="upper left")
             for k in range(len(self.swept), nrow * ncol):
                 axes[k // ncol, k % ncol].set_visible(False)
-            fig.suptitle("Failure rate by swept parameter (bars stacked by failure kind; "
-                         "label: failed/runs)")
+            # one 5-inch panel cannot hold the title on one line
+            fig.suptitle("Failure rate by swept parameter" + ("\n" if ncol == 1 else " ") +
+                         "(bars stacked by failure kind; label: failed/runs)")
             fig.tight_layout()
             s.fig(self.savefig(fig, "failure_rate.png"),
                   "Share of failed runs per value (or quantile bin) of each swept parameter.")
@@ -653,7 +654,8 @@ class Report:
             len(order), "lowest" if better == "low" else "highest", mlab,
             " (%s)" % unit if unit else "",
             " and whether the UUB conditions hold" if cond is not None else ""))
-        s.table(["run", mkey] + labs + ["%s (%s)" % (ro, self.roles[ro][3]) for ro in others] +
+        # headed by the column shown (role "swing_max" is the column swing_max_settled)
+        s.table(["run", mkey] + labs + ["%s (%s)" % (str(self.roles[ro][1]).split("/")[-1], self.roles[ro][3]) for ro in others] +
                 (["UUB conditions"] if cond is not None else []), rows)
 
     def obstacle(self):
