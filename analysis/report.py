@@ -25,6 +25,7 @@ import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.transforms as mtransforms  # noqa: E402
 
 # All-NaN columns (no obstacle: no clearance) are expected; the report says so.
 warnings.filterwarnings("ignore", category=RuntimeWarning)
@@ -367,7 +368,8 @@ class Report:
             s.skip("none of the main metrics is in the file")
             return
         s.p("Box plots over runs with status `ok` (box: quartiles, line: median, whiskers: "
-            "1.5 IQR, circles: outliers). Metrics spanning more than two decades use a log axis.")
+            "1.5 IQR, circles: outliers; n above a box: its runs). Metrics spanning more than two "
+            "decades use a log axis.")
         out = {}
         for k, (lab, v) in enumerate(self.swept):
             labels, idx, kind = bins_for(v)
@@ -388,6 +390,10 @@ class Report:
                 pos = [b for b in range(len(labels)) if data[b].size]
                 if pos:
                     ax.boxplot([data[b] for b in pos], positions=pos, widths=0.6)
+                    top = mtransforms.blended_transform_factory(ax.transData, ax.transAxes)
+                    for b in pos:  # a box of 3 survivors must not look like one of 30
+                        ax.text(b, 0.98, "n=%d" % data[b].size, transform=top, ha="center", va="top",
+                                fontsize=6, color="0.35")
                     allv = np.concatenate([data[b] for b in pos])
                     if allv.size and allv.min() > 0 and allv.max() / allv.min() > 100:
                         ax.set_yscale("log")
@@ -524,6 +530,16 @@ class Report:
                          fmt(q["max"], 3)])
         if crow:
             crow.append(["all three", int(np.count_nonzero(hold & done)), int(done.sum()), "", "", "", ""])
+        # m = 0 without bias: no network, ∇_m = 0, γ = 0, so δ > γ holds for free
+        neurons, bias = r.param("control.rbf.neurons"), r.param("control.rbf.bias")
+        nn_off = (np.zeros(r.n_runs, bool) if neurons is None or bias is None else
+                  (np.asarray(neurons, float) == 0) & ~np.asarray(bias, bool))
+        self.summary["uub_hold_without_network"] = int(np.count_nonzero(hold & done & nn_off))
+        if np.any(hold & done & nn_off):
+            bmax = np.nanmax(get["B_s"][hold & done & nn_off])
+            s.p("%d of the runs where the conditions hold have no network (m = 0, no bias neuron): "
+                "∇_m = 0 makes γ = 0, so δ > γ holds for free and the bound (B_s up to %s m) says "
+                "nothing about the NN controller." % (np.count_nonzero(hold & done & nn_off), fmt(bmax, 3)))
         pairs = [("e1", "B_s", "|e1| settled max (m)"), ("r", "B_s", "|r| settled max (m/s)"),
                  ("phi", "phi_bound", "|φ| settled max (m)")]
         viol = np.zeros(r.n_runs, bool)

@@ -289,3 +289,20 @@ def test_an_ok_run_whose_uav_flipped_counts_as_failed(synthetic, tmp_path):
     assert s["status_counts"]["ok"] == len(ok_runs)  # the status itself is kept
     text = (tmp_path / "report" / "report.md").read_text()
     assert "max tilt 175° (status ok)" in text
+
+
+def test_uub_conditions_met_without_a_network_are_called_vacuous(synthetic, tmp_path):
+    # m = 0 and no bias neuron: γ = 0, so δ > γ holds trivially (rbf_neurons.json has such runs)
+    import shutil
+    import h5py
+    h5 = tmp_path / "nn_off.h5"
+    shutil.copy(synthetic["grid"], h5)
+    with h5py.File(h5, "r+") as f:
+        n = f["status"].shape[0]
+        hold = f["uub/conditions_hold"][()] > 0.5
+        assert hold.any()
+        f.create_dataset("params/control.rbf.neurons", data=np.where(hold, 0, 25).astype(np.int64))
+        f.create_dataset("params/control.rbf.bias", data=np.zeros(n, dtype=np.uint8))
+    s = run_report(h5, tmp_path / "report")
+    assert s["uub_hold_without_network"] == int(np.count_nonzero(hold))
+    assert "have no network" in (tmp_path / "report" / "report.md").read_text()
