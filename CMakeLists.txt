@@ -33,7 +33,10 @@ if(SLUNG_SANITIZE)
   target_link_options(slung_options INTERFACE -fsanitize=address,undefined)
 endif()
 if(SLUNG_NATIVE)
-  target_compile_options(slung_options INTERFACE -march=native)
+  # No contraction into FMA: the stage sums (vmath.cpp) must keep odeint's
+  # separate multiplies and adds, and results stay those of a generic build
+  # wherever libm and the run-time kernels agree.
+  target_compile_options(slung_options INTERFACE -march=native -ffp-contract=off)
 endif()
 
 # HDF5's CMake find module gives variables; wrap them in one imported target.

@@ -1,7 +1,8 @@
-// slung's stepper configuration (Eigen state, vector_space_algebra,
-// StageOperations; include/slung/sim/stage_operations.hpp) against Boost.Odeint's
-// default one (std::vector, range_algebra, default_operations) on a nonlinear
-// system: the same dense-output dopri5 and rk4 trajectories, bit for bit.
+// slung's stepper configuration (Eigen state, StageAlgebra, StageOperations;
+// include/slung/sim/stage_operations.hpp) against Boost.Odeint's default one
+// (std::vector, range_algebra, default_operations) on a nonlinear system: the
+// same dense-output dopri5 and rk4 trajectories, bit for bit, also once a
+// stage turns NaN.
 #include <slung/sim/stage_operations.hpp>
 
 #include <boost/numeric/odeint.hpp>
@@ -9,6 +10,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <vector>
 
 namespace {
@@ -37,9 +40,8 @@ X start() {
   return x;
 }
 
-using SlungDopri5 = odeint::runge_kutta_dopri5<Vec, double, Vec, double, odeint::vector_space_algebra,
-                                               slung::StageOperations>;
-using SlungRk4 = odeint::runge_kutta4<Vec, double, Vec, double, odeint::vector_space_algebra, slung::StageOperations>;
+using SlungDopri5 = slung::Dopri5Stepper;  // what src/sim/run.cpp integrates with
+using SlungRk4 = slung::Rk4Stepper;
 
 TEST(StageOperations, DenseOutputDopri5MatchesOdeintDefaultBitForBit) {
   auto ours = odeint::make_dense_output(1e-8, 1e-8, SlungDopri5());
@@ -76,6 +78,51 @@ TEST(StageOperations, InPlaceRk4MatchesOdeintDefaultBitForBit) {
   }
   for (int i = 0; i < 2 * kN; ++i) ASSERT_EQ(a[i], b[i]) << "entry " << i;
   EXPECT_GT(std::abs(a[0] - start<Vec>()[0]), 1e-3);  // it moved
+}
+
+// The error norm: range_algebra skips NaN entries (std::max from 0); Eigen's
+// lpNorm<Infinity> would return NaN (NaN first) or hide the maximum (NaN second).
+TEST(StageAlgebra, NormSkipsNanLikeRangeAlgebra) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int at : {0, 1, 2, 7, 25}) {
+    Vec e = Vec::Constant(26, 0.25);
+    Std s(26, 0.25);
+    e[7] = s[7] = -2.0;
+    e[at] = s[at] = nan;
+    const double ours = slung::StageAlgebra::norm_inf(e), theirs = odeint::range_algebra::norm_inf(s);
+    EXPECT_EQ(ours, theirs) << "NaN at " << at;
+    EXPECT_EQ(ours, at == 7 ? 0.25 : 2.0) << "NaN at " << at;
+  }
+}
+
+// Past t = 1 one entry's derivative is NaN (sqrt(1 − t)): the first stage
+// beyond it puts NaN into the error estimate of that entry, and the steppers'
+// NaN handling (error norm, step acceptance) must still be odeint's default.
+template <class X>
+void runs_into_nan(const X& x, X& dxdt, double t) {
+  chain(x, dxdt, t);
+  dxdt[1] += std::sqrt(1.0 - t);
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+TEST(StageOperations, DenseOutputDopri5MatchesOdeintDefaultAfterANanStage) {
+  auto ours = odeint::make_dense_output(1e-8, 1e-8, SlungDopri5());
+  auto theirs = odeint::make_dense_output(1e-8, 1e-8, odeint::runge_kutta_dopri5<Std>());
+  ours.initialize(start<Vec>(), 0.0, 0.01);
+  theirs.initialize(start<Std>(), 0.0, 0.01);
+  bool saw_nan = false;
+  for (int step = 0; step < 200 && ours.current_time() < 2.0; ++step) {
+    ours.do_step(runs_into_nan<Vec>);
+    theirs.do_step(runs_into_nan<Std>);
+    ASSERT_TRUE(same_bits(ours.current_time(), theirs.current_time())) << "step " << step;
+    ASSERT_TRUE(same_bits(ours.current_time_step(), theirs.current_time_step())) << "step " << step;
+    for (int i = 0; i < 2 * kN; ++i) {
+      ASSERT_TRUE(same_bits(ours.current_state()[i], theirs.current_state()[i])) << "step " << step << " entry " << i;
+      saw_nan = saw_nan || std::isnan(ours.current_state()[i]);
+    }
+  }
+  EXPECT_TRUE(saw_nan) << "t = " << ours.current_time() << " x1 = " << ours.current_state()[1];  // it reached the NaN region
 }
 
 }  // namespace

@@ -11,7 +11,6 @@
 #include <slung/sim/stage_operations.hpp>
 
 #include <boost/numeric/odeint.hpp>
-#include <boost/numeric/odeint/external/eigen/eigen.hpp>
 
 #include <chrono>
 #include <cmath>
@@ -55,14 +54,13 @@ struct StopRun {
   std::string message;
 };
 
-/// What the steppers integrate: an Eigen vector under odeint's
-/// vector_space_algebra, so that each stage sum is one call over the whole
-/// state (StageOperations) instead of range_algebra's scalar loop. Same
+/// What the steppers integrate: an Eigen vector under StageAlgebra and
+/// StageOperations (stage_operations.hpp), so that each stage sum is one call
+/// over the whole state instead of range_algebra's scalar loop. Same
 /// operations in the same order per entry, so the same results.
-using OdeState = Eigen::VectorXd;
-using Rk4 = odeint::runge_kutta4<OdeState, double, OdeState, double, odeint::vector_space_algebra, StageOperations>;
-using Dopri5 =
-    odeint::runge_kutta_dopri5<OdeState, double, OdeState, double, odeint::vector_space_algebra, StageOperations>;
+using OdeState = StageState;
+using Rk4 = Rk4Stepper;
+using Dopri5 = Dopri5Stepper;
 
 /// The odeint system: the closed loop plus a count of the stepper's calls.
 struct CountingSystem {

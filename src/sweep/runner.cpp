@@ -149,6 +149,17 @@ void merge_extra_params(nlohmann::json& resolved, const nlohmann::json& extra) {
 
 }  // namespace
 
+nlohmann::json run_params(const SweepSource& source, std::size_t run) {
+  nlohmann::json j;
+  try {
+    j = scenario_to_json(source.scenario(run));
+  } catch (const std::exception&) {
+    j = nlohmann::json::object();  // an invalid run: no parameters to show
+  }
+  if (source.extra_params) merge_extra_params(j, source.extra_params(run));
+  return j;
+}
+
 SweepSource source_from_plan(const SweepPlan& plan) {
   SweepSource s;
   s.size = plan.size();
@@ -408,16 +419,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   in.info.shard = opt.shard.text();
   in.columns = cols;
   in.rows = &done;
-  in.params = [&](std::size_t row) -> nlohmann::json {
-    nlohmann::json j;
-    try {
-      j = scenario_to_json(src.scenario(done[row].run));
-    } catch (const std::exception&) {
-      j = nlohmann::json::object();  // an invalid run: no parameters to show
-    }
-    if (src.extra_params) merge_extra_params(j, src.extra_params(done[row].run));
-    return j;
-  };
+  in.params = [&](std::size_t row) { return run_params(src, done[row].run); };
   in.param_docs = opt.param_docs ? opt.param_docs : io::ParamDocs(default_param_docs);
   for (const auto& [run, off] : traj_offsets) in.trajectory_runs.push_back(run);
   in.load_trajectory = [&](std::uint64_t run) { return read_checkpoint_trajectory(ckpt, traj_offsets.at(run)); };

@@ -26,16 +26,7 @@ io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultR
   in.info = base_file_info(src);
   in.columns = columns_for(src.n_uav);
   in.rows = &rows;
-  in.params = [&src, &rows](std::size_t row) -> nlohmann::json {
-    nlohmann::json j;
-    try {
-      j = scenario_to_json(src.scenario(rows[row].run));
-    } catch (const std::exception&) {
-      j = nlohmann::json::object();
-    }
-    if (src.extra_params) j.update(src.extra_params(rows[row].run));
-    return j;
-  };
+  in.params = [&src, &rows](std::size_t row) { return run_params(src, rows[row].run); };
   in.param_docs = param_docs;
   return in;
 }

@@ -141,18 +141,30 @@ def test_sim_writes_the_same_layout_with_one_run(tmp_path):
 
 def test_a_derived_input_keeps_its_params_column(tmp_path):
     # plant.load.cable_angle_deg is replaced by the cable lengths when a run's
-    # scenario is resolved; the file must still hold the angle the user varied.
+    # scenario is resolved; every file that holds the run (run, shards + merge,
+    # replay) must still hold the angle the user varied, integer or not.
     spec = tmp_path / "angle.json"
+    angles = [20, 30.5, 45]
     spec.write_text(json.dumps({
         "name": "py_cable_angle",
         "base": {"integration": {"t_end": 1.0}},
-        "grid": {"plant.load.cable_angle_deg": [20, 30, 45]},
+        "grid": {"plant.load.cable_angle_deg": angles, "control.rbf.neurons": [9, 16]},
     }))
     out = tmp_path / "angle.h5"
     slung("run", spec, "-o", out, "-j", 2)
-    with h5py.File(out, "r") as f:
+    for k in (1, 2):
+        slung("run", spec, "-o", tmp_path / ("s%d.h5" % k), "--shard", "%d/2" % k, "-j", 1)
+    merged = tmp_path / "merged.h5"
+    slung("merge", tmp_path / "s1.h5", tmp_path / "s2.h5", "-o", merged)
+    replayed = tmp_path / "replayed.h5"
+    slung("replay", out, "--run", 1, "-o", replayed)
+    with h5py.File(out, "r") as f, h5py.File(merged, "r") as g, h5py.File(replayed, "r") as h:
         angle = f["params/plant.load.cable_angle_deg"]
-        assert list(angle[:]) == [20, 30, 45]
+        assert sorted(set(angle[:])) == angles
         assert angle.attrs["units"] in ("deg", b"deg")
         length = f["params/plant.load.cable_length"][:]  # (n, 2): separation 1 m
-        np.testing.assert_allclose(length[:, 0], 0.5 / np.sin(np.radians([20, 30, 45])), rtol=1e-12)
+        np.testing.assert_allclose(length[:, 0], 0.5 / np.sin(np.radians(angle[:])), rtol=1e-12)
+        for name in f["params"]:
+            np.testing.assert_array_equal(g["params"][name][()], f["params"][name][()], err_msg=name)
+        assert h["params/plant.load.cable_angle_deg"][0] == angle[1]
+        assert h["params/control.rbf.neurons"][0] == f["params/control.rbf.neurons"][1]

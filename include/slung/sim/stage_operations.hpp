@@ -6,13 +6,26 @@
 /// where the CPU has it. odeint's default_operations would evaluate them as
 /// Eigen expressions compiled for the generic x86-64 target (two lanes); the
 /// same sums in the same order, so the same results. The error checker's
-/// rel_error goes to slung::relative_error the same way; the norm and the
-/// rest are odeint's own for Eigen.
+/// rel_error goes to slung::relative_error the same way. StageAlgebra is
+/// odeint's vector_space_algebra with range_algebra's norm: Eigen's
+/// lpNorm<Infinity> treats NaN differently (it can return NaN, or hide the
+/// real maximum), which would change step acceptance after a NaN stage.
 #include <slung/dynamics/vmath.hpp>
 
-#include <boost/numeric/odeint/algebra/default_operations.hpp>
+#include <boost/numeric/odeint.hpp>
+#include <boost/numeric/odeint/algebra/detail/norm_inf.hpp>
+#include <boost/numeric/odeint/external/eigen/eigen.hpp>  // after odeint.hpp, which it needs
+
+#include <Eigen/Core>
 
 namespace slung {
+
+struct StageAlgebra : boost::numeric::odeint::vector_space_algebra {
+  /// max |s_i| from 0 with std::max, NaN entries skipped: range_algebra's norm_inf, bit for bit.
+  static double norm_inf(const Eigen::VectorXd& s) {
+    return boost::numeric::odeint::detail::norm_inf(s.data(), s.data() + s.size(), 0.0);
+  }
+};
 
 struct StageOperations : boost::numeric::odeint::default_operations {
   template <int N>
@@ -67,5 +80,12 @@ struct StageOperations : boost::numeric::odeint::default_operations {
     scale_sum7(F1 a1, F2 a2, F3 a3, F4 a4, F5 a5, F6 a6, F7 a7) : Sum<7>{{a1, a2, a3, a4, a5, a6, a7}} {}
   };
 };
+
+/// The steppers of MODEL.md §7 as slung integrates them (src/sim/run.cpp).
+using StageState = Eigen::VectorXd;
+using Rk4Stepper = boost::numeric::odeint::runge_kutta4<StageState, double, StageState, double, StageAlgebra,
+                                                        StageOperations>;
+using Dopri5Stepper = boost::numeric::odeint::runge_kutta_dopri5<StageState, double, StageState, double,
+                                                                 StageAlgebra, StageOperations>;
 
 }  // namespace slung

@@ -52,6 +52,11 @@ struct SweepSource {
   int n_uav = 0;  ///< of every run (metric columns depend on it)
 };
 
+/// The /params object of one run: its resolved scenario as JSON (empty when
+/// the scenario cannot be built) with `extra_params` merged in as described
+/// there. What every writer of a results file stores (run, merge, replay).
+nlohmann::json run_params(const SweepSource& source, std::size_t run);
+
 /// The SweepSource of a plan (n_uav from run 0). Throws InputError if the
 /// plan varies n_uav (one file holds one team size).
 SweepSource source_from_plan(const SweepPlan& plan);
