@@ -4,6 +4,7 @@
 // steppers (linear_combination) against the scalar expression, bit for bit.
 #include <slung/dynamics/vmath.hpp>
 
+#include <boost/numeric/odeint/algebra/detail/norm_inf.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -145,6 +146,26 @@ TEST(RelativeError, EqualsOdeintsExpressionBitForBitOnBothPaths) {
       ASSERT_EQ(portable[i], want) << i;
     }
   }
+}
+
+TEST(MaxAbs, IsOdeintsNormInfWithNanEntriesSkipped) {
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  std::uniform_int_distribution<int> pick(0, 9);
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  for (long size : {0L, 1L, 3L, 7L, 8L, 9L, 17L, 204L})
+    for (int trial = 0; trial < 50; ++trial) {
+      std::vector<double> x(size);
+      for (double& e : x) {
+        const int k = pick(rng);
+        e = k == 0 ? nan : k == 1 ? -0.0 : k == 2 && trial % 7 == 0 ? -inf : u(rng) * std::pow(10.0, u(rng));
+      }
+      const double want = boost::numeric::odeint::detail::norm_inf(x.begin(), x.end(), 0.0);
+      ASSERT_EQ(max_abs(x.data(), size), want) << size << " " << trial;
+      ASSERT_EQ(max_abs_portable(x.data(), size), want) << size << " " << trial;
+    }
+  const std::vector<double> all_nan(9, nan);
+  EXPECT_EQ(max_abs(all_nan.data(), 9), 0.0);
 }
 
 TEST(LinearCombination, RejectsTermCountsItHasNoKernelFor) {

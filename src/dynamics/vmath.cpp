@@ -3,6 +3,11 @@
 
 #include "simd_kernels.hpp"
 
+#ifdef SLUNG_HAVE_AVX2
+#include <immintrin.h>
+#endif
+
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <utility>
@@ -108,6 +113,34 @@ __attribute__((target("avx2"))) void scaled_error_avx2(double* err, long size, c
 }
 #endif
 
+// Boost.Odeint's detail::norm_inf: m = std::max(m, |x_i|) from 0, i.e. m is
+// replaced only where m < |x_i|, so NaN entries are skipped. The result is
+// the largest non-NaN |x_i| (or 0), whatever the order, so lanes may run
+// separately.
+double max_abs_scalar(const double* x, long size) {
+  double m = 0.0;
+  for (long i = 0; i < size; ++i) m = std::max(m, std::abs(x[i]));
+  return m;
+}
+
+#ifdef SLUNG_HAVE_AVX2
+__attribute__((target("avx2"))) double max_abs_avx2(const double* x, long size) {
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  __m256d m0 = _mm256_setzero_pd(), m1 = _mm256_setzero_pd();
+  long i = 0;
+  // max_pd(a, m) is a > m ? a : m: a NaN a (unordered) leaves m, as std::max(m, a) does.
+  for (; i + 8 <= size; i += 8) {
+    m0 = _mm256_max_pd(_mm256_andnot_pd(sign, _mm256_loadu_pd(x + i)), m0);
+    m1 = _mm256_max_pd(_mm256_andnot_pd(sign, _mm256_loadu_pd(x + i + 4)), m1);
+  }
+  alignas(32) double lanes[8];
+  _mm256_store_pd(lanes, m0);
+  _mm256_store_pd(lanes + 4, m1);
+  double m = max_abs_scalar(lanes, 8);
+  return std::max(m, max_abs_scalar(x + i, size - i));
+}
+#endif
+
 void check_terms(int n) {
   if (n < 1 || n > kMaxTerms) throw std::invalid_argument("linear_combination: 1 to 8 terms");
 }
@@ -138,5 +171,14 @@ void relative_error_portable(double* err, long size, const double* x, const doub
                              double eps_rel, double a_x, double a_dxdt) {
   scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
 }
+
+double max_abs(const double* x, long size) {
+#ifdef SLUNG_HAVE_AVX2
+  if (cpu_has_avx2_fma()) return max_abs_avx2(x, size);
+#endif
+  return max_abs_scalar(x, size);
+}
+
+double max_abs_portable(const double* x, long size) { return max_abs_scalar(x, size); }
 
 }  // namespace slung

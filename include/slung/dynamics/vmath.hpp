@@ -38,4 +38,9 @@ void relative_error(double* err, long size, const double* x, const double* dxdt,
 void relative_error_portable(double* err, long size, const double* x, const double* dxdt, double eps_abs,
                              double eps_rel, double a_x, double a_dxdt);
 
+/// max |x_i| over the entries that are not NaN, 0 if none: Boost.Odeint's
+/// range_algebra norm_inf (std::max from 0) exactly, vectorised.
+double max_abs(const double* x, long size);
+double max_abs_portable(const double* x, long size);
+
 }  // namespace slung

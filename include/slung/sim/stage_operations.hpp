@@ -13,7 +13,6 @@
 #include <slung/dynamics/vmath.hpp>
 
 #include <boost/numeric/odeint.hpp>
-#include <boost/numeric/odeint/algebra/detail/norm_inf.hpp>
 #include <boost/numeric/odeint/external/eigen/eigen.hpp>  // after odeint.hpp, which it needs
 
 #include <Eigen/Core>
@@ -22,9 +21,7 @@ namespace slung {
 
 struct StageAlgebra : boost::numeric::odeint::vector_space_algebra {
   /// max |s_i| from 0 with std::max, NaN entries skipped: range_algebra's norm_inf, bit for bit.
-  static double norm_inf(const Eigen::VectorXd& s) {
-    return boost::numeric::odeint::detail::norm_inf(s.data(), s.data() + s.size(), 0.0);
-  }
+  static double norm_inf(const Eigen::VectorXd& s) { return max_abs(s.data(), static_cast<long>(s.size())); }
 };
 
 struct StageOperations : boost::numeric::odeint::default_operations {
