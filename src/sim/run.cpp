@@ -54,25 +54,21 @@ struct StopRun {
   std::string message;
 };
 
-/// What the steppers integrate: an Eigen vector under StageAlgebra and
-/// StageOperations (stage_operations.hpp), so that each stage sum is one call
-/// over the whole state instead of range_algebra's scalar loop. Same
-/// operations in the same order per entry, so the same results.
-using OdeState = StageState;
-using Rk4 = Rk4Stepper;
-using Dopri5 = Dopri5Stepper;
+// The steppers integrate a StageState (an Eigen vector) under StageAlgebra
+// and StageOperations (stage_operations.hpp): each stage sum is one call over
+// the whole state, with odeint's operations in odeint's order.
 
 /// The odeint system: the closed loop plus a count of the stepper's calls.
 struct CountingSystem {
   const ClosedLoop* cl;
   long evals = 0;
-  void operator()(const OdeState& x, OdeState& dxdt, double t) {
+  void operator()(const StageState& x, StageState& dxdt, double t) {
     ++evals;
     (*cl)(x.data(), dxdt.data(), t);
   }
 };
 
-void copy_to(const OdeState& from, State& to) { std::copy(from.data(), from.data() + from.size(), to.begin()); }
+void copy_to(const StageState& from, State& to) { std::copy(from.data(), from.data() + from.size(), to.begin()); }
 
 std::string fmt(double v) {
   std::ostringstream o;
@@ -175,7 +171,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
 
   RunResult res;
   State x_obs = cl.initial_state();  // the state handed to the observer
-  OdeState x = Eigen::Map<const OdeState>(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
+  StageState x = Eigen::Map<const StageState>(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
   CountingSystem sys{&cl};
   Observer obs(cl, s, opt, start, static_cast<std::size_t>(n_out + 1));
   RunCost cost;
@@ -188,7 +184,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
       // Equal sub-steps h ≤ dt that land exactly on every sample time.
       const long n_sub = std::max(1L, static_cast<long>(std::ceil(dt_out / ip.dt - 1e-9)));
       const double h = dt_out / static_cast<double>(n_sub);
-      Rk4 rk;
+      Rk4Stepper rk;
       for (long k = 1; k <= n_out; ++k) {
         const double t0 = static_cast<double>(k - 1) * dt_out;
         for (long j = 0; j < n_sub; ++j) {
@@ -202,10 +198,10 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         obs(x_obs, t_stepper);
       }
     } else {
-      auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, Dopri5());
+      auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, Dopri5Stepper());
       stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
       odeint::max_step_checker checker(max_steps);
-      OdeState x_dense(x.size());
+      StageState x_dense(x.size());
       for (long k = 1; k <= n_out; ++k) {
         const double t_obs = static_cast<double>(k) * dt_out;
         while (stepper.current_time() < t_obs) {

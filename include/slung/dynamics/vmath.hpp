@@ -25,7 +25,7 @@ bool sincos3_avx2(const double* x, double* s, double* c);
 /// 1 ≤ n ≤ 8, summed left to right with separate multiplies and adds (no
 /// FMA), so that the AVX2 and the portable path give the bits of the scalar
 /// expression. out may be one of the x (entry i is read before it is written).
-/// The stage sums of the Runge–Kutta steppers (src/sim/stage_operations.hpp).
+/// The stage sums of the Runge–Kutta steppers (slung/sim/stage_operations.hpp).
 void linear_combination(double* out, long size, int n, const double* const* x, const double* a);
 /// The portable path of linear_combination (SSE2), for tests.
 void linear_combination_portable(double* out, long size, int n, const double* const* x, const double* a);
