@@ -69,7 +69,7 @@ slung_module(slung_scenario scenario)
 target_link_libraries(slung_scenario PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
 
 slung_module(slung_dynamics dynamics)
-target_link_libraries(slung_dynamics PUBLIC slung_scenario Eigen3::Eigen PRIVATE PkgConfig::SLEEF)
+target_link_libraries(slung_dynamics PUBLIC slung_scenario Eigen3::Eigen PRIVATE PkgConfig::SLEEF Boost::headers)
 # The AVX2 kernels (SLEEF's exp, sincos) are called only after a run-time CPU check (vmath.hpp),
 # so the rest of the build stays generic x86-64.
 string(TOLOWER "${CMAKE_SYSTEM_PROCESSOR}" slung_cpu)

@@ -254,7 +254,7 @@ class Results:
             r_uav = self.param("metrics.uav_radius")
             r_uav = np.full(self.n_runs, np.nan) if r_uav is None else np.asarray(r_uav, float)
             uavs = col("distance_min") < 2 * r_uav
-            flipped = col("tilt_max") > np.pi / 2  # stored in rad
+            flipped = self._tilt_past_90()
         for i in coll:
             if clear[i] < 0:
                 cause[i] = "collided: obstacle"

@@ -7,6 +7,9 @@
 #include <immintrin.h>
 #endif
 
+#include <boost/numeric/odeint/algebra/range_algebra.hpp>
+#include <boost/range/iterator_range.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -113,14 +116,12 @@ __attribute__((target("avx2"))) void scaled_error_avx2(double* err, long size, c
 }
 #endif
 
-// Boost.Odeint's detail::norm_inf: m = std::max(m, |x_i|) from 0, i.e. m is
-// replaced only where m < |x_i|, so NaN entries are skipped. The result is
-// the largest non-NaN |x_i| (or 0), whatever the order, so lanes may run
+// Boost.Odeint's range_algebra norm: m = std::max(m, |x_i|) from 0, i.e. m
+// is replaced only where m < |x_i|, so NaN entries are skipped. The result
+// is the largest non-NaN |x_i| (or 0), whatever the order, so lanes may run
 // separately.
 double max_abs_scalar(const double* x, long size) {
-  double m = 0.0;
-  for (long i = 0; i < size; ++i) m = std::max(m, std::abs(x[i]));
-  return m;
+  return boost::numeric::odeint::range_algebra::norm_inf(boost::make_iterator_range(x, x + size));
 }
 
 #ifdef SLUNG_HAVE_AVX2

@@ -12,6 +12,7 @@
 
 #include <boost/numeric/odeint.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -67,8 +68,6 @@ struct CountingSystem {
     (*cl)(x.data(), dxdt.data(), t);
   }
 };
-
-void copy_to(const StageState& from, State& to) { std::copy(from.data(), from.data() + from.size(), to.begin()); }
 
 std::string fmt(double v) {
   std::ostringstream o;
@@ -194,14 +193,15 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           if ((j & 1023) == 1023) obs.check_wall(t_stepper);
         }
         t_stepper = static_cast<double>(k) * dt_out;
-        copy_to(x, x_obs);
+        std::copy(x.data(), x.data() + x.size(), x_obs.begin());
         obs(x_obs, t_stepper);
       }
     } else {
       auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, Dopri5Stepper());
       stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
       odeint::max_step_checker checker(max_steps);
-      StageState x_dense(x.size());
+      // The dense output is written straight into the observer's state (StageOperations needs only data()/size()).
+      Eigen::Map<StageState> x_dense(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
       for (long k = 1; k <= n_out; ++k) {
         const double t_obs = static_cast<double>(k) * dt_out;
         while (stepper.current_time() < t_obs) {
@@ -216,7 +216,6 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         }
         checker.reset();
         stepper.calc_state(t_obs, x_dense);
-        copy_to(x_dense, x_obs);
         obs(x_obs, t_obs);
       }
     }
