@@ -2,9 +2,10 @@
 // "accuracy is not for sale"): on the paper obstacle scenario
 // (sweeps/scenarios/paper_obstacle.json) the default stepper's final UAV and
 // load positions lie within 1e-4 m of a dopri5 run at abs/rel tolerance
-// 1e-10, its main metrics within 1e-3 relative and its near-zero residual
-// metrics within 1e-5 absolute. A loose tolerance must fail the same check,
-// so the check can fail.
+// 1e-10 and every metric within 1e-3 relative, the near-zero residual ones
+// (attitude RMS, settled errors) included. Over the e2e design's corners the
+// main metrics hold 1e-3 relative and the residual ones 1e-5 absolute. A
+// loose tolerance must fail the same check, so the check can fail.
 #include "test_sim_common.hpp"
 
 #include <slung/dynamics/state_layout.hpp>
@@ -47,11 +48,11 @@ const std::vector<std::string> kMainMetrics = {
     "tilt_max",            "apf_accel_max",         "weights_max_uav1",       "weights_max_uav2"};
 
 // Residual sizes, near zero here (the leader's attitude RMS is 2e-5 rad, the
-// final tracking error 1e-5 m): a relative error means nothing for them, so
-// they must agree within 1e-5 (m or rad), ten times the absolute tolerance.
-// attitude_rms_uav2 (1e-3 rad, 90% of it from the 0.4 s lift-off snatch)
-// is off by 1.3e-3 relative = 1.3e-6 rad at the defaults; docs/DECISIONS.md
-// "Speed" says what a 1e-3 relative bound on it would cost.
+// final tracking error 1e-5 m). On the paper scenario they too hold 1e-3
+// relative (switch location, docs/DECISIONS.md "Speed"); over the e2e
+// corners a relative error means little for them (the follower's attitude
+// RMS is 2e-4 rad there, 90% of it from the lift-off snatch), so they must
+// agree within 1e-5 (m or rad), ten times the absolute tolerance.
 const std::vector<std::string> kResidualMetrics = {
     "attitude_rms_uav1", "attitude_rms_uav2", "tracking_final",    "tracking_settled_max_uav2",
     "swing_max_settled", "swing_rms_settled", "alpha_settled_mean"};
@@ -59,6 +60,8 @@ constexpr double kResidualTol = 1e-5;
 
 struct Errors {
   double position = 0.0;    // max over UAVs and load of |p - p_ref| (m)
+  double every = 0.0;       // max relative error over every metric column but the cost ones
+  std::string worst_every;
   double metric = 0.0;      // max relative error of the main metrics
   std::string worst_metric;
   double residual = 0.0;    // max absolute error of the residual metrics
@@ -80,6 +83,21 @@ Errors compare(const RunResult& run, const RunResult& ref, const Scenario& s = p
     if (rel > e.metric) {
       e.metric = rel;
       e.worst_metric = name;
+    }
+  }
+  for (const slung::ColumnInfo& col : slung::metric_columns(s.n_uav)) {
+    static const std::vector<std::string> cost = {"wall_seconds", "rhs_evaluations", "steps_accepted",
+                                                  "steps_rejected", "stepper_restarts"};
+    if (std::find(cost.begin(), cost.end(), col.name) != cost.end()) continue;
+    const double a = slung::test::metric(run, s.n_uav, col.name), b = slung::test::metric(ref, s.n_uav, col.name);
+    if (std::isnan(b) || b == 0.0) {  // no collision time, no obstacle of that kind, a count of zero
+      EXPECT_TRUE(std::isnan(b) ? std::isnan(a) : a == 0.0) << col.name << ": " << a << " vs " << b;
+      continue;
+    }
+    const double rel = std::abs(a - b) / std::abs(b);
+    if (!(rel <= e.every)) {
+      e.every = rel;
+      e.worst_every = col.name;
     }
   }
   for (const std::string& name : kResidualMetrics) {
@@ -108,12 +126,12 @@ TEST_F(Accuracy, DefaultStepperMatchesTightReference) {
   ASSERT_EQ(run.status, slung::RunStatus::ok) << run.message;
   const Errors e = compare(run, *ref_);
   std::printf("default integration: final position error %.3g m, worst main metric %s rel. error %.3g, "
-              "worst residual %s abs. error %.3g (%g RHS evaluations; reference %g)\n",
-              e.position, e.worst_metric.c_str(), e.metric, e.worst_residual.c_str(), e.residual,
+              "worst of every metric %s rel. error %.3g (%g RHS evaluations; reference %g)\n",
+              e.position, e.worst_metric.c_str(), e.metric, e.worst_every.c_str(), e.every,
               slung::test::metric(run, 2, "rhs_evaluations"), slung::test::metric(*ref_, 2, "rhs_evaluations"));
   EXPECT_LT(e.position, kPosTol);
   EXPECT_LT(e.metric, kMetricTol) << e.worst_metric;
-  EXPECT_LT(e.residual, kResidualTol) << e.worst_residual;
+  EXPECT_LT(e.every, kMetricTol) << e.worst_every;
 }
 
 // The corners of the e2e design (bench/e2e_10k.json: load mass 0.15–0.25 kg
@@ -146,9 +164,10 @@ TEST_F(Accuracy, LooseToleranceFailsTheCheck) {
   const RunResult run = run_with(1e-5);  // ten times looser than the default
   ASSERT_EQ(run.status, slung::RunStatus::ok) << run.message;
   const Errors e = compare(run, *ref_);
-  std::printf("dopri5 1e-5: final position error %.3g m, worst main metric %s rel. error %.3g, worst residual %s %.3g\n",
-              e.position, e.worst_metric.c_str(), e.metric, e.worst_residual.c_str(), e.residual);
-  EXPECT_TRUE(e.position > kPosTol || e.metric > kMetricTol || e.residual > kResidualTol);
+  std::printf("dopri5 1e-5: final position error %.3g m, worst main metric %s rel. error %.3g, worst of every metric "
+              "%s %.3g\n",
+              e.position, e.worst_metric.c_str(), e.metric, e.worst_every.c_str(), e.every);
+  EXPECT_TRUE(e.position > kPosTol || e.metric > kMetricTol || e.every > kMetricTol);
 }
 
 }  // namespace

@@ -147,9 +147,10 @@ TEST(SimFailures, StepCountsAreConsistent) {
   const Scenario s = paper();
   const RunResult r = slung::simulate(s);
   const double evals = metric(r, 2, "rhs_evaluations"), acc = metric(r, 2, "steps_accepted"),
-               rej = metric(r, 2, "steps_rejected");
-  // dopri5 (FSAL): 1 initial evaluation + 6 per attempted step.
-  EXPECT_DOUBLE_EQ(evals, 1 + 6 * (acc + rej));
+               rej = metric(r, 2, "steps_rejected"), restarts = metric(r, 2, "stepper_restarts");
+  // dopri5 (FSAL): 1 initial evaluation + 6 per attempted step + 1 per restart at a switch (the lift-off has some).
+  EXPECT_DOUBLE_EQ(evals, 1 + restarts + 6 * (acc + rej));
+  EXPECT_GT(restarts, 0.0);
   EXPECT_GT(acc, 100.0);
   EXPECT_GE(rej, 0.0);
   Scenario k = s;
@@ -159,6 +160,7 @@ TEST(SimFailures, StepCountsAreConsistent) {
   EXPECT_DOUBLE_EQ(metric(q, 2, "steps_accepted"), 1000.0);
   EXPECT_DOUBLE_EQ(metric(q, 2, "rhs_evaluations"), 4000.0);
   EXPECT_DOUBLE_EQ(metric(q, 2, "steps_rejected"), 0.0);
+  EXPECT_DOUBLE_EQ(metric(q, 2, "stepper_restarts"), 0.0);
 }
 
 }  // namespace

@@ -251,6 +251,19 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
   }
 }
 
+int Plant::switching_count() const {
+  return (quasi_static_ ? 0 : n_) + (ground_ ? n_ + (quasi_static_ ? 0 : 1) : 0);
+}
+
+void Plant::switching_functions(const double* x, double* g) const {
+  const auto xv = view(layout_, x);
+  if (!quasi_static_)
+    for (int i = 0; i < n_; ++i) *g++ = (xv.load_position() - xv.uav_position(i)).norm() - l_[i];
+  if (!ground_) return;
+  for (int i = 0; i < n_; ++i) *g++ = -xv.uav_position(i)[2];
+  if (!quasi_static_) *g = -xv.load_position()[2];
+}
+
 double Plant::energy(const double* x) const {
   const auto xv = view(layout_, x);
   double e = 0.0;

@@ -340,7 +340,12 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
   f("rhs_evaluations", "1", "right-hand-side evaluations by the stepper (observer diagnostics not included)",
     double(cost.rhs_evaluations));
   f("steps_accepted", "1", "accepted integration steps", double(cost.steps_accepted));
-  f("steps_rejected", "1", "rejected integration steps (dopri5: attempts - accepted; rk4: 0)", double(cost.steps_rejected));
+  f("steps_rejected", "1",
+    "rejected integration steps (dopri5: attempts - accepted, steps discarded over a switch included; rk4: 0)",
+    double(cost.steps_rejected));
+  f("stepper_restarts", "1",
+    "dopri5 restarts to land on a switch (cable taut, ground contact), one extra evaluation each; rk4: 0",
+    double(cost.stepper_restarts));
 }
 
 std::vector<double> MetricAccumulator::values(const RunCost& cost) const {

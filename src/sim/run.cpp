@@ -3,12 +3,14 @@
 #include <slung/sim/run.hpp>
 
 #include <slung/dynamics/closed_loop.hpp>
+#include <slung/dynamics/plant.hpp>
 #include <slung/graph.hpp>
 #include <slung/sim/metrics.hpp>
 #include <slung/sim/trajectory.hpp>
 #include <slung/sim/uub.hpp>
 
 #include <slung/sim/stage_operations.hpp>
+#include <slung/sim/switch_locator.hpp>
 
 #include <boost/numeric/odeint.hpp>
 
@@ -202,6 +204,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
       odeint::max_step_checker checker(max_steps);
       // The dense output is written straight into the observer's state (StageOperations needs only data()/size()).
       Eigen::Map<StageState> x_dense(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
+      SwitchLocator<Plant> sw(cl.plant(), x.size(), cost.stepper_restarts);
       for (long k = 1; k <= n_out; ++k) {
         const double t_obs = static_cast<double>(k) * dt_out;
         while (stepper.current_time() < t_obs) {
@@ -213,6 +216,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           if (!(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
             throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
                                                       fmt(t_stepper) + " s"};
+          if (sw.after_step(stepper)) --cost.steps_accepted;  // discarded: it stepped over a switch
         }
         checker.reset();
         stepper.calc_state(t_obs, x_dense);
@@ -272,7 +276,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   const long init_evals = ip.stepper == StepperKind::dopri5 && sys.evals > 0 ? 1 : 0;
   cost.rhs_evaluations = sys.evals;
   cost.steps_rejected = ip.stepper == StepperKind::dopri5
-                            ? std::max(0L, (sys.evals - init_evals) / 6 - cost.steps_accepted)
+                            ? std::max(0L, (sys.evals - init_evals - cost.stepper_restarts) / 6 - cost.steps_accepted)
                             : 0;
   cost.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   res.metrics = m.values(cost);

@@ -99,6 +99,16 @@ class Plant {
   /// cable elastic energy. Ground contact energy is not included.
   double energy(const double* x) const;
 
+  /// Where the right-hand side jumps (MODEL.md §1.2, §1.3): a cable going
+  /// taut while stretching (tension jumps by c_c ṡ) and a body touching the
+  /// ground (the contact damping and friction start). One function per
+  /// surface, positive exactly where the plant treats the mode as on:
+  /// g = s_i for each cable of the dynamic model (taut iff s_i > 0), then
+  /// g = −z for each UAV and for the load (contact iff z < 0); none for a
+  /// disabled ground. The integrator locates their sign changes.
+  int switching_count() const;
+  void switching_functions(const double* x, double* g) const;
+
   /// Wind velocity at t (m/s), MODEL.md §1.3.
   Vec3 wind(double t) const;
 
