@@ -350,6 +350,54 @@ TEST(CableModel, TensionOnlyWithDamping) {
   EXPECT_EQ(d.tension[0], 0.0);
 }
 
+// The switching functions the integrator locates (Plant::switching_functions)
+// are positive exactly where the derivative's mode is on: a cable carries
+// tension at rest iff g = s > 0, the load is on the ground iff g = −z > 0, a
+// UAV's acceleration feels the ground iff its g = −z > 0.
+TEST(Switching, FunctionsMatchThePlantsModes) {
+  Scenario s = test::hover_scenario(2, Vec3(0, 0, 0.5));
+  const ClosedLoop cl(s);
+  Scenario no_ground = s;
+  no_ground.plant.ground.enabled = false;
+  const ClosedLoop off(no_ground);
+  const Plant& plant = cl.plant();
+  ASSERT_EQ(plant.switching_count(), 5);  // 2 cables, 2 UAVs, the load
+  EXPECT_EQ(off.plant().switching_count(), 2);
+  EXPECT_FALSE(plant.switch_jumps_off(0));  // a cable going slack is continuous
+  EXPECT_TRUE(plant.switch_jumps_off(2) && plant.switch_jumps_off(4));
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.2, 1.2);
+  Diagnostics d = cl.make_diagnostics(), d_off = off.make_diagnostics();
+  int taut = 0, contact = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    State x = cl.initial_state();  // at rest
+    auto xv = view(cl.layout(), x);
+    for (int i = 0; i < 2; ++i) xv.uav_position(i) = Vec3(u(rng), u(rng), 0.3 * u(rng));
+    xv.load_position() = Vec3(u(rng), u(rng), 0.2 * u(rng) - 0.5);
+    State dx(x.size()), dx_off(x.size());
+    cl.evaluate(x, 0.0, &dx, d);
+    off.evaluate(x, 0.0, &dx_off, d_off);
+    double g[5];
+    plant.switching_functions(x.data(), g);
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_EQ(g[i] > 0.0, d.tension[i] > 0.0) << trial;
+      taut += g[i] > 0.0;
+      const bool feels_ground = view(cl.layout(), dx).uav_velocity(i)[2] != view(off.layout(), dx_off).uav_velocity(i)[2];
+      EXPECT_EQ(g[2 + i] > 0.0, feels_ground) << trial;
+      contact += g[2 + i] > 0.0;
+    }
+    EXPECT_EQ(g[4] > 0.0, d.load_on_ground) << trial;
+  }
+  EXPECT_GT(taut, 50);  // both sides of every surface were visited
+  EXPECT_LT(taut, 750);
+  EXPECT_GT(contact, 50);
+  EXPECT_LT(contact, 750);
+  Scenario qs = s;
+  qs.plant.load.model = LoadModel::quasi_static;
+  const ClosedLoop quasi(qs);
+  EXPECT_EQ(quasi.plant().switching_count(), 2);  // the UAVs' ground contact only
+}
+
 // Quasi-static corner cases (MODEL.md §1.2).
 TEST(QuasiStatic, SlackCableHangsBelowTheOtherUav) {
   const Vec3 p[2] = {Vec3(0, 0, 5), Vec3(0.3, 0, 3.5)};

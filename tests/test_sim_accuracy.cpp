@@ -94,6 +94,7 @@ Errors compare(const RunResult& run, const RunResult& ref, const Scenario& s = p
       EXPECT_TRUE(std::isnan(b) ? std::isnan(a) : a == 0.0) << col.name << ": " << a << " vs " << b;
       continue;
     }
+    EXPECT_TRUE(std::isfinite(a) == std::isfinite(b)) << col.name << ": " << a << " vs " << b;
     const double rel = std::abs(a - b) / std::abs(b);
     if (!(rel <= e.every)) {
       e.every = rel;

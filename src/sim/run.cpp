@@ -212,11 +212,13 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           ++cost.steps_accepted;
           t_stepper = stepper.current_time();
           checker();
+          if (sw.after_step(stepper)) --cost.steps_accepted;  // discarded: it stepped over a switch
+          // After the locator, which may have set the next step itself (a restart).
+          t_stepper = stepper.current_time();
           const double next = stepper.current_time_step();
           if (!(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
             throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
                                                       fmt(t_stepper) + " s"};
-          if (sw.after_step(stepper)) --cost.steps_accepted;  // discarded: it stepped over a switch
         }
         checker.reset();
         stepper.calc_state(t_obs, x_dense);

@@ -105,9 +105,12 @@ class Plant {
   /// surface, positive exactly where the plant treats the mode as on:
   /// g = s_i for each cable of the dynamic model (taut iff s_i > 0), then
   /// g = −z for each UAV and for the load (contact iff z < 0); none for a
-  /// disabled ground. The integrator locates their sign changes.
+  /// disabled ground. SwitchLocator (sim/switch_locator.hpp) locates their sign changes.
   int switching_count() const;
   void switching_functions(const double* x, double* g) const;
+  /// A cable going slack is continuous (T → 0 as s → 0⁺ with ṡ ≤ 0); a body
+  /// leaving the ground is not (its friction stops).
+  bool switch_jumps_off(int k) const { return quasi_static_ || k >= n_; }
 
   /// Wind velocity at t (m/s), MODEL.md §1.3.
   Vec3 wind(double t) const;

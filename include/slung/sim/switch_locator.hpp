@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <stdexcept>
 #include <vector>
 
 namespace slung {
@@ -24,17 +25,21 @@ namespace slung {
 /// the step control shrinks the step until that error is the tolerance.
 /// Instead, a step that changes a switch's sign is discarded; the earliest
 /// sign change is found on its dense output (TOMS 748), the integration is
-/// restarted from the step's start to land just before it (kLandMargin),
-/// crosses it in one tiny step (2 kLandMargin: the jump then acts for at
-/// most that long) and goes on with the step size it had.
+/// restarted from the step's start to land just before it (kLandMargin·
+/// max(1, |t|)), crosses it in one short step (twice that: the jump then acts
+/// for at most that long) and goes on with the step size it had. A step of
+/// at most kCrossMax·max(1, |t|), or the step after kMaxAttempts discarded
+/// ones, is kept across a switch.
 /// Hairer, Nørsett & Wanner, Solving ODEs I, §II.6 (discontinuous systems).
 ///
-/// Switches: `int switching_count() const` and
-/// `void switching_functions(const double* x, double* g) const`, g_k > 0
-/// exactly where the system's mode k is on. Dense: odeint's dense-output
+/// Switches: `int switching_count() const`,
+/// `void switching_functions(const double* x, double* g) const` (g_k > 0
+/// exactly where the system's mode k is on) and `bool switch_jumps_off(int k)
+/// const` (false where turning mode k off is continuous, as for a cable going
+/// slack: only its switching on is located). Dense: odeint's dense-output
 /// dopri5 over an Eigen::VectorXd state (Dopri5Stepper in stage_operations.hpp).
-/// Each restart makes the stepper evaluate the derivative once more; they
-/// are counted in `restarts`.
+/// Each restart makes the stepper evaluate the derivative once more at its
+/// next do_step; those evaluations are counted in `restarts`.
 template <class Switches>
 class SwitchLocator {
  public:
@@ -48,63 +53,79 @@ class SwitchLocator {
   template <class Dense>
   bool after_step(Dense& stepper) {
     if (n_ == 0) return false;
+    if (restart_pending_) {  // the do_step just taken evaluated the derivative again
+      ++restarts_;
+      restart_pending_ = false;
+    }
     if (!started_) {
       switches_.switching_functions(stepper.previous_state().data(), g_old_.data());
       started_ = true;
     }
     const double ta = stepper.previous_time(), tb = stepper.current_time(), h = tb - ta;
     switches_.switching_functions(stepper.current_state().data(), g_new_.data());
-    const bool crossed = any_crossed();
-    const double t_switch = crossed && h > kHopMax * scale(ta) && iterations_ < kMaxIterations
+    const bool crossed = located_crossing();
+    const double t_switch = crossed && h > kCrossMax * scale(ta) && attempts_ < kMaxAttempts
                                 ? earliest_switch(stepper, ta, tb)
                                 : kNone;
     if (t_switch != kNone) {
-      const double margin = kLandMargin * scale(t_switch);
-      if (iterations_++ == 0) resume_dt_ = h;
-      const double to_land = t_switch - margin - ta;
-      landing_ = to_land > margin;
-      restart(stepper, stepper.previous_state(), ta, landing_ ? to_land : 2.0 * margin);
+      if (attempts_++ == 0) resume_dt_ = h;
+      const double margin = kLandMargin * scale(t_switch), to_land = t_switch - margin - ta;
+      phase_ = to_land > margin ? Phase::landing : Phase::crossing;
       land_at_ = ta + to_land;  // what the stepper's t becomes if it takes the whole step
+      restart(stepper, stepper.previous_state(), ta, phase_ == Phase::landing ? to_land : 2.0 * margin);
       return true;
     }
     std::swap(g_old_, g_new_);
-    if (iterations_ == 0) return false;
-    if (landing_) {
-      if (tb < land_at_) return false;  // the controller shortened the step: keep landing
-      landing_ = false;
-      if (tb == land_at_) {  // landed just before the switch: cross it in one tiny step
-        restart(stepper, stepper.current_state(), tb, 2.0 * kLandMargin * scale(tb));
+    if (crossed) attempts_ = 0;  // crossed in a step short enough (or after kMaxAttempts): done with it
+    switch (phase_) {
+      case Phase::free:
         return false;
-      }
+      case Phase::landing:
+        if (!crossed && tb < land_at_) return false;  // the controller shortened the step: keep landing
+        if (!crossed && tb == land_at_) {             // just before the switch: cross it in one short step
+          phase_ = Phase::crossing;
+          restart(stepper, stepper.current_state(), tb, 2.0 * kLandMargin * scale(tb));
+          return false;
+        }
+        break;
+      case Phase::crossing:
+        break;
     }
-    // The tiny step is taken (crossed or not): go on with the step size from before the switch.
-    iterations_ = 0;
+    // Crossed, or the switch lies later than its estimate (attempts_ then still counts toward
+    // kMaxAttempts): go on with the step size from before the switch.
+    phase_ = Phase::free;
     restart(stepper, stepper.current_state(), tb, resume_dt_);
     return false;
   }
 
  private:
-  static constexpr double kLandMargin = 1e-12;  // s per unit |t|: the jump acts for ≤ 2e-12 s
-  static constexpr double kHopMax = 8.0 * kLandMargin;
-  static constexpr int kMaxIterations = 8;      // per switch, then the step is kept as it is
+  enum class Phase { free, landing, crossing };
+  static constexpr double kLandMargin = 1e-12;  // s per unit max(1, |t|): the crossing step is twice that
+  static constexpr double kCrossMax = 8.0 * kLandMargin;  // a step this short may cross a switch
+  static constexpr int kMaxAttempts = 8;  // discarded steps per switch, then the next step is kept as it is
   static constexpr double kNone = std::numeric_limits<double>::infinity();  // no root found
   static double scale(double t) { return std::max(1.0, std::abs(t)); }
 
+  bool changed(int k) const {
+    const bool on_old = g_old_[k] > 0.0, on_new = g_new_[k] > 0.0;
+    return on_old != on_new && (on_new || switches_.switch_jumps_off(k));
+  }
+
   // A NaN state is the observer's to report (diverged), not a switch to locate.
-  bool any_crossed() const {
-    bool crossed = false;
+  bool located_crossing() const {
+    bool any = false;
     for (int k = 0; k < n_; ++k) {
-      if (!std::isfinite(g_new_[k])) return false;
-      crossed = crossed || (g_old_[k] > 0.0) != (g_new_[k] > 0.0);
+      if (!std::isfinite(g_old_[k]) || !std::isfinite(g_new_[k])) return false;
+      any = any || changed(k);
     }
-    return crossed;
+    return any;
   }
 
   template <class Dense>
   double earliest_switch(const Dense& stepper, double ta, double tb) {
     double first = kNone;
     for (int k = 0; k < n_; ++k) {
-      if ((g_old_[k] > 0.0) == (g_new_[k] > 0.0)) continue;
+      if (!changed(k)) continue;
       auto g = [&](double t) {
         stepper.calc_state(t, probe_);
         switches_.switching_functions(probe_.data(), g_probe_.data());
@@ -112,11 +133,12 @@ class SwitchLocator {
       };
       std::uintmax_t max_iter = 60;
       try {
-        const auto bracket = boost::math::tools::toms748_solve(g, ta, tb, g_old_[k], g_new_[k],
-                                                               boost::math::tools::eps_tolerance<double>(), max_iter);
-        first = std::min(first, bracket.first);
+        const double root = boost::math::tools::toms748_solve(g, ta, tb, g_old_[k], g_new_[k],
+                                                              boost::math::tools::eps_tolerance<double>(), max_iter)
+                                .first;
+        if (std::isfinite(root) && ta <= root && root <= tb) first = std::min(first, root);
+      } catch (const std::domain_error&) {  // Boost.Math's policy for a bracket it cannot use: keep the step
       } catch (const boost::math::evaluation_error&) {
-        // The dense output went non-finite inside the step: no root to take; the step is kept.
       }
     }
     return first;
@@ -125,7 +147,7 @@ class SwitchLocator {
   template <class Dense, class X>
   void restart(Dense& stepper, const X& x, double t, double dt) {
     stepper.initialize(x, t, dt);
-    ++restarts_;  // initialize() makes the next do_step evaluate the derivative again
+    restart_pending_ = true;
   }
 
   const Switches& switches_;
@@ -134,10 +156,11 @@ class SwitchLocator {
   Eigen::VectorXd probe_;
   long& restarts_;
   bool started_ = false;
-  int iterations_ = 0;
+  bool restart_pending_ = false;
+  Phase phase_ = Phase::free;
+  int attempts_ = 0;
   double resume_dt_ = 0.0;
-  bool landing_ = false;  // restarted to land just before a switch, at land_at_
-  double land_at_ = 0.0;
+  double land_at_ = 0.0;  // the landing step's end
 };
 
 }  // namespace slung
