@@ -108,7 +108,8 @@ void BM_SimulateFourUavs(benchmark::State& st) {
 BENCHMARK(BM_SimulateFourUavs)->Unit(benchmark::kMillisecond);
 
 // The states at which a default (dopri5) run evaluates its RHS, recorded once
-// by integrating exactly as simulate() does (dense output, sample at dt_out).
+// by integrating as simulate() does (dense output, sample at dt_out), without
+// its switch location (a few evaluations fewer: 26,329 against 26,339).
 struct Recorded {
   std::vector<slung::State> xs;
   std::vector<double> ts;
