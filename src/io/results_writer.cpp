@@ -365,8 +365,14 @@ void write_results_file(const std::string& path, const WriteInput& in) {
     if (in.params) {
       const H5::Group params = h5::make_group(root, "params");
       write_params(pr, params, in, n);
-      // A one-run file (sim, replay) also keeps its resolved scenario as one JSON text: `slung sim` takes it back.
-      if (n == 1) h5::attr_str(params, "scenario", in.params(0).dump(2) + "\n");
+      // A one-run file (sim, replay) also keeps its resolved scenario as one JSON text: `slung sim` takes it
+      // back, so without the design's bookkeeping columns (`_saltelli.*`), which are no scenario keys.
+      if (n == 1) {
+        nlohmann::json scenario = in.params(0);
+        for (auto it = scenario.begin(); it != scenario.end();)
+          it = !it.key().empty() && it.key()[0] == '_' ? scenario.erase(it) : std::next(it);
+        h5::attr_str(params, "scenario", scenario.dump(2) + "\n");
+      }
     } else {
       h5::make_group(root, "params");
     }

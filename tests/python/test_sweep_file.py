@@ -168,3 +168,30 @@ def test_a_derived_input_keeps_its_params_column(tmp_path):
             np.testing.assert_array_equal(g["params"][name][()], f["params"][name][()], err_msg=name)
         assert h["params/plant.load.cable_angle_deg"][0] == angle[1]
         assert h["params/control.rbf.neurons"][0] == f["params/control.rbf.neurons"][1]
+
+
+def test_a_replayed_saltelli_run_runs_again_from_its_stored_scenario(tmp_path):
+    # A Saltelli run's /params hold the design's bookkeeping (_saltelli.sample,
+    # _saltelli.block); the one-run file's scenario text must still be a
+    # scenario `slung sim` takes, giving the same metrics.
+    spec = tmp_path / "saltelli.json"
+    spec.write_text(json.dumps({
+        "name": "py_saltelli_replay",
+        "base": {"integration": {"t_end": 1.0}},
+        "random": {"samples": 2, "method": "saltelli", "seed": 3,
+                   "vary": {"plant.load.mass": {"uniform": [0.15, 0.25]},
+                            "control.nngdac.k": {"uniform": [7, 9]}}},
+    }))
+    out = tmp_path / "saltelli.h5"
+    slung("run", spec, "-o", out, "-j", 2)
+    replayed = tmp_path / "replayed.h5"
+    slung("replay", out, "--run", 3, "-o", replayed)
+    with h5py.File(replayed, "r") as h:
+        assert "_saltelli.block" in h["params"]
+        text = h["params"].attrs["scenario"]
+        assert "_saltelli" not in text
+        (tmp_path / "again.json").write_text(text)
+        before = h["metrics/tracking_rms"][0]
+    slung("sim", tmp_path / "again.json", "-o", tmp_path / "again.h5")
+    with h5py.File(tmp_path / "again.h5", "r") as g:
+        assert g["metrics/tracking_rms"][0] == before
