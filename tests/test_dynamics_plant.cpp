@@ -392,10 +392,27 @@ TEST(Switching, FunctionsMatchThePlantsModes) {
   EXPECT_LT(taut, 750);
   EXPECT_GT(contact, 50);
   EXPECT_LT(contact, 750);
+  // Quasi-static: the UAVs' ground contact, then the load's lift-off (the hanging point's height).
   Scenario qs = s;
   qs.plant.load.model = LoadModel::quasi_static;
   const ClosedLoop quasi(qs);
-  EXPECT_EQ(quasi.plant().switching_count(), 2);  // the UAVs' ground contact only
+  ASSERT_EQ(quasi.plant().switching_count(), 3);
+  EXPECT_TRUE(quasi.plant().switch_jumps_off(2));
+  Diagnostics dq = quasi.make_diagnostics();
+  int lifted = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    State x = quasi.initial_state();
+    auto xv = view(quasi.layout(), x);
+    xv.uav_position(0) = Vec3(0, 0, 0.4 + u(rng));  // heights around the 0.87 m a 30° cable needs
+    xv.uav_position(1) = Vec3(1.0, 0, 0.4 + u(rng));
+    quasi.evaluate(x, 0.0, nullptr, dq);
+    double g[3];
+    quasi.plant().switching_functions(x.data(), g);
+    EXPECT_EQ(g[2] > 0.0, dq.load_on_ground) << trial;
+    lifted += !dq.load_on_ground;
+  }
+  EXPECT_GT(lifted, 20);
+  EXPECT_LT(lifted, 180);
 }
 
 // Quasi-static corner cases (MODEL.md §1.2).

@@ -251,9 +251,7 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
   }
 }
 
-int Plant::switching_count() const {
-  return (quasi_static_ ? 0 : n_) + (ground_ ? n_ + (quasi_static_ ? 0 : 1) : 0);
-}
+int Plant::switching_count() const { return (quasi_static_ ? 0 : n_) + (ground_ ? n_ + 1 : 0); }
 
 void Plant::switching_functions(const double* x, double* g) const {
   const auto xv = view(layout_, x);
@@ -261,7 +259,14 @@ void Plant::switching_functions(const double* x, double* g) const {
     for (int i = 0; i < n_; ++i) *g++ = (xv.load_position() - xv.uav_position(i)).norm() - l_[i];
   if (!ground_) return;
   for (int i = 0; i < n_; ++i) *g++ = -xv.uav_position(i)[2];
-  if (!quasi_static_) *g = -xv.load_position()[2];
+  if (!quasi_static_) {
+    *g = -xv.load_position()[2];
+    return;
+  }
+  // Quasi-static: the load rests on the ground iff its hanging point is below it (solve_quasi_static).
+  Vec3 p[2];
+  for (int i = 0; i < n_; ++i) p[i] = xv.uav_position(i);
+  *g = -solve_quasi_static(n_, p, l_.data(), m_l_, false).p_load[2];
 }
 
 double Plant::energy(const double* x) const {
