@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -50,8 +51,8 @@ const std::vector<std::string> kMainMetrics = {
 // Residual sizes, near zero here (the leader's attitude RMS is 2e-5 rad, the
 // final tracking error 1e-5 m). On the paper scenario they too hold 1e-3
 // relative (switch location, docs/DECISIONS.md "Speed"); over the e2e
-// corners a relative error means little for them (the follower's attitude
-// RMS is 2e-4 rad there, 90% of it from the lift-off snatch), so they must
+// design a relative error means little for them (the follower's attitude
+// RMS is 1e-4–3e-3 rad there, most of it from the lift-off snatch), so they must
 // agree within 1e-5 (m or rad), ten times the absolute tolerance.
 const std::vector<std::string> kResidualMetrics = {
     "attitude_rms_uav1", "attitude_rms_uav2", "tracking_final",    "tracking_settled_max_uav2",
@@ -90,13 +91,16 @@ Errors compare(const RunResult& run, const RunResult& ref, const Scenario& s = p
                                                   "steps_rejected", "stepper_restarts"};
     if (std::find(cost.begin(), cost.end(), col.name) != cost.end()) continue;
     const double a = slung::test::metric(run, s.n_uav, col.name), b = slung::test::metric(ref, s.n_uav, col.name);
-    if (std::isnan(b) || b == 0.0) {  // no collision time, no obstacle of that kind, a count of zero
-      EXPECT_TRUE(std::isnan(b) ? std::isnan(a) : a == 0.0) << col.name << ": " << a << " vs " << b;
-      continue;
-    }
-    EXPECT_TRUE(std::isfinite(a) == std::isfinite(b)) << col.name << ": " << a << " vs " << b;
-    const double rel = std::abs(a - b) / std::abs(b);
-    if (!(rel <= e.every)) {
+    // A reference of NaN (no collision time) or 0 (a count of zero) must be matched exactly; any
+    // mismatch, NaN or Inf counts as an infinite error, so the loose-tolerance test sees it too.
+    double rel;
+    if (a == b || (std::isnan(a) && std::isnan(b)))
+      rel = 0.0;
+    else if (std::isnan(b) || b == 0.0 || !std::isfinite(a) || !std::isfinite(b))
+      rel = std::numeric_limits<double>::infinity();
+    else
+      rel = std::abs(a - b) / std::abs(b);
+    if (rel > e.every || e.worst_every.empty()) {
       e.every = rel;
       e.worst_every = col.name;
     }

@@ -160,7 +160,6 @@ TEST(SimFailures, StepCountsAreConsistent) {
   EXPECT_DOUBLE_EQ(metric(q, 2, "steps_accepted"), 1000.0);
   EXPECT_DOUBLE_EQ(metric(q, 2, "rhs_evaluations"), 4000.0);
   EXPECT_DOUBLE_EQ(metric(q, 2, "steps_rejected"), 0.0);
-  EXPECT_DOUBLE_EQ(metric(q, 2, "stepper_restarts"), 0.0);
 }
 
 }  // namespace

@@ -264,6 +264,7 @@ void Plant::switching_functions(const double* x, double* g) const {
     return;
   }
   // Quasi-static: the load rests on the ground iff its hanging point is below it (solve_quasi_static).
+  // Overstretched cables give a point between the UAVs instead; the run ends there (cable_overstretched).
   Vec3 p[2];
   for (int i = 0; i < n_; ++i) p[i] = xv.uav_position(i);
   *g = -solve_quasi_static(n_, p, l_.data(), m_l_, false).p_load[2];

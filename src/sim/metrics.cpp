@@ -344,7 +344,7 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
     "rejected integration steps (dopri5: attempts - accepted, steps discarded over a switch included; rk4: 0)",
     double(cost.steps_rejected));
   f("stepper_restarts", "1",
-    "dopri5 restarts to land on a switch (cable taut, ground contact), one extra evaluation each; rk4: 0",
+    "dopri5 restarts at a switch (cable going taut, ground contact or lift-off), one extra evaluation each; rk4: 0",
     double(cost.stepper_restarts));
 }
 

@@ -79,6 +79,7 @@ class SwitchLocator {
     if (crossed) attempts_ = 0;  // crossed in a step short enough (or after kMaxAttempts): done with it
     switch (phase_) {
       case Phase::free:
+        if (!crossed) attempts_ = 0;  // a whole step without a switch: an earlier estimate was a false alarm
         return false;
       case Phase::landing:
         if (!crossed && tb < land_at_) return false;  // the controller shortened the step: keep landing
