@@ -377,16 +377,16 @@ TEST(Switching, FunctionsMatchThePlantsModes) {
     State dx(x.size()), dx_off(x.size());
     cl.evaluate(x, 0.0, &dx, d);
     off.evaluate(x, 0.0, &dx_off, d_off);
-    double g[5];
-    plant.switching_functions(x.data(), g);
+    double sw[5];
+    plant.switching_functions(x.data(), sw);
     for (int i = 0; i < 2; ++i) {
-      EXPECT_EQ(g[i] > 0.0, d.tension[i] > 0.0) << trial;
-      taut += g[i] > 0.0;
+      EXPECT_EQ(sw[i] > 0.0, d.tension[i] > 0.0) << trial;
+      taut += sw[i] > 0.0;
       const bool feels_ground = view(cl.layout(), dx).uav_velocity(i)[2] != view(off.layout(), dx_off).uav_velocity(i)[2];
-      EXPECT_EQ(g[2 + i] > 0.0, feels_ground) << trial;
-      contact += g[2 + i] > 0.0;
+      EXPECT_EQ(sw[2 + i] > 0.0, feels_ground) << trial;
+      contact += sw[2 + i] > 0.0;
     }
-    EXPECT_EQ(g[4] > 0.0, d.load_on_ground) << trial;
+    EXPECT_EQ(sw[4] > 0.0, d.load_on_ground) << trial;
   }
   EXPECT_GT(taut, 50);  // both sides of every surface were visited
   EXPECT_LT(taut, 750);
@@ -406,9 +406,9 @@ TEST(Switching, FunctionsMatchThePlantsModes) {
     xv.uav_position(0) = Vec3(0, 0, 0.4 + u(rng));  // heights around the 0.87 m a 30° cable needs
     xv.uav_position(1) = Vec3(1.0, 0, 0.4 + u(rng));
     quasi.evaluate(x, 0.0, nullptr, dq);
-    double g[3];
-    quasi.plant().switching_functions(x.data(), g);
-    EXPECT_EQ(g[2] > 0.0, dq.load_on_ground) << trial;
+    double sw[3];
+    quasi.plant().switching_functions(x.data(), sw);
+    EXPECT_EQ(sw[2] > 0.0, dq.load_on_ground) << trial;
     lifted += !dq.load_on_ground;
   }
   EXPECT_GT(lifted, 20);
