@@ -106,7 +106,8 @@ class Plant {
   /// g = s_i for each cable of the dynamic model (taut iff s_i > 0), then
   /// g = −z for each UAV and for the load (contact iff z < 0; in the
   /// quasi-static model z of the hanging point, where the Lami tensions
-  /// start or stop); none for a disabled ground. SwitchLocator (sim/switch_locator.hpp) locates their sign changes.
+  /// start or stop); none for a disabled ground. SwitchLocator
+  /// (sim/switch_locator.hpp) locates their sign changes.
   int switching_count() const;
   void switching_functions(const double* x, double* g) const;
   /// A cable going slack is continuous (T → 0 as s → 0⁺ with ṡ ≤ 0); a body
