@@ -256,6 +256,8 @@ void write_trajectory(const H5::Group& parent, std::uint64_t run, RunStatus stat
 
 bool is_nondeterministic_column(const std::string& name) { return name.find("wall") != std::string::npos; }
 
+bool is_design_bookkeeping(const std::string& path) { return !path.empty() && path[0] == '_'; }
+
 ResultRow make_row(std::uint64_t run, std::uint64_t seed, const RunResult& result) {
   ResultRow r;
   r.run = run;
@@ -370,7 +372,7 @@ void write_results_file(const std::string& path, const WriteInput& in) {
       if (n == 1) {
         nlohmann::json scenario = in.params(0);
         for (auto it = scenario.begin(); it != scenario.end();)
-          it = !it.key().empty() && it.key()[0] == '_' ? scenario.erase(it) : std::next(it);
+          it = is_design_bookkeeping(it.key()) ? scenario.erase(it) : std::next(it);
         h5::attr_str(params, "scenario", scenario.dump(2) + "\n");
       }
     } else {

@@ -209,12 +209,10 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         const double t_obs = static_cast<double>(k) * dt_out;
         while (stepper.current_time() < t_obs) {
           stepper.do_step(std::ref(sys));
-          ++cost.steps_accepted;
+          if (!sw.after_step(stepper)) ++cost.steps_accepted;  // else discarded: it stepped over a switch
+          // Where the stepper is after the locator, which may have restarted it and set its next step.
           t_stepper = stepper.current_time();
           checker();
-          if (sw.after_step(stepper)) --cost.steps_accepted;  // discarded: it stepped over a switch
-          // After the locator, which may have set the next step itself (a restart).
-          t_stepper = stepper.current_time();
           const double next = stepper.current_time_step();
           if (!(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
             throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +

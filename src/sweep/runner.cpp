@@ -132,7 +132,7 @@ namespace {
 /// SweepSource::extra_params into a resolved scenario's JSON.
 void merge_extra_params(nlohmann::json& resolved, const nlohmann::json& extra) {
   for (const auto& [path, value] : extra.items()) {
-    if (!path.empty() && path[0] == '_') {
+    if (io::is_design_bookkeeping(path)) {
       resolved[path] = value;
       continue;
     }

@@ -68,6 +68,9 @@ struct Columns {
 };
 /// True for columns that measure wall time (name contains "wall").
 bool is_nondeterministic_column(const std::string& name);
+/// True for a /params path that is a design's bookkeeping, not a scenario key
+/// (a leading `_`, e.g. `_saltelli.block`; docs/FILE_FORMAT.md).
+bool is_design_bookkeeping(const std::string& path);
 
 /// Unit and description of a /params dataset, by its dotted path.
 using ParamDocs = std::function<std::pair<std::string, std::string>(const std::string& path)>;
