@@ -200,8 +200,9 @@ int cmd_info(const std::string& file) {
   std::printf("%s: spec `%s`, %llu runs", file.c_str(), fi.spec_name.c_str(), (unsigned long long)fi.n_runs);
   if (fi.shard != "1/1") std::printf(" (shard %s of a %llu-run sweep)", fi.shard.c_str(), (unsigned long long)fi.n_runs_total);
   std::printf(", n_uav %lld\n", (long long)fi.n_uav);
-  std::printf("made by slung %s (%s) on %s with %lld threads; spec hash %s\n", fi.tool_version.c_str(),
-              fi.git_sha.c_str(), fi.created.c_str(), (long long)fi.threads, fi.spec_hash.c_str());
+  std::printf("made by slung %s (%s) on %s with %lld rank(s) x %lld threads; spec hash %s\n",
+              fi.tool_version.c_str(), fi.git_sha.c_str(), fi.created.c_str(), (long long)fi.ranks,
+              (long long)fi.threads, fi.spec_hash.c_str());
   const std::vector<io::ResultRow> rows = rd.rows();
   std::vector<std::size_t> counts(all_statuses().size(), 0);
   for (const io::ResultRow& r : rows) ++counts[static_cast<std::size_t>(r.status)];

@@ -86,6 +86,7 @@ ResultsReader::ResultsReader(const std::string& path) {
     fi.spec_name = h5::read_attr_str(root, "spec_name");
     fi.created = h5::read_attr_str(root, "created");
     fi.threads = h5::read_attr_i64(root, "threads", 0);
+    fi.ranks = h5::read_attr_i64(root, "ranks", 1);
     fi.n_runs = static_cast<std::uint64_t>(h5::read_attr_i64(root, "n_runs", 0));
     fi.n_runs_total = static_cast<std::uint64_t>(h5::read_attr_i64(root, "n_runs_total", static_cast<std::int64_t>(fi.n_runs)));
     fi.n_ok = static_cast<std::uint64_t>(h5::read_attr_i64(root, "n_ok", 0));

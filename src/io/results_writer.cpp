@@ -315,6 +315,7 @@ void write_results_file(const std::string& path, const WriteInput& in) {
     h5::attr_str(root, "spec_name", info.spec_name);
     h5::attr_str(root, "created", info.created.empty() ? utc_now_iso8601() : info.created);
     h5::attr_i64(root, "threads", info.threads);
+    h5::attr_i64(root, "ranks", info.ranks);
     h5::attr_u64(root, "n_runs", info.n_runs);
     h5::attr_u64(root, "n_runs_total", info.n_runs_total);
     h5::attr_u64(root, "n_ok", info.n_ok);
@@ -322,7 +323,7 @@ void write_results_file(const std::string& path, const WriteInput& in) {
     h5::attr_i64(root, "n_uav", info.n_uav);
     h5::attr_str(root, "varied_params", nlohmann::json(info.varied_params).dump());
     h5::attr_str(root, "shard", info.shard);
-    h5::attr_str(root, "nondeterministic_attributes", R"(["created","threads"])");
+    h5::attr_str(root, "nondeterministic_attributes", R"(["created","threads","ranks"])");
 
     const std::size_t n = rows.size();
     H5::DataSet run = make_dataset(root, "run", H5::PredType::STD_I64LE, {n});

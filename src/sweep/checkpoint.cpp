@@ -1,5 +1,6 @@
 // The checkpoint journal (checkpoint.hpp, docs/FILE_FORMAT.md "Checkpoint").
 #include <slung/sweep/checkpoint.hpp>
+#include <slung/sweep/executor.hpp>
 
 #include <slung/scenario.hpp>
 
@@ -128,6 +129,51 @@ Trajectory decode_trajectory(In& in) {
   return tr;
 }
 
+std::string trajectory_payload(std::uint64_t run, const Trajectory& tr) {
+  Out o;
+  o.u8('T');
+  o.u64(run);
+  o.f64s(tr.t);
+  o.u64(tr.series.size());
+  for (const Series& s : tr.series) {
+    o.str(s.name);
+    o.str(s.unit);
+    o.str(s.description);
+    o.u64(s.inner_shape.size());
+    for (std::size_t d : s.inner_shape) o.u64(d);
+    o.f64s(s.data);
+  }
+  return std::move(o.data());
+}
+
+std::string row_payload(const io::ResultRow& r, bool has_trajectory) {
+  Out o;
+  o.u8('R');
+  o.u64(r.run);
+  o.u64(r.seed);
+  o.u8(static_cast<std::uint8_t>(static_cast<std::int8_t>(r.status)));
+  o.f64(r.t_fail);
+  o.str(r.message);
+  o.f64s(r.metrics);
+  o.f64s(r.uub);
+  o.u8(has_trajectory ? 1 : 0);
+  return std::move(o.data());
+}
+
+// The fields after a row record's type byte.
+io::ResultRow decode_row(In& in, bool& has_trajectory) {
+  io::ResultRow r;
+  r.run = in.u64();
+  r.seed = in.u64();
+  r.status = static_cast<RunStatus>(static_cast<std::int8_t>(in.u8()));
+  r.t_fail = in.f64();
+  r.message = in.str();
+  r.metrics = in.f64s();
+  r.uub = in.f64s();
+  has_trajectory = in.u8() != 0;
+  return r;
+}
+
 std::uint64_t file_size_of(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) return 0;
@@ -166,15 +212,8 @@ CheckpointContents read_checkpoint(const std::string& path) {
         last_traj_run = in.u64();
         last_traj_off = here;
       } else if (type == 'R') {
-        io::ResultRow r;
-        r.run = in.u64();
-        r.seed = in.u64();
-        r.status = static_cast<RunStatus>(static_cast<std::int8_t>(in.u8()));
-        r.t_fail = in.f64();
-        r.message = in.str();
-        r.metrics = in.f64s();
-        r.uub = in.f64s();
-        const bool has_traj = in.u8() != 0;
+        bool has_traj = false;
+        io::ResultRow r = decode_row(in, has_traj);
         if (has_traj && last_traj_run == r.run) c.trajectory_offsets[r.run] = last_traj_off;
         c.rows.push_back(std::move(r));
       } else {
@@ -269,35 +308,12 @@ void CheckpointWriter::write_record(const std::string& payload) {
 
 std::uint64_t CheckpointWriter::write_trajectory(std::uint64_t run, const Trajectory& tr) {
   const std::uint64_t at = end_;
-  Out o;
-  o.u8('T');
-  o.u64(run);
-  o.f64s(tr.t);
-  o.u64(tr.series.size());
-  for (const Series& s : tr.series) {
-    o.str(s.name);
-    o.str(s.unit);
-    o.str(s.description);
-    o.u64(s.inner_shape.size());
-    for (std::size_t d : s.inner_shape) o.u64(d);
-    o.f64s(s.data);
-  }
-  write_record(o.data());
+  write_record(trajectory_payload(run, tr));
   return at;
 }
 
 void CheckpointWriter::write_row(const io::ResultRow& r, bool has_trajectory) {
-  Out o;
-  o.u8('R');
-  o.u64(r.run);
-  o.u64(r.seed);
-  o.u8(static_cast<std::uint8_t>(static_cast<std::int8_t>(r.status)));
-  o.f64(r.t_fail);
-  o.str(r.message);
-  o.f64s(r.metrics);
-  o.f64s(r.uub);
-  o.u8(has_trajectory ? 1 : 0);
-  write_record(o.data());
+  write_record(row_payload(r, has_trajectory));
 }
 
 void CheckpointWriter::sync() {
@@ -310,6 +326,35 @@ void CheckpointWriter::close() {
     ::close(fd_);
     fd_ = -1;
   }
+}
+
+}  // namespace slung::sweep
+
+namespace slung::sweep {
+
+std::string encode_run(const OneRun& run) {
+  Out o;
+  if (run.has_trajectory) o.str(trajectory_payload(run.row.run, run.trajectory));
+  o.str(row_payload(run.row, run.has_trajectory));
+  return std::move(o.data());
+}
+
+OneRun decode_run(const std::string& bytes) {
+  In outer(bytes);
+  OneRun run;
+  std::string payload = outer.str();
+  {
+    In in(payload);
+    if (static_cast<char>(in.u8()) == 'T') {
+      in.u64();
+      run.trajectory = decode_trajectory(in);
+      payload = outer.str();
+    }
+  }
+  In in(payload);
+  if (static_cast<char>(in.u8()) != 'R') throw std::runtime_error("run record: no row");
+  run.row = decode_row(in, run.has_trajectory);
+  return run;
 }
 
 }  // namespace slung::sweep

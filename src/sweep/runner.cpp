@@ -3,6 +3,7 @@
 
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/checkpoint.hpp>
+#include <slung/sweep/executor.hpp>
 #include <slung/version.hpp>
 
 #include "progress.hpp"
@@ -389,11 +390,20 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
     }
   });
 
-  const long n_todo = static_cast<long>(todo.size());
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long k = 0; k < n_todo; ++k) {
-    if (g_signal.load() != 0 || writer_failed.load()) continue;  // stop launching runs
-    queue.push(run_one(src, todo[static_cast<std::size_t>(k)], opt.run));
+  LocalExecutor local;
+  Executor& executor = opt.executor ? *opt.executor : local;
+  sum.ranks = executor.ranks();
+  ExecutionContext ctx;
+  ctx.source = &src;
+  ctx.run = &opt.run;
+  ctx.threads = threads;
+  ctx.stop_requested = [&] { return g_signal.load() != 0 || writer_failed.load(); };
+  try {
+    executor.execute(todo, ctx, [&queue](OneRun&& r) { queue.push(std::move(r)); });
+  } catch (...) {
+    queue.close();
+    writer.join();
+    throw;
   }
   queue.close();
   writer.join();
@@ -416,6 +426,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   io::WriteInput in;
   in.info = base_file_info(src);
   in.info.threads = threads;
+  in.info.ranks = sum.ranks;
   in.info.shard = opt.shard.text();
   in.columns = cols;
   in.rows = &done;
@@ -429,6 +440,16 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   sum.write_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_write).count();
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return sum;
+}
+
+void LocalExecutor::execute(const std::vector<std::size_t>& todo, const ExecutionContext& ctx,
+                            const Deliver& deliver) {
+  const long n_todo = static_cast<long>(todo.size());
+#pragma omp parallel for schedule(dynamic, 1) num_threads(ctx.threads)
+  for (long k = 0; k < n_todo; ++k) {
+    if (ctx.stop_requested && ctx.stop_requested()) continue;  // stop launching runs
+    deliver(run_one(*ctx.source, todo[static_cast<std::size_t>(k)], *ctx.run));
+  }
 }
 
 void print_summary(std::ostream& os, const SweepSummary& s) {

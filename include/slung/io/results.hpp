@@ -49,7 +49,8 @@ struct FileInfo {
   std::string spec_hash;
   std::string spec_name;
   std::string created;    ///< ISO 8601 UTC; nondeterministic
-  std::int64_t threads = 1;  ///< nondeterministic
+  std::int64_t threads = 1;  ///< per process; nondeterministic
+  std::int64_t ranks = 1;    ///< processes (MPI ranks); nondeterministic
   std::uint64_t n_runs = 0;
   std::uint64_t n_runs_total = 0;
   std::uint64_t n_ok = 0;

@@ -63,6 +63,8 @@ SweepSource source_from_plan(const SweepPlan& plan);
 
 enum class ProgressMode { automatic, bar, plain, none };
 
+class Executor;  // executor.hpp
+
 struct RunnerOptions {
   std::string output;        ///< the .h5 file; the journal is output + ".ckpt"
   int threads = 0;           ///< 0 = OpenMP's default
@@ -76,6 +78,8 @@ struct RunnerOptions {
   std::string resume_hint;   ///< command printed after Ctrl-C ("slung run SPEC --resume")
   /// Unit and description of each /params path (optional).
   io::ParamDocs param_docs;
+  /// Who runs the runs (executor.hpp); nullptr = OpenMP in this process.
+  Executor* executor = nullptr;
 };
 
 struct SweepSummary {
@@ -85,7 +89,8 @@ struct SweepSummary {
   std::vector<std::size_t> by_status;  ///< indexed by RunStatus
   double wall_seconds = 0.0;
   double write_seconds = 0.0;  ///< of wall_seconds: writing the HDF5 file
-  int threads = 1;
+  int threads = 1;           ///< per process
+  int ranks = 1;             ///< processes (MPI ranks) that ran it
   bool interrupted = false;   ///< SIGINT/SIGTERM: journal kept, exit 130
   bool already_complete = false;  ///< --resume found the finished file
   std::string output;
