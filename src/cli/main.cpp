@@ -1,8 +1,10 @@
 // slung: batch parameter sweeps of multi-UAV slung-load teams (README.md).
 #include <slung/cli.hpp>
+#include <slung/io/results.hpp>
 #include <slung/scenario.hpp>
 #include <slung/version.hpp>
 
+#include <cstdlib>
 #include <iostream>
 
 int main(int argc, char** argv) {
@@ -21,13 +23,20 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  int rc = 0;
   try {
-    return action ? action() : 0;
+    rc = action ? action() : 0;
   } catch (const slung::InputError& e) {
     std::cerr << "slung: error: " << e.what() << '\n';
-    return 2;
+    rc = 2;
   } catch (const std::exception& e) {
     std::cerr << "slung: error: " << e.what() << '\n';
-    return 1;
+    rc = 1;
   }
+  if (slung::io::hdf5_file_abandoned()) {
+    std::cout.flush();
+    std::cerr.flush();
+    std::_Exit(rc);  // no HDF5 shutdown: it would crash on the abandoned file (results.hpp)
+  }
+  return rc;
 }

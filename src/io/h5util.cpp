@@ -3,6 +3,7 @@
 #include <slung/sim/run.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <stdexcept>
 
 namespace slung::io::h5 {
@@ -26,22 +27,86 @@ H5::Group make_group(const H5::Group& parent, const std::string& name) {
   return parent.openGroup(name);
 }
 
-H5::DSetCreatPropList dataset_props(const std::vector<hsize_t>& dims, hsize_t chunk_rows) {
+H5::DSetCreatPropList dataset_props(const std::vector<hsize_t>& dims, hsize_t chunk_rows, bool extendible,
+                                    bool variable_length) {
   H5::DSetCreatPropList p;
   H5Pset_obj_track_times(p.getId(), false);
   hsize_t total = 1;
   for (hsize_t d : dims) total *= d;
-  if (total == 0) return p;  // empty: contiguous (chunks must be non-empty)
+  if (total == 0 && !extendible) return p;  // empty: contiguous (chunks must be non-empty)
   std::vector<hsize_t> chunk = dims;
   hsize_t inner = 1;
-  for (std::size_t i = 1; i < dims.size(); ++i) inner *= dims[i];
+  for (std::size_t i = 1; i < dims.size(); ++i) inner *= std::max<hsize_t>(dims[i], 1);
+  for (std::size_t i = 1; i < chunk.size(); ++i) chunk[i] = std::max<hsize_t>(chunk[i], 1);
   // Keep a chunk near or below 64k elements so a row block stays cheap.
-  const hsize_t rows = std::max<hsize_t>(1, std::min<hsize_t>(chunk_rows, 65536 / std::max<hsize_t>(inner, 1)));
-  chunk[0] = std::min(dims[0], rows);
+  const hsize_t rows = std::max<hsize_t>(1, std::min<hsize_t>(chunk_rows, 65536 / inner));
+  chunk[0] = extendible ? rows : std::min(dims[0], rows);
   p.setChunk(static_cast<int>(chunk.size()), chunk.data());
   p.setShuffle();
   p.setDeflate(4);
+  if (!variable_length) p.setFletcher32();  // last: the checksum covers the stored (compressed) bytes
   return p;
+}
+
+H5::FileAccPropList file_access_props() {
+  H5::FileAccPropList p;
+  if (H5Pset_libver_bounds(p.getId(), H5F_LIBVER_V110, H5F_LIBVER_LATEST) < 0 ||
+      H5Pset_fclose_degree(p.getId(), H5F_CLOSE_STRONG) < 0)
+    throw std::runtime_error("HDF5: cannot set file access properties");
+  return p;
+}
+
+namespace {
+
+struct CauseWalk {
+  std::string system;     // "error message = '...'" of a failed system call
+  std::string innermost;  // the first (deepest) description
+};
+
+herr_t cause_cb(unsigned n, const H5E_error2_t* e, void* data) {
+  auto* w = static_cast<CauseWalk*>(data);
+  const std::string desc = e->desc ? e->desc : "";
+  if (n == 0) w->innermost = desc;
+  const std::string key = "error message = '";
+  const auto k = desc.find(key);
+  if (w->system.empty() && k != std::string::npos) {
+    const auto end = desc.find('\'', k + key.size());
+    w->system = desc.substr(k + key.size(), end == std::string::npos ? std::string::npos : end - k - key.size());
+  }
+  return 0;
+}
+
+// One slung thread calls HDF5 at a time (the library is not thread-safe).
+std::string g_cause;
+
+herr_t capture_cb(hid_t stack, void*) {
+  if (!g_cause.empty()) return 0;
+  CauseWalk w;
+  H5Ewalk2(stack, H5E_WALK_UPWARD, cause_cb, &w);
+  g_cause = !w.system.empty() ? w.system : w.innermost.empty() ? "unknown HDF5 error" : w.innermost;
+  return 0;
+}
+
+}  // namespace
+
+void capture_errors() { H5Eset_auto2(H5E_DEFAULT, capture_cb, nullptr); }
+void reset_error_cause() { g_cause.clear(); }
+std::string error_cause() { return g_cause.empty() ? "unknown HDF5 error" : g_cause; }
+
+void StringChecksum::add(const std::string& s) {
+  crc_.process_bytes(s.c_str(), s.size() + 1);
+}
+
+std::string StringChecksum::text() const {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "crc32:%08x", static_cast<unsigned>(crc_.checksum()));
+  return buf;
+}
+
+void extend_rows(H5::DataSet& ds, hsize_t rows) {
+  std::vector<hsize_t> dims = dims_of(ds);
+  dims[0] = rows;
+  ds.extend(dims.data());
 }
 
 void attr_str(const H5::H5Object& obj, const std::string& name, const std::string& value) {
@@ -99,11 +164,21 @@ std::vector<std::string> read_strings(const H5::DataSet& ds) {
   ds.read(buf.data(), t, sp, sp);
   for (hsize_t i = 0; i < n; ++i) out[i] = buf[i] ? buf[i] : "";
   H5::DataSet::vlenReclaim(buf.data(), t, sp);
+  const std::string stored = read_attr_str(ds, "checksum", "");
+  if (!stored.empty()) {
+    StringChecksum sum;
+    for (const std::string& v : out) sum.add(v);
+    if (sum.text() != stored)
+      throw DamagedData(ds.getObjName() + ": the text does not match its checksum (" + stored + ")");
+  }
   return out;
 }
 
-void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, hsize_t offset) {
+void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, hsize_t offset,
+                   StringChecksum* checksum) {
   if (values.empty()) return;
+  if (checksum)
+    for (const std::string& v : values) checksum->add(v);
   std::vector<const char*> ptr(values.size());
   for (std::size_t i = 0; i < values.size(); ++i) ptr[i] = values[i].c_str();
   H5::DataSpace file_space = ds.getSpace();

@@ -4,7 +4,10 @@
 #include <H5Cpp.h>
 #include <hdf5_hl.h>
 
+#include <boost/crc.hpp>
+
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -24,8 +27,38 @@ H5::EnumType status_enum();
 H5::Group make_group(const H5::Group& parent, const std::string& name);
 
 /// Dataset creation properties: no time tracking; chunked (rows of at most
-/// `chunk_rows`, whole inner dimensions), shuffle + deflate 4 when non-empty.
-H5::DSetCreatPropList dataset_props(const std::vector<hsize_t>& dims, hsize_t chunk_rows = 1024);
+/// `chunk_rows`, whole inner dimensions), shuffle + deflate 4 + Fletcher-32
+/// when non-empty or `extendible` (then the chunk is `chunk_rows` rows).
+/// Variable-length strings get no Fletcher-32 (HDF5 refuses it for them;
+/// their text has a `checksum` attribute instead, see write_strings).
+H5::DSetCreatPropList dataset_props(const std::vector<hsize_t>& dims, hsize_t chunk_rows = 1024,
+                                    bool extendible = false, bool variable_length = false);
+
+/// File access properties of every file slung writes: the HDF5 1.10 format
+/// (checksummed object headers and chunk indexes; attributes over 64 KiB,
+/// such as a run scale attached to thousands of columns) and a strong close
+/// (H5Fclose closes what is open and reports a failed flush).
+H5::FileAccPropList file_access_props();
+
+/// Replaces HDF5's printing of errors by recording the cause of the first
+/// failure since reset_error_cause() (the C++ API's exceptions keep only the
+/// outermost function's name, and cleanup calls clear the error stack).
+void capture_errors();
+void reset_error_cause();
+/// That cause in words: the system's message when a read or write failed
+/// ("No space left on device"), else the innermost HDF5 description.
+std::string error_cause();
+
+/// CRC-32 over strings in order (each with its terminating NUL), for the
+/// `checksum` attribute of a vlen string dataset (the global heap that holds
+/// the text has no checksum of its own).
+class StringChecksum {
+ public:
+  void add(const std::string& s);
+  std::string text() const;  ///< "crc32:xxxxxxxx"
+ private:
+  boost::crc_32_type crc_;
+};
 
 void attr_str(const H5::H5Object& obj, const std::string& name, const std::string& value);
 void attr_i64(const H5::H5Object& obj, const std::string& name, std::int64_t value);
@@ -35,10 +68,20 @@ bool has_attr(const H5::H5Object& obj, const std::string& name);
 std::string read_attr_str(const H5::H5Object& obj, const std::string& name, const std::string& fallback = "");
 std::int64_t read_attr_i64(const H5::H5Object& obj, const std::string& name, std::int64_t fallback = 0);
 
-/// Reads a 1-D or N-D vlen string dataset.
+/// Stored data that fails its checksum.
+struct DamagedData : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Reads a 1-D or N-D vlen string dataset, verifying its `checksum`
+/// attribute when it has one (throws DamagedData).
 std::vector<std::string> read_strings(const H5::DataSet& ds);
-/// Writes vlen strings into a (rows) dataset at rows [offset, offset+n).
-void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, hsize_t offset = 0);
+/// Writes vlen strings into a (rows) dataset at rows [offset, offset+n),
+/// adding them to `checksum` when given.
+void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, hsize_t offset = 0,
+                   StringChecksum* checksum = nullptr);
+/// Grows dimension 0 of an extendible dataset to `rows`.
+void extend_rows(H5::DataSet& ds, hsize_t rows);
 
 std::vector<hsize_t> dims_of(const H5::DataSet& ds);
 

@@ -64,7 +64,8 @@ std::vector<T> read_typed(const H5::DataSet& ds, const H5::PredType& mem) {
 }  // namespace
 
 ResultsReader::ResultsReader(const std::string& path) {
-  H5::Exception::dontPrint();
+  h5::capture_errors();
+  h5::reset_error_cause();
   bool is_h5 = false;
   try {
     is_h5 = H5::H5File::isHdf5(path);
@@ -97,12 +98,34 @@ ResultsReader::ResultsReader(const std::string& path) {
     fi.shard = h5::read_attr_str(root, "shard", "1/1");
     impl_->columns.metrics = read_column_infos(impl_->file.openGroup("metrics"));
     if (impl_->file.nameExists("uub")) impl_->columns.uub = read_column_infos(impl_->file.openGroup("uub"));
-  } catch (const H5::Exception& e) {
-    throw InputError("", path + ": cannot read results file: " + e.getDetailMsg());
+  } catch (const H5::Exception&) {
+    throw InputError("", path + ": cannot read results file: " + h5::error_cause() + " (is the file damaged?)");
   } catch (const nlohmann::json::exception& e) {
     throw InputError("", path + ": malformed attribute: " + e.what());
   }
 }
+
+namespace {
+
+// Any failure to read a file that passed the open checks is damage (a
+// checksum, a truncated or flipped chunk): bad input naming the file.
+template <class F>
+auto guarded(const std::string& path, const std::string& what, F&& body) -> decltype(body()) {
+  h5::reset_error_cause();
+  try {
+    return body();
+  } catch (const h5::DamagedData& e) {
+    throw InputError("", path + " is damaged: " + e.what());
+  } catch (const H5::Exception&) {
+    throw InputError("", path + ": cannot read " + what + ": " + h5::error_cause() + " (is the file damaged?)");
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError("", path + ": cannot read " + what + ": malformed JSON text: " + e.what());
+  } catch (const std::out_of_range&) {
+    throw InputError("", path + ": cannot read " + what + ": datasets of unequal length (is the file damaged?)");
+  }
+}
+
+}  // namespace
 
 ResultsReader::~ResultsReader() = default;
 ResultsReader::ResultsReader(ResultsReader&&) noexcept = default;
@@ -113,91 +136,97 @@ const FileInfo& ResultsReader::info() const { return impl_->info; }
 const Columns& ResultsReader::columns() const { return impl_->columns; }
 
 std::vector<ResultRow> ResultsReader::rows() const {
-  const H5::H5File& f = impl_->file;
-  const auto run = read_typed<std::int64_t>(f.openDataSet("run"), H5::PredType::NATIVE_INT64);
-  const auto seed = read_typed<std::uint64_t>(f.openDataSet("seed"), H5::PredType::NATIVE_UINT64);
-  const H5::DataSet st = f.openDataSet("status");
-  std::vector<std::int8_t> status(run.size());
-  if (!status.empty()) st.read(status.data(), st.getEnumType());
-  const auto msg = h5::read_strings(f.openDataSet("status_message"));
-  const auto t_fail = read_doubles(f.openDataSet("t_fail"));
-  std::vector<ResultRow> rows(run.size());
-  for (std::size_t r = 0; r < rows.size(); ++r) {
-    rows[r].run = static_cast<std::uint64_t>(run[r]);
-    rows[r].seed = seed.at(r);
-    rows[r].status = static_cast<RunStatus>(status[r]);
-    rows[r].message = msg.at(r);
-    rows[r].t_fail = t_fail.at(r);
-    rows[r].metrics.resize(impl_->columns.metrics.size());
-    rows[r].uub.resize(impl_->columns.uub.size());
-  }
-  auto fill = [&](const std::string& group, const std::vector<ColumnInfo>& cols, bool metrics) {
-    for (std::size_t k = 0; k < cols.size(); ++k) {
-      const auto v = read_doubles(f.openDataSet(group + "/" + cols[k].name));
-      for (std::size_t r = 0; r < rows.size(); ++r) (metrics ? rows[r].metrics : rows[r].uub)[k] = v.at(r);
+  return guarded(impl_->path, "its rows", [&] {
+    const H5::H5File& f = impl_->file;
+    const auto run = read_typed<std::int64_t>(f.openDataSet("run"), H5::PredType::NATIVE_INT64);
+    const auto seed = read_typed<std::uint64_t>(f.openDataSet("seed"), H5::PredType::NATIVE_UINT64);
+    const H5::DataSet st = f.openDataSet("status");
+    std::vector<std::int8_t> status(run.size());
+    if (!status.empty()) st.read(status.data(), st.getEnumType());
+    const auto msg = h5::read_strings(f.openDataSet("status_message"));
+    const auto t_fail = read_doubles(f.openDataSet("t_fail"));
+    std::vector<ResultRow> rows(run.size());
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      rows[r].run = static_cast<std::uint64_t>(run[r]);
+      rows[r].seed = seed.at(r);
+      rows[r].status = static_cast<RunStatus>(status[r]);
+      rows[r].message = msg.at(r);
+      rows[r].t_fail = t_fail.at(r);
+      rows[r].metrics.resize(impl_->columns.metrics.size());
+      rows[r].uub.resize(impl_->columns.uub.size());
     }
-  };
-  fill("metrics", impl_->columns.metrics, true);
-  fill("uub", impl_->columns.uub, false);
-  return rows;
+    auto fill = [&](const std::string& group, const std::vector<ColumnInfo>& cols, bool metrics) {
+      for (std::size_t k = 0; k < cols.size(); ++k) {
+        const auto v = read_doubles(f.openDataSet(group + "/" + cols[k].name));
+        for (std::size_t r = 0; r < rows.size(); ++r) (metrics ? rows[r].metrics : rows[r].uub)[k] = v.at(r);
+      }
+    };
+    fill("metrics", impl_->columns.metrics, true);
+    fill("uub", impl_->columns.uub, false);
+    return rows;
+  });
 }
 
 std::vector<std::string> ResultsReader::param_names() const {
-  std::vector<std::string> out;
-  if (!impl_->file.nameExists("params")) return out;
-  const H5::Group g = impl_->file.openGroup("params");
-  for (hsize_t i = 0; i < g.getNumObjs(); ++i) out.push_back(g.getObjnameByIdx(i));
-  std::sort(out.begin(), out.end());
-  return out;
+  return guarded(impl_->path, "/params", [&] {
+    std::vector<std::string> out;
+    if (!impl_->file.nameExists("params")) return out;
+    const H5::Group g = impl_->file.openGroup("params");
+    for (hsize_t i = 0; i < g.getNumObjs(); ++i) out.push_back(g.getObjnameByIdx(i));
+    std::sort(out.begin(), out.end());
+    return out;
+  });
 }
 
 std::vector<double> ResultsReader::numeric_column(const std::string& dataset) const {
-  try {
-    return read_doubles(impl_->file.openDataSet(dataset));
-  } catch (const H5::Exception& e) {
-    throw std::runtime_error(impl_->path + ": cannot read " + dataset + " as numbers: " + e.getDetailMsg());
-  }
+  return guarded(impl_->path, dataset + " as numbers", [&] { return read_doubles(impl_->file.openDataSet(dataset)); });
 }
 
 std::vector<std::size_t> ResultsReader::shape(const std::string& dataset) const {
-  const auto d = h5::dims_of(impl_->file.openDataSet(dataset));
-  return {d.begin(), d.end()};
+  return guarded(impl_->path, dataset, [&] {
+    const auto d = h5::dims_of(impl_->file.openDataSet(dataset));
+    return std::vector<std::size_t>(d.begin(), d.end());
+  });
 }
 
 std::vector<std::uint64_t> ResultsReader::trajectory_runs() const {
-  std::vector<std::uint64_t> out;
-  if (!impl_->file.nameExists("trajectories")) return out;
-  const H5::Group g = impl_->file.openGroup("trajectories");
-  for (hsize_t i = 0; i < g.getNumObjs(); ++i) out.push_back(std::stoull(g.getObjnameByIdx(i)));
-  std::sort(out.begin(), out.end());
-  return out;
+  return guarded(impl_->path, "/trajectories", [&] {
+    std::vector<std::uint64_t> out;
+    if (!impl_->file.nameExists("trajectories")) return out;
+    const H5::Group g = impl_->file.openGroup("trajectories");
+    for (hsize_t i = 0; i < g.getNumObjs(); ++i) out.push_back(std::stoull(g.getObjnameByIdx(i)));
+    std::sort(out.begin(), out.end());
+    return out;
+  });
 }
 
 Trajectory ResultsReader::trajectory(std::uint64_t run) const {
-  const std::string name = "trajectories/" + std::to_string(run);
-  if (!impl_->file.nameExists("trajectories") || !impl_->file.nameExists(name))
-    throw InputError("", impl_->path + ": run " + std::to_string(run) + " has no trajectory");
-  const H5::Group g = impl_->file.openGroup(name);
-  std::vector<std::string> names;
-  const std::string order = h5::read_attr_str(g, "series", "");
-  if (!order.empty()) names = nlohmann::json::parse(order).get<std::vector<std::string>>();
-  else
-    for (hsize_t i = 0; i < g.getNumObjs(); ++i) names.push_back(g.getObjnameByIdx(i));
-  Trajectory tr;
-  tr.t = read_doubles(g.openDataSet("t"));
-  for (const std::string& n : names) {
-    if (n == "t") continue;
-    const H5::DataSet ds = g.openDataSet(n);
-    Series s;
-    s.name = n;
-    s.unit = h5::read_attr_str(ds, "units");
-    s.description = h5::read_attr_str(ds, "description");
-    const auto dims = h5::dims_of(ds);
-    for (std::size_t k = 1; k < dims.size(); ++k) s.inner_shape.push_back(dims[k]);
-    s.data = read_doubles(ds);
-    tr.series.push_back(std::move(s));
-  }
-  return tr;
+  return guarded(impl_->path, "the trajectory of run " + std::to_string(run), [&] {
+    const std::string name = "trajectories/" + std::to_string(run);
+    if (!impl_->file.nameExists("trajectories") || !impl_->file.nameExists(name))
+      throw InputError("", impl_->path + ": run " + std::to_string(run) + " has no trajectory");
+    const H5::Group g = impl_->file.openGroup(name);
+    std::vector<std::string> names;
+    const std::string order = h5::read_attr_str(g, "series", "");
+    if (!order.empty()) names = nlohmann::json::parse(order).get<std::vector<std::string>>();
+    else
+      for (hsize_t i = 0; i < g.getNumObjs(); ++i) names.push_back(g.getObjnameByIdx(i));
+    Trajectory tr;
+    tr.t = read_doubles(g.openDataSet("t"));
+    for (const std::string& n : names) {
+      if (n == "t") continue;
+      const H5::DataSet ds = g.openDataSet(n);
+      Series s;
+      s.name = n;
+      s.unit = h5::read_attr_str(ds, "units");
+      s.description = h5::read_attr_str(ds, "description");
+      const auto dims = h5::dims_of(ds);
+      for (std::size_t k = 1; k < dims.size(); ++k) s.inner_shape.push_back(dims[k]);
+      s.data = read_doubles(ds);
+      tr.series.push_back(std::move(s));
+    }
+    return tr;
+  });
 }
 
 namespace {
@@ -214,32 +243,34 @@ herr_t visit_cb(hid_t, const char* name, const H5O_info_t* info, void* data) {
 }  // namespace
 
 std::map<std::string, std::string> dataset_contents(const std::string& path, bool skip_nondeterministic) {
-  H5::Exception::dontPrint();
-  std::map<std::string, std::string> out;
-  H5::H5File file(path, H5F_ACC_RDONLY);
-  VisitState st;
-  if (H5Ovisit(file.getId(), H5_INDEX_NAME, H5_ITER_INC, visit_cb, &st) < 0)
-    throw std::runtime_error(path + ": cannot list datasets");
-  for (const std::string& name : st.datasets) {
-    const H5::DataSet ds = file.openDataSet(name);
-    if (skip_nondeterministic && h5::read_attr_i64(ds, "nondeterministic", 0) == 1) continue;
-    const auto dims = h5::dims_of(ds);
-    std::string blob = "shape";
-    for (hsize_t d : dims) blob += " " + std::to_string(d);
-    const H5::DataType ft = ds.getDataType();
-    blob += " class " + std::to_string(static_cast<int>(ft.getClass())) + " size " + std::to_string(ft.getSize()) + "\n";
-    if (ft.getClass() == H5T_STRING && ds.getStrType().isVariableStr()) {
-      for (const std::string& s : h5::read_strings(ds)) blob += std::to_string(s.size()) + ":" + s;
-    } else {
-      hsize_t n = 1;
-      for (hsize_t d : dims) n *= d;
-      std::string raw(n * ft.getSize(), '\0');
-      if (n) ds.read(raw.data(), ft);
-      blob += raw;
+  h5::capture_errors();
+  return guarded(path, "its datasets", [&] {
+    std::map<std::string, std::string> out;
+    H5::H5File file(path, H5F_ACC_RDONLY);
+    VisitState st;
+    if (H5Ovisit(file.getId(), H5_INDEX_NAME, H5_ITER_INC, visit_cb, &st) < 0)
+      throw std::runtime_error(path + ": cannot list datasets");
+    for (const std::string& name : st.datasets) {
+      const H5::DataSet ds = file.openDataSet(name);
+      if (skip_nondeterministic && h5::read_attr_i64(ds, "nondeterministic", 0) == 1) continue;
+      const auto dims = h5::dims_of(ds);
+      std::string blob = "shape";
+      for (hsize_t d : dims) blob += " " + std::to_string(d);
+      const H5::DataType ft = ds.getDataType();
+      blob += " class " + std::to_string(static_cast<int>(ft.getClass())) + " size " + std::to_string(ft.getSize()) + "\n";
+      if (ft.getClass() == H5T_STRING && ds.getStrType().isVariableStr()) {
+        for (const std::string& s : h5::read_strings(ds)) blob += std::to_string(s.size()) + ":" + s;
+      } else {
+        hsize_t n = 1;
+        for (hsize_t d : dims) n *= d;
+        std::string raw(n * ft.getSize(), '\0');
+        if (n) ds.read(raw.data(), ft);
+        blob += raw;
+      }
+      out.emplace(name, std::move(blob));
     }
-    out.emplace(name, std::move(blob));
-  }
-  return out;
+    return out;
+  });
 }
 
 }  // namespace slung::io

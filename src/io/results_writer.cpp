@@ -4,6 +4,14 @@
 #include "h5util.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <fcntl.h>
+#include <filesystem>
+#include <optional>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -49,6 +57,7 @@ struct ParamColumn {
   std::vector<std::int64_t> i;
   std::vector<std::uint8_t> u;
   std::vector<std::string> s;
+  h5::StringChecksum checksum;
 };
 
 bool numeric_array(const nlohmann::json& v) {
@@ -108,6 +117,8 @@ void put(ParamColumn& c, std::size_t r, const nlohmann::json* v) {
   }
 }
 
+constexpr std::size_t kRowBlock = ResultsFileWriter::kRowBlock;
+
 H5::DataSet make_dataset(const H5::Group& g, const std::string& name, const H5::DataType& type,
                          const std::vector<hsize_t>& dims) {
   H5::DataSpace space(static_cast<int>(dims.size()), dims.data());
@@ -131,68 +142,49 @@ void describe(const H5::H5Object& obj, const std::string& unit, const std::strin
   h5::attr_str(obj, "description", description);
 }
 
-// A per-run (n_rows) dataset with the `run` dimension scale attached.
+// A per-run dataset with the `run` dimension scale attached: extendible
+// (rows appended block by block) or of `n` rows (written at the end).
 class PerRun {
  public:
-  PerRun(const H5::DataSet& run, std::size_t n) : run_(run), n_(n) {}
-  H5::DataSet make(const H5::Group& g, const std::string& name, const H5::DataType& type,
-                   std::size_t width = 0) const {
-    std::vector<hsize_t> dims{n_};
+  explicit PerRun(const H5::DataSet& run) : run_(run) {}
+  H5::DataSet make(const H5::Group& g, const std::string& name, const H5::DataType& type, std::size_t width = 0,
+                   std::optional<hsize_t> fixed_rows = std::nullopt) const {
+    std::vector<hsize_t> dims{fixed_rows.value_or(0)};
     if (width > 0) dims.push_back(width);
-    H5::DataSet ds = make_dataset(g, name, type, dims);
+    std::vector<hsize_t> max_dims = dims;
+    if (!fixed_rows) max_dims[0] = H5S_UNLIMITED;
+    H5::DataSpace space(static_cast<int>(dims.size()), dims.data(), max_dims.data());
+    const bool vlen = H5Tis_variable_str(type.getId()) > 0;
+    H5::DataSet ds = g.createDataSet(name, type, space, h5::dataset_props(dims, kRowBlock, !fixed_rows, vlen));
     if (H5DSattach_scale(ds.getId(), run_.getId(), 0) < 0)
-      throw std::runtime_error("HDF5: cannot attach the run scale to " + name);
+      throw std::runtime_error("HDF5: cannot attach the run scale to " + name + ": " + h5::error_cause());
     return ds;
   }
-  std::size_t n() const { return n_; }
 
  private:
   H5::DataSet run_;
-  hsize_t n_;
 };
 
-void write_doubles(const PerRun& pr, const H5::Group& g, const std::string& name,
-                   const std::vector<double>& v, const std::string& unit, const std::string& desc) {
-  H5::DataSet ds = pr.make(g, name, H5::PredType::IEEE_F64LE);
-  if (!v.empty()) ds.write(v.data(), H5::PredType::NATIVE_DOUBLE);
-  describe(ds, unit, desc);
-}
+using ParamsOf = std::function<nlohmann::json(std::size_t row)>;
 
-void write_columns(const PerRun& pr, H5::Group g, const std::vector<ColumnInfo>& cols,
-                   const std::vector<ResultRow>& rows, bool metrics) {
-  nlohmann::json order = nlohmann::json::array();
-  for (const ColumnInfo& c : cols) order.push_back(c.name);
-  h5::attr_str(g, "columns", order.dump());
-  std::vector<double> v(rows.size());
-  for (std::size_t k = 0; k < cols.size(); ++k) {
-    for (std::size_t r = 0; r < rows.size(); ++r) {
-      const std::vector<double>& src = metrics ? rows[r].metrics : rows[r].uub;
-      v[r] = k < src.size() ? src[k] : kNaN;
-    }
-    H5::DataSet ds = pr.make(g, cols[k].name, H5::PredType::IEEE_F64LE);
-    if (!v.empty()) ds.write(v.data(), H5::PredType::NATIVE_DOUBLE);
-    describe(ds, cols[k].unit, cols[k].description);
-    if (is_nondeterministic_column(cols[k].name)) h5::attr_i64(ds, "nondeterministic", 1);
-  }
-}
-
-void write_params(const PerRun& pr, const H5::Group& g, const WriteInput& in, std::size_t n) {
+void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, const ParamDocs& param_docs,
+                  std::size_t n, const std::function<void(std::uint64_t bytes)>& reserve) {
   std::map<std::string, ParamColumn> cols;
   for (std::size_t r = 0; r < n; ++r)
-    for (const auto& [path, value] : flatten_params(in.params(r))) observe(cols[path], value);
+    for (const auto& [path, value] : flatten_params(params(r))) observe(cols[path], value);
   for (auto it = cols.begin(); it != cols.end();) {
     if (it->second.present == 0) it = cols.erase(it);  // null in every run: nothing to store
     else { decide(it->second, n); ++it; }
   }
   for (auto& [path, c] : cols) {
     switch (c.kind) {
-      case ParamColumn::f64: c.ds = pr.make(g, path, H5::PredType::IEEE_F64LE, c.width); break;
-      case ParamColumn::i64: c.ds = pr.make(g, path, H5::PredType::STD_I64LE); break;
-      case ParamColumn::u8: c.ds = pr.make(g, path, H5::PredType::STD_U8LE); break;
-      case ParamColumn::str: c.ds = pr.make(g, path, h5::vlen_str()); break;
+      case ParamColumn::f64: c.ds = pr.make(g, path, H5::PredType::IEEE_F64LE, c.width, n); break;
+      case ParamColumn::i64: c.ds = pr.make(g, path, H5::PredType::STD_I64LE, 0, n); break;
+      case ParamColumn::u8: c.ds = pr.make(g, path, H5::PredType::STD_U8LE, 0, n); break;
+      case ParamColumn::str: c.ds = pr.make(g, path, h5::vlen_str(), 0, n); break;
     }
     std::pair<std::string, std::string> doc{"", ""};
-    if (in.param_docs) doc = in.param_docs(path);
+    if (param_docs) doc = param_docs(path);
     if (doc.second.empty()) doc.second = "scenario key " + path + " (resolved)";
     describe(c.ds, doc.first, doc.second);
   }
@@ -205,24 +197,31 @@ void write_params(const PerRun& pr, const H5::Group& g, const WriteInput& in, st
       if (c.kind == ParamColumn::u8) c.u.assign(count, 0);
       if (c.kind == ParamColumn::str) c.s.assign(count, std::string());
     }
+    std::uint64_t bytes = 0;
+    for (auto& [path, c] : cols) bytes += count * 8 * std::max<std::size_t>(c.width, 1);
     for (std::size_t r = 0; r < count; ++r) {
       std::map<std::string, nlohmann::json> leaves;
-      for (auto& kv : flatten_params(in.params(r0 + r))) leaves.emplace(std::move(kv));
+      for (auto& kv : flatten_params(params(r0 + r))) leaves.emplace(std::move(kv));
       for (auto& [path, c] : cols) {
         auto it = leaves.find(path);
         put(c, r, (it == leaves.end() || it->second.is_null()) ? nullptr : &it->second);
       }
     }
+    for (auto& [path, c] : cols)
+      for (const std::string& text : c.s) bytes += text.size() + 16;
+    reserve(bytes);
     for (auto& [path, c] : cols) {
       const std::vector<hsize_t> dims = h5::dims_of(c.ds);
       switch (c.kind) {
         case ParamColumn::f64: write_rows_block(c.ds, H5::PredType::NATIVE_DOUBLE, c.f.data(), dims, r0, count); break;
         case ParamColumn::i64: write_rows_block(c.ds, H5::PredType::NATIVE_INT64, c.i.data(), dims, r0, count); break;
         case ParamColumn::u8: write_rows_block(c.ds, H5::PredType::NATIVE_UINT8, c.u.data(), dims, r0, count); break;
-        case ParamColumn::str: h5::write_strings(c.ds, c.s, r0); break;
+        case ParamColumn::str: h5::write_strings(c.ds, c.s, r0, &c.checksum); break;
       }
     }
   }
+  for (auto& [path, c] : cols)
+    if (c.kind == ParamColumn::str) h5::attr_str(c.ds, "checksum", c.checksum.text());
 }
 
 void write_trajectory(const H5::Group& parent, std::uint64_t run, RunStatus status, const Trajectory& tr) {
@@ -285,28 +284,268 @@ std::string utc_now_iso8601() {
   return buf;
 }
 
-void write_results_file(const std::string& path, const WriteInput& in) {
-  if (!in.rows) throw std::logic_error("write_results_file: no rows");
-  const std::vector<ResultRow>& rows = *in.rows;
-  for (std::size_t r = 1; r < rows.size(); ++r)
-    if (rows[r].run <= rows[r - 1].run)
-      throw std::logic_error("write_results_file: rows not sorted by run or duplicated");
-  const std::string tmp = path + ".tmp";
-  std::remove(tmp.c_str());
-  H5::Exception::dontPrint();
+// ---------------------------------------------------------------- writer
+
+namespace {
+std::atomic<int> g_abandoned_files{0};
+}  // namespace
+
+bool hdf5_file_abandoned() { return g_abandoned_files.load() > 0; }
+
+struct ResultsFileWriter::Impl {
+  std::string path, tmp;
+  Columns columns;
+  H5::H5File file;
+  H5::DataSet run, status, message, t_fail, seed;
+  std::vector<H5::DataSet> metric_ds, uub_ds;
+  H5::Group trajectories;
+  h5::StringChecksum message_checksum;
+  std::vector<ResultRow> block;
+  std::uint64_t n = 0, n_ok = 0, n_failed = 0, last_run = 0;
+  bool finished = false;
+
+  [[noreturn]] void fail(const std::string& what) const {
+    throw std::runtime_error("cannot write " + path + ": " + what);
+  }
+  // Runs `body`, turning an HDF5 failure into one message naming the file and the cause.
+  template <class F>
+  void checked(const std::string& doing, F&& body) {
+    h5::reset_error_cause();
+    try {
+      body();
+    } catch (const H5::Exception&) {
+      broken = true;
+      fail(doing + ": " + h5::error_cause());
+    }
+  }
+  void flush_block();
+
+  // HDF5 1.10 cannot recover from a failed write: a later flush or close
+  // fails again ("slist already enabled?") or crashes. So HDF5 never meets a
+  // full disk: before each write the file's blocks are reserved ahead
+  // (fallocate, KEEP_SIZE) for that write plus a margin for the metadata a
+  // close flushes, each write is flushed at once, and a full disk is found
+  // here, by slung, with the file still closable. Filesystems without
+  // fallocate go without (hdf5_file_abandoned).
+  static constexpr std::uint64_t kMargin = 512u << 10;
+  static constexpr std::uint64_t kReserveStep = 4u << 20;
+  int fd = -1;
+  bool can_reserve = true;
+  std::uint64_t reserved = 0;  // bytes from offset 0 known to be allocated
+  void reserve(std::uint64_t bytes) {
+    if (!can_reserve) return;
+    if (fd < 0) {
+      void* handle = nullptr;
+      if (H5Fget_vfd_handle(file.getId(), H5P_DEFAULT, &handle) < 0 || !handle) {
+        can_reserve = false;
+        return;
+      }
+      fd = *static_cast<int*>(handle);
+    }
+    hsize_t size = 0;
+    if (H5Fget_filesize(file.getId(), &size) < 0) size = reserved;
+    const std::uint64_t need = size + bytes + kMargin;
+    if (need <= reserved) return;
+    const std::uint64_t target = need + kReserveStep;
+    const int rc = ::fallocate(fd, FALLOC_FL_KEEP_SIZE, 0, static_cast<off_t>(target));
+    if (rc == 0) {
+      reserved = target;
+      return;
+    }
+    if (errno == EOPNOTSUPP || errno == ENOSYS) {
+      can_reserve = false;
+      return;
+    }
+    // Could the bare need fit without the step ahead?
+    if (::fallocate(fd, FALLOC_FL_KEEP_SIZE, 0, static_cast<off_t>(need)) == 0) {
+      reserved = need;
+      return;
+    }
+    fail(std::string(std::strerror(errno)) + " (" + std::to_string((need - size) >> 10) + " KiB more needed)");
+  }
+  // Frees the reserved blocks past the end of the closed file.
+  static void release_reservation(int file_fd) {
+    struct stat st {};
+    if (::fstat(file_fd, &st) == 0)
+      ::fallocate(file_fd, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, st.st_size, off_t{1} << 40);
+  }
+  // Last resort when even that close fails: keep every object open (a
+  // second close of a failed one crashes HDF5).
+  void abandon() {
+    auto keep = [](const H5::IdComponent& obj) {
+      const hid_t id = obj.getId();
+      if (id >= 0 && H5Iis_valid(id) > 0) H5Iinc_ref(id);
+    };
+    keep(run), keep(status), keep(message), keep(t_fail), keep(seed), keep(trajectories), keep(file);
+    for (const H5::DataSet& d : metric_ds) keep(d);
+    for (const H5::DataSet& d : uub_ds) keep(d);
+    g_abandoned_files.fetch_add(1);
+  }
+  bool broken = false;
+};
+
+void ResultsFileWriter::Impl::flush_block() {
+  const std::size_t count = block.size();
+  if (count == 0) return;
+  std::uint64_t bytes = 0;
+  for (const ResultRow& r : block) bytes += 8 * (5 + r.metrics.size() + r.uub.size()) + r.message.size() + 32;
+  reserve(bytes);
+  const hsize_t rows = n + count;
+  std::vector<std::int64_t> runs(count);
+  std::vector<std::int8_t> statuses(count);
+  std::vector<std::string> messages(count);
+  std::vector<double> doubles(count);
+  std::vector<std::uint64_t> seeds(count);
+  for (std::size_t r = 0; r < count; ++r) {
+    runs[r] = static_cast<std::int64_t>(block[r].run);
+    statuses[r] = static_cast<std::int8_t>(block[r].status);
+    messages[r] = block[r].message;
+    seeds[r] = block[r].seed;
+  }
+  const std::vector<hsize_t> dims{rows};
+  auto write_block = [&](H5::DataSet& ds, const H5::DataType& mem, const void* data) {
+    h5::extend_rows(ds, rows);
+    H5::DataSpace file_space = ds.getSpace();
+    const hsize_t start = n, cnt = count;
+    file_space.selectHyperslab(H5S_SELECT_SET, &cnt, &start);
+    H5::DataSpace mem_space(1, &cnt);
+    ds.write(data, mem, mem_space, file_space);
+  };
+  write_block(run, H5::PredType::NATIVE_INT64, runs.data());
+  write_block(status, h5::status_enum(), statuses.data());
+  h5::extend_rows(message, rows);
+  h5::write_strings(message, messages, n, &message_checksum);
+  for (std::size_t r = 0; r < count; ++r) doubles[r] = block[r].t_fail;
+  write_block(t_fail, H5::PredType::NATIVE_DOUBLE, doubles.data());
+  write_block(seed, H5::PredType::NATIVE_UINT64, seeds.data());
+  auto columns_of = [&](std::vector<H5::DataSet>& sets, bool metrics) {
+    for (std::size_t k = 0; k < sets.size(); ++k) {
+      for (std::size_t r = 0; r < count; ++r) {
+        const std::vector<double>& src = metrics ? block[r].metrics : block[r].uub;
+        doubles[r] = k < src.size() ? src[k] : kNaN;
+      }
+      write_block(sets[k], H5::PredType::NATIVE_DOUBLE, doubles.data());
+    }
+  };
+  columns_of(metric_ds, true);
+  columns_of(uub_ds, false);
+  if (H5Fflush(file.getId(), H5F_SCOPE_LOCAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
+  n = rows;
+  block.clear();
+}
+
+ResultsFileWriter::ResultsFileWriter(const std::string& path, Columns columns) : impl_(std::make_unique<Impl>()) {
+  Impl& w = *impl_;
+  w.path = path;
+  w.tmp = path + ".tmp";
+  w.columns = std::move(columns);
+  w.block.reserve(kRowBlock);
+  std::remove(w.tmp.c_str());
+  h5::capture_errors();
   try {
+    create();
+  } catch (...) {
+    try {
+      w.file.close();
+    } catch (...) {
+    }
+    std::remove(w.tmp.c_str());
+    throw;
+  }
+}
+
+void ResultsFileWriter::create() {
+  Impl& w = *impl_;
+  w.checked("creating the file", [&] {
     H5::FileCreatPropList fcpl;
     H5Pset_obj_track_times(fcpl.getId(), false);
-    H5::H5File file(tmp, H5F_ACC_TRUNC, fcpl);
-    H5::Group root = file.openGroup("/");
+    w.file = H5::H5File(w.tmp, H5F_ACC_TRUNC, fcpl, h5::file_access_props());
+    H5::Group root = w.file.openGroup("/");
+    {
+      // Dense attribute storage from the first attribute: the scale's list of
+      // attached datasets outgrows an object header with large teams.
+      H5::DSetCreatPropList p = h5::dataset_props({0}, kRowBlock, true);
+      H5Pset_attr_phase_change(p.getId(), 0, 0);
+      const hsize_t zero = 0, unlimited = H5S_UNLIMITED;
+      w.run = root.createDataSet("run", H5::PredType::STD_I64LE, H5::DataSpace(1, &zero, &unlimited), p);
+    }
+    describe(w.run, "", "run index in the sweep (dimension scale)");
+    if (H5DSset_scale(w.run.getId(), "run") < 0) throw std::runtime_error("HDF5: cannot make /run a scale");
+    const PerRun pr(w.run);
+    w.status = pr.make(root, "status", h5::status_enum());
+    describe(w.status, "", "run status (MODEL.md §8)");
+    w.message = pr.make(root, "status_message", h5::vlen_str());
+    describe(w.message, "", "why the run failed, or warnings (empty if none)");
+    w.t_fail = pr.make(root, "t_fail", H5::PredType::IEEE_F64LE);
+    describe(w.t_fail, "s", "time of failure (NaN if the run did not fail)");
+    w.seed = pr.make(root, "seed", H5::PredType::STD_U64LE);
+    describe(w.seed, "", "the run's random stream seed, from (spec seed, run index)");
+    auto make_columns = [&](const char* group, const std::vector<ColumnInfo>& cols, std::vector<H5::DataSet>& out) {
+      H5::Group g = h5::make_group(root, group);
+      nlohmann::json order = nlohmann::json::array();
+      for (const ColumnInfo& c : cols) order.push_back(c.name);
+      h5::attr_str(g, "columns", order.dump());
+      for (const ColumnInfo& c : cols) {
+        out.push_back(pr.make(g, c.name, H5::PredType::IEEE_F64LE));
+        describe(out.back(), c.unit, c.description);
+        if (is_nondeterministic_column(c.name)) h5::attr_i64(out.back(), "nondeterministic", 1);
+      }
+    };
+    make_columns("metrics", w.columns.metrics, w.metric_ds);
+    make_columns("uub", w.columns.uub, w.uub_ds);
+    w.trajectories = h5::make_group(root, "trajectories");
+  });
+  w.reserve(0);
+}
 
-    FileInfo info = in.info;
-    info.n_runs = rows.size();
-    info.n_ok = static_cast<std::uint64_t>(
-        std::count_if(rows.begin(), rows.end(), [](const ResultRow& r) { return r.status == RunStatus::ok; }));
-    info.n_failed = static_cast<std::uint64_t>(std::count_if(rows.begin(), rows.end(), [](const ResultRow& r) {
-      return r.status != RunStatus::ok && r.status != RunStatus::not_run;
-    }));
+ResultsFileWriter::~ResultsFileWriter() {
+  if (!impl_ || impl_->finished) return;
+  if (impl_->broken) {
+    impl_->abandon();  // HDF5 met a write error (no reservation here): do not touch the file again
+  } else {
+    try {
+      impl_->file.close();  // strong close: every open object goes with it
+    } catch (...) {
+      impl_->abandon();
+    }
+  }
+  std::remove(impl_->tmp.c_str());
+}
+
+std::uint64_t ResultsFileWriter::rows() const { return impl_->n + impl_->block.size(); }
+
+void ResultsFileWriter::append(const ResultRow& row) {
+  Impl& w = *impl_;
+  if (rows() > 0 && row.run <= w.last_run)
+    throw std::logic_error("ResultsFileWriter: rows not in ascending run order");
+  w.last_run = row.run;
+  w.block.push_back(row);
+  w.n_ok += row.status == RunStatus::ok;
+  w.n_failed += row.status != RunStatus::ok && row.status != RunStatus::not_run;
+  if (w.block.size() >= kRowBlock) w.checked("writing rows", [&] { w.flush_block(); });
+}
+
+void ResultsFileWriter::append_trajectory(std::uint64_t run, RunStatus status, const Trajectory& trajectory) {
+  Impl& w = *impl_;
+  std::uint64_t bytes = 8 * trajectory.t.size() + (64u << 10);
+  for (const Series& sr : trajectory.series) bytes += 8 * sr.data.size();
+  w.reserve(bytes);
+  w.checked("writing the trajectory of run " + std::to_string(run),
+          [&] {
+            write_trajectory(w.trajectories, run, status, trajectory);
+            if (H5Fflush(w.file.getId(), H5F_SCOPE_LOCAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
+          });
+}
+
+void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const ParamDocs& param_docs) {
+  Impl& w = *impl_;
+  w.checked("writing rows", [&] { w.flush_block(); });
+  w.checked("writing /params and the attributes", [&] {
+    H5::Group root = w.file.openGroup("/");
+    FileInfo info = in;
+    info.n_runs = w.n;
+    info.n_ok = w.n_ok;
+    info.n_failed = w.n_failed;
     h5::attr_i64(root, "format_version", kFormatVersion);
     h5::attr_str(root, "tool_version", info.tool_version);
     h5::attr_str(root, "git_sha", info.git_sha);
@@ -324,84 +563,70 @@ void write_results_file(const std::string& path, const WriteInput& in) {
     h5::attr_str(root, "varied_params", nlohmann::json(info.varied_params).dump());
     h5::attr_str(root, "shard", info.shard);
     h5::attr_str(root, "nondeterministic_attributes", R"(["created","threads","ranks"])");
-
-    const std::size_t n = rows.size();
-    H5::DataSet run = make_dataset(root, "run", H5::PredType::STD_I64LE, {n});
-    {
-      std::vector<std::int64_t> v(n);
-      for (std::size_t r = 0; r < n; ++r) v[r] = static_cast<std::int64_t>(rows[r].run);
-      if (n) run.write(v.data(), H5::PredType::NATIVE_INT64);
-    }
-    describe(run, "", "run index in the sweep (dimension scale)");
-    if (H5DSset_scale(run.getId(), "run") < 0) throw std::runtime_error("HDF5: cannot make /run a scale");
-    const PerRun pr(run, n);
-
-    {
-      const H5::EnumType et = h5::status_enum();
-      H5::DataSet ds = pr.make(root, "status", et);
-      std::vector<std::int8_t> v(n);
-      for (std::size_t r = 0; r < n; ++r) v[r] = static_cast<std::int8_t>(rows[r].status);
-      if (n) ds.write(v.data(), et);
-      describe(ds, "", "run status (MODEL.md §8)");
-    }
-    {
-      H5::DataSet ds = pr.make(root, "status_message", h5::vlen_str());
-      std::vector<std::string> v(n);
-      for (std::size_t r = 0; r < n; ++r) v[r] = rows[r].message;
-      h5::write_strings(ds, v);
-      describe(ds, "", "why the run failed, or warnings (empty if none)");
-    }
-    {
-      std::vector<double> v(n);
-      for (std::size_t r = 0; r < n; ++r) v[r] = rows[r].t_fail;
-      write_doubles(pr, root, "t_fail", v, "s", "time of failure (NaN if the run did not fail)");
-    }
-    {
-      H5::DataSet ds = pr.make(root, "seed", H5::PredType::STD_U64LE);
-      std::vector<std::uint64_t> v(n);
-      for (std::size_t r = 0; r < n; ++r) v[r] = rows[r].seed;
-      if (n) ds.write(v.data(), H5::PredType::NATIVE_UINT64);
-      describe(ds, "", "the run's random stream seed, from (spec seed, run index)");
-    }
-    write_columns(pr, h5::make_group(root, "metrics"), in.columns.metrics, rows, true);
-    write_columns(pr, h5::make_group(root, "uub"), in.columns.uub, rows, false);
-    if (in.params) {
-      const H5::Group params = h5::make_group(root, "params");
-      write_params(pr, params, in, n);
+    h5::attr_str(w.message, "checksum", w.message_checksum.text());
+    const H5::Group group = h5::make_group(root, "params");
+    if (params) {
+      write_params(PerRun(w.run), group, params, param_docs, w.n, [&w](std::uint64_t b) { w.reserve(b); });
       // A one-run file (sim, replay) also keeps its resolved scenario as one JSON text: `slung sim` takes it
       // back, so without the design's bookkeeping columns (`_saltelli.*`), which are no scenario keys.
-      if (n == 1) {
-        nlohmann::json scenario = in.params(0);
+      if (w.n == 1) {
+        nlohmann::json scenario = params(0);
         for (auto it = scenario.begin(); it != scenario.end();)
           it = is_design_bookkeeping(it.key()) ? scenario.erase(it) : std::next(it);
-        h5::attr_str(params, "scenario", scenario.dump(2) + "\n");
+        h5::attr_str(group, "scenario", scenario.dump(2) + "\n");
       }
-    } else {
-      h5::make_group(root, "params");
     }
+  });
+  w.checked("closing the file", [&] {
+    if (H5Fflush(w.file.getId(), H5F_SCOPE_GLOBAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
+    w.run.close();
+    w.status.close();
+    w.message.close();
+    w.t_fail.close();
+    w.seed.close();
+    for (H5::DataSet& d : w.metric_ds) d.close();
+    for (H5::DataSet& d : w.uub_ds) d.close();
+    w.trajectories.close();
+    w.file.close();
+  });
+  // On disk before it takes the name, and the name on disk before the caller drops the checkpoint.
+  const int fd = ::open(w.tmp.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd >= 0) Impl::release_reservation(fd);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const std::string why = std::strerror(errno);
+    if (fd >= 0) ::close(fd);
+    w.fail("syncing " + w.tmp + ": " + why);
+  }
+  ::close(fd);
+  if (std::rename(w.tmp.c_str(), w.path.c_str()) != 0) w.fail("renaming " + w.tmp + ": " + std::strerror(errno));
+  w.finished = true;
+  const std::filesystem::path dir = std::filesystem::path(w.path).parent_path();
+  const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    const bool synced = ::fsync(dfd) == 0;
+    ::close(dfd);
+    if (!synced) w.fail(std::string("syncing its directory: ") + std::strerror(errno));
+  }
+}
 
-    H5::Group trajectories = h5::make_group(root, "trajectories");
-    std::vector<std::uint64_t> truns = in.trajectory_runs;
-    std::sort(truns.begin(), truns.end());
-    truns.erase(std::unique(truns.begin(), truns.end()), truns.end());
-    for (std::uint64_t tr : truns) {
-      auto it = std::lower_bound(rows.begin(), rows.end(), tr,
-                                 [](const ResultRow& r, std::uint64_t v) { return r.run < v; });
-      const RunStatus st = (it != rows.end() && it->run == tr) ? it->status : RunStatus::not_run;
-      write_trajectory(trajectories, tr, st, in.load_trajectory(tr));
-    }
-    file.close();
-  } catch (const H5::Exception& e) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot write " + path + ": HDF5: " + e.getDetailMsg());
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
+void write_results_file(const std::string& path, const WriteInput& in) {
+  if (!in.rows) throw std::logic_error("write_results_file: no rows");
+  const std::vector<ResultRow>& rows = *in.rows;
+  for (std::size_t r = 1; r < rows.size(); ++r)
+    if (rows[r].run <= rows[r - 1].run)
+      throw std::logic_error("write_results_file: rows not sorted by run or duplicated");
+  ResultsFileWriter writer(path, in.columns);
+  for (const ResultRow& row : rows) writer.append(row);
+  std::vector<std::uint64_t> truns = in.trajectory_runs;
+  std::sort(truns.begin(), truns.end());
+  truns.erase(std::unique(truns.begin(), truns.end()), truns.end());
+  for (std::uint64_t tr : truns) {
+    auto it = std::lower_bound(rows.begin(), rows.end(), tr,
+                               [](const ResultRow& r, std::uint64_t v) { return r.run < v; });
+    const RunStatus st = (it != rows.end() && it->run == tr) ? it->status : RunStatus::not_run;
+    writer.append_trajectory(tr, st, in.load_trajectory(tr));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error("cannot rename " + tmp + " to " + path);
-  }
+  writer.finish(in.info, in.params, in.param_docs);
 }
 
 }  // namespace slung::io

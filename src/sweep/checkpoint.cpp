@@ -12,7 +12,9 @@
 #include <fstream>
 #include <limits>
 #include <stdexcept>
+#include <sys/file.h>
 #include <sys/stat.h>
+#include <sstream>
 #include <unistd.h>
 
 namespace slung::sweep {
@@ -182,14 +184,19 @@ std::uint64_t file_size_of(const std::string& path) {
 
 }  // namespace
 
-CheckpointContents read_checkpoint(const std::string& path) {
+namespace {
+
+// Walks the intact records of a journal: the header into `c`, then
+// on_row(run, row offset, payload reader) and on_trajectory(run, offset).
+template <class OnRow>
+void walk_checkpoint(const std::string& path, CheckpointHeader& header, std::uint64_t& valid_end, bool& torn_tail,
+                     OnRow&& on_row) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError("", "cannot read checkpoint " + path);
   const std::uint64_t size = file_size_of(path);
   char magic[8] = {};
   f.read(magic, 8);
   if (!f || std::memcmp(magic, kMagic, 8) != 0) throw InputError("", path + ": not a slung checkpoint");
-  CheckpointContents c;
   std::uint64_t pos = 8;
   std::string payload;
   bool have_header = false;
@@ -200,13 +207,13 @@ CheckpointContents read_checkpoint(const std::string& path) {
       In in(payload);
       const char type = static_cast<char>(in.u8());
       if (type == 'H') {
-        c.header.spec_hash = in.str();
-        c.header.n_runs_total = in.u64();
-        c.header.shard_index = in.u64();
-        c.header.shard_count = in.u64();
-        c.header.n_uav = in.i64();
-        c.header.n_metrics = in.u64();
-        c.header.n_uub = in.u64();
+        header.spec_hash = in.str();
+        header.n_runs_total = in.u64();
+        header.shard_index = in.u64();
+        header.shard_count = in.u64();
+        header.n_uav = in.i64();
+        header.n_metrics = in.u64();
+        header.n_uub = in.u64();
         have_header = true;
       } else if (type == 'T') {
         last_traj_run = in.u64();
@@ -214,8 +221,8 @@ CheckpointContents read_checkpoint(const std::string& path) {
       } else if (type == 'R') {
         bool has_traj = false;
         io::ResultRow r = decode_row(in, has_traj);
-        if (has_traj && last_traj_run == r.run) c.trajectory_offsets[r.run] = last_traj_off;
-        c.rows.push_back(std::move(r));
+        const std::uint64_t traj = has_traj && last_traj_run == r.run ? last_traj_off : kNone;
+        on_row(std::move(r), here, traj);
       } else {
         break;  // unknown record type: treat as a corrupt tail
       }
@@ -225,20 +232,98 @@ CheckpointContents read_checkpoint(const std::string& path) {
     pos += 8 + payload.size();
   }
   if (!have_header) throw InputError("", path + ": checkpoint has no intact header");
-  c.valid_end = pos;
-  c.torn_tail = pos < size;
+  valid_end = pos;
+  torn_tail = pos < size;
+}
+
+// The pid holding a flock on `fd`'s file, from /proc/locks; -1 if unknown.
+long lock_pid(int fd) {
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return -1;
+  std::ifstream locks("/proc/locks");
+  std::string line;
+  while (std::getline(locks, line)) {
+    std::istringstream in(line);
+    std::string id, kind, advisory, mode, dev;
+    long pid = -1;
+    if (!(in >> id >> kind) || kind != "FLOCK" || !(in >> advisory >> mode >> pid >> dev)) continue;
+    const auto last = dev.rfind(':');
+    if (last != std::string::npos && dev.substr(last + 1) == std::to_string(st.st_ino)) return pid;
+  }
+  return -1;
+}
+
+int open_locked(const std::string& path, int flags) {
+  const int fd = ::open(path.c_str(), flags, 0644);
+  if (fd < 0) throw InputError("--output", "cannot write checkpoint " + path + ": " + std::strerror(errno));
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const long pid = errno == EWOULDBLOCK ? lock_pid(fd) : -1;
+    ::close(fd);
+    throw InputError("--output", "another slung" + (pid > 0 ? " (pid " + std::to_string(pid) + ")" : std::string()) +
+                                     " is writing this sweep: " + path +
+                                     " is locked; wait for it to finish or stop it first");
+  }
+  return fd;
+}
+
+}  // namespace
+
+CheckpointContents read_checkpoint(const std::string& path) {
+  CheckpointContents c;
+  walk_checkpoint(path, c.header, c.valid_end, c.torn_tail,
+                  [&](io::ResultRow&& r, std::uint64_t, std::uint64_t traj) {
+                    if (traj != kNone) c.trajectory_offsets[r.run] = traj;
+                    c.rows.push_back(std::move(r));
+                  });
   return c;
 }
 
-Trajectory read_checkpoint_trajectory(const std::string& path, std::uint64_t offset) {
-  std::ifstream f(path, std::ios::binary);
+CheckpointIndex scan_checkpoint(const std::string& path) {
+  CheckpointIndex c;
+  walk_checkpoint(path, c.header, c.valid_end, c.torn_tail,
+                  [&](io::ResultRow&& r, std::uint64_t row, std::uint64_t traj) {
+                    c.runs.push_back({r.run, row, traj});
+                  });
+  // The first record of a run wins (a run appears twice only after a crash between two writes of it).
+  std::stable_sort(c.runs.begin(), c.runs.end(),
+                   [](const CheckpointIndex::Entry& a, const CheckpointIndex::Entry& b) { return a.run < b.run; });
+  c.runs.erase(std::unique(c.runs.begin(), c.runs.end(),
+                           [](const CheckpointIndex::Entry& a, const CheckpointIndex::Entry& b) { return a.run == b.run; }),
+               c.runs.end());
+  c.runs.shrink_to_fit();
+  return c;
+}
+
+CheckpointReader::CheckpointReader(const std::string& path) : path_(path), f_(path, std::ios::binary) {
+  if (!f_) throw std::runtime_error("cannot read checkpoint " + path);
+}
+
+std::string CheckpointReader::payload_at(std::uint64_t offset, char type) {
+  f_.clear();  // the journal grows while it is read: an earlier EOF is not final
   std::string payload;
-  if (!f || !read_record(f, offset, file_size_of(path), payload))
-    throw std::runtime_error(path + ": cannot read trajectory record at offset " + std::to_string(offset));
+  if (!read_record(f_, offset, file_size_of(path_), payload) || payload.empty() || payload[0] != type)
+    throw std::runtime_error(path_ + ": no intact record at offset " + std::to_string(offset));
+  return payload;
+}
+
+io::ResultRow CheckpointReader::row(std::uint64_t offset) {
+  const std::string payload = payload_at(offset, 'R');
   In in(payload);
-  if (static_cast<char>(in.u8()) != 'T') throw std::runtime_error(path + ": no trajectory record at offset");
+  in.u8();
+  bool has_traj = false;
+  return decode_row(in, has_traj);
+}
+
+Trajectory CheckpointReader::trajectory(std::uint64_t offset) {
+  const std::string payload = payload_at(offset, 'T');
+  In in(payload);
+  in.u8();
   in.u64();  // run
   return decode_trajectory(in);
+}
+
+Trajectory read_checkpoint_trajectory(const std::string& path, std::uint64_t offset) {
+  return CheckpointReader(path).trajectory(offset);
 }
 
 CheckpointWriter::CheckpointWriter(int fd, std::uint64_t end, std::string path)
@@ -265,9 +350,10 @@ CheckpointWriter::~CheckpointWriter() {
 }
 
 CheckpointWriter CheckpointWriter::create(const std::string& path, const CheckpointHeader& h) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError("", "cannot write output: " + path + ": " + std::strerror(errno));
+  // Locked before it is emptied: a second writer must not truncate the first one's journal.
+  const int fd = open_locked(path, O_WRONLY | O_CREAT | O_CLOEXEC);
   CheckpointWriter w(fd, 0, path);
+  if (::ftruncate(fd, 0) != 0) throw std::runtime_error("cannot truncate checkpoint " + path + ": " + std::strerror(errno));
   write_all(fd, kMagic, 8, path);
   w.end_ = 8;
   Out o;
@@ -285,8 +371,7 @@ CheckpointWriter CheckpointWriter::create(const std::string& path, const Checkpo
 }
 
 CheckpointWriter CheckpointWriter::append(const std::string& path, std::uint64_t valid_end) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
-  if (fd < 0) throw InputError("", "cannot write checkpoint " + path + ": " + std::strerror(errno));
+  const int fd = open_locked(path, O_WRONLY | O_CLOEXEC);
   if (::ftruncate(fd, static_cast<off_t>(valid_end)) != 0 ||
       ::lseek(fd, static_cast<off_t>(valid_end), SEEK_SET) < 0) {
     ::close(fd);
@@ -312,20 +397,39 @@ std::uint64_t CheckpointWriter::write_trajectory(std::uint64_t run, const Trajec
   return at;
 }
 
-void CheckpointWriter::write_row(const io::ResultRow& r, bool has_trajectory) {
+std::uint64_t CheckpointWriter::write_row(const io::ResultRow& r, bool has_trajectory) {
+  const std::uint64_t at = end_;
   write_record(row_payload(r, has_trajectory));
+  return at;
 }
 
 void CheckpointWriter::sync() {
-  if (fd_ >= 0) ::fdatasync(fd_);
+  if (fd_ >= 0 && ::fdatasync(fd_) != 0)
+    throw std::runtime_error("cannot sync checkpoint " + path_ + ": " + std::strerror(errno));
 }
 
 void CheckpointWriter::close() {
-  if (fd_ >= 0) {
-    ::fdatasync(fd_);
-    ::close(fd_);
-    fd_ = -1;
-  }
+  if (fd_ < 0) return;
+  const int fd = fd_;
+  fd_ = -1;
+  const bool synced = ::fdatasync(fd) == 0;
+  const int err = errno;
+  if (::close(fd) != 0 || !synced)
+    throw std::runtime_error("cannot sync checkpoint " + path_ + ": " + std::strerror(synced ? errno : err));
+}
+
+void CheckpointWriter::release() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+}
+
+std::optional<long> checkpoint_lock_holder(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::nullopt;
+  std::optional<long> holder;
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) holder = errno == EWOULDBLOCK ? lock_pid(fd) : -1;
+  ::close(fd);  // also drops the probe's own lock
+  return holder;
 }
 
 }  // namespace slung::sweep

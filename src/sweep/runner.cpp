@@ -15,6 +15,8 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
+#include <map>
 #include <csignal>
 #include <cstdio>
 #include <deque>
@@ -65,36 +67,84 @@ class SignalGuard {
   struct sigaction old_int_ {}, old_term_ {};
 };
 
-// Finished runs on their way from the workers to the writer thread.
+// Finished runs on their way from the workers to the writer thread. Bounded:
+// a worker waits while the writer is kQueueRuns behind (memory stays flat
+// even when runs finish faster than rows can be written).
 class Queue {
  public:
+  static constexpr std::size_t kQueueRuns = 4096;
   void push(OneRun r) {
     {
-      std::lock_guard<std::mutex> lk(m_);
+      std::unique_lock<std::mutex> lk(m_);
+      space_.wait(lk, [&] { return q_.size() < kQueueRuns || closed_; });
       q_.push_back(std::move(r));
     }
-    cv_.notify_one();
+    ready_.notify_one();
   }
   void close() {
     {
       std::lock_guard<std::mutex> lk(m_);
       closed_ = true;
     }
-    cv_.notify_one();
+    ready_.notify_one();
+    space_.notify_all();
   }
   // Waits up to `wait` for items; returns false when closed and drained.
   bool pop_all(std::deque<OneRun>& out, std::chrono::milliseconds wait) {
     std::unique_lock<std::mutex> lk(m_);
-    cv_.wait_for(lk, wait, [&] { return !q_.empty() || closed_; });
+    ready_.wait_for(lk, wait, [&] { return !q_.empty() || closed_; });
     std::swap(out, q_);
+    lk.unlock();
+    space_.notify_all();
     return !(closed_ && out.empty());
   }
 
  private:
   std::mutex m_;
-  std::condition_variable cv_;
+  std::condition_variable ready_, space_;
   std::deque<OneRun> q_;
   bool closed_ = false;
+};
+
+// Finished runs that wait for an earlier, slower one before they can go to
+// the file in run order. At most kWindowRows rows wait in memory; the rest
+// wait as their checkpoint offsets and are read back when their turn comes.
+class ReorderWindow {
+ public:
+  static constexpr std::size_t kWindowRows = 1024;
+  struct Waiting {
+    std::optional<io::ResultRow> row;
+    std::uint64_t row_offset = kNoRecord;
+    std::uint64_t trajectory_offset = kNoRecord;
+  };
+  void add(io::ResultRow&& row, std::uint64_t row_offset, std::uint64_t trajectory_offset) {
+    Waiting w;
+    w.row_offset = row_offset;
+    w.trajectory_offset = trajectory_offset;
+    const std::uint64_t run = row.run;
+    if (in_memory_ < kWindowRows) {
+      w.row = std::move(row);
+      ++in_memory_;
+    }
+    waiting_.emplace(run, std::move(w));
+    peak_ = std::max(peak_, in_memory_);
+  }
+  /// The waiting run `run`, if it has arrived; it leaves the window.
+  std::optional<Waiting> take(std::uint64_t run) {
+    auto it = waiting_.find(run);
+    if (it == waiting_.end()) return std::nullopt;
+    Waiting w = std::move(it->second);
+    waiting_.erase(it);
+    if (w.row) --in_memory_;
+    return w;
+  }
+  std::size_t in_memory() const { return in_memory_; }
+  std::size_t peak_in_memory() const { return peak_; }
+  std::size_t size() const { return waiting_.size(); }
+
+ private:
+  std::map<std::uint64_t, Waiting> waiting_;
+  std::size_t in_memory_ = 0, peak_ = 0;
 };
 
 std::pair<std::string, std::string> default_param_docs(const std::string& path) {
@@ -251,14 +301,14 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   const std::string& out = opt.output;
   const std::string ckpt = checkpoint_path(out);
   const io::Columns cols = columns_for(src.n_uav);
+  const Shard shard = opt.shard;
+  // The runs of this shard, in order: run_at(k) for k < total.
+  auto run_at = [&shard](std::size_t k) { return shard.index + k * shard.count; };
 
   SweepSummary sum;
   sum.output = out;
   sum.by_status.assign(all_statuses().size(), 0);
-  std::vector<std::size_t> runs;
-  for (std::size_t i = 0; i < src.size; ++i)
-    if (opt.shard.contains(i)) runs.push_back(i);
-  sum.total = runs.size();
+  sum.total = src.size > shard.index ? (src.size - shard.index + shard.count - 1) / shard.count : 0;
 
   // ---- preflight: every refusal happens before any run
   if (out.empty()) throw InputError("--output", "no output file given");
@@ -269,23 +319,26 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
     fs::create_directories(parent, ec);
     if (ec) throw InputError("--output", "cannot write output " + out + ": cannot create " + parent.string() + ": " + ec.message());
   }
+  if (const std::optional<long> pid = checkpoint_lock_holder(ckpt))
+    throw InputError("--output", "another slung" + (*pid > 0 ? " (pid " + std::to_string(*pid) + ")" : std::string()) +
+                                     " is writing " + out + " (its checkpoint " + ckpt +
+                                     " is locked); wait for it to finish or stop it first");
   const bool out_exists = fs::exists(out, ec);
   const bool ck_exists = fs::exists(ckpt, ec);
 
   CheckpointHeader hdr;
   hdr.spec_hash = src.spec_hash;
   hdr.n_runs_total = src.size;
-  hdr.shard_index = opt.shard.index;
-  hdr.shard_count = opt.shard.count;
+  hdr.shard_index = shard.index;
+  hdr.shard_count = shard.count;
   hdr.n_uav = src.n_uav;
   hdr.n_metrics = cols.metrics.size();
   hdr.n_uub = cols.uub.size();
 
-  std::vector<io::ResultRow> done;
-  std::map<std::uint64_t, std::uint64_t> traj_offsets;
+  std::vector<CheckpointIndex::Entry> resumed;  // finished runs of this shard in the journal, by run
   std::optional<CheckpointWriter> journal_opt = [&]() -> std::optional<CheckpointWriter> {
     if (opt.resume && ck_exists) {
-      CheckpointContents c = read_checkpoint(ckpt);
+      CheckpointIndex c = scan_checkpoint(ckpt);
       const CheckpointHeader& h = c.header;
       if (h.spec_hash != hdr.spec_hash)
         throw InputError("--resume", "refusing to resume: " + ckpt + " was made by a different spec (hash " +
@@ -293,16 +346,13 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
                                          "); use --overwrite to start again");
       if (h.shard_index != hdr.shard_index || h.shard_count != hdr.shard_count)
         throw InputError("--resume", "refusing to resume: " + ckpt + " belongs to shard " +
-                                         Shard{h.shard_index, h.shard_count}.text() + ", not " + opt.shard.text());
+                                         Shard{h.shard_index, h.shard_count}.text() + ", not " + shard.text());
       if (h.n_runs_total != hdr.n_runs_total || h.n_uav != hdr.n_uav || h.n_metrics != hdr.n_metrics ||
           h.n_uub != hdr.n_uub)
         throw InputError("--resume", "refusing to resume: " + ckpt +
                                          " has other columns or run count (made by another slung version?)");
-      std::set<std::uint64_t> seen;
-      for (io::ResultRow& r : c.rows)
-        if (opt.shard.contains(r.run) && r.run < src.size && seen.insert(r.run).second) done.push_back(std::move(r));
-      for (const auto& [run, off] : c.trajectory_offsets)
-        if (seen.count(run)) traj_offsets[run] = off;
+      for (const CheckpointIndex::Entry& e : c.runs)
+        if (shard.contains(e.run) && e.run < src.size) resumed.push_back(e);
       if (c.torn_tail) log << "slung: dropped a torn record at the end of " << ckpt << '\n';
       return CheckpointWriter::append(ckpt, c.valid_end);
     }
@@ -311,9 +361,9 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
       if (r.info().spec_hash != src.spec_hash)
         throw InputError("--resume", "refusing to resume: " + out + " was made by a different spec (hash " +
                                          r.info().spec_hash + ", this spec " + src.spec_hash + ")");
-      if (r.info().shard != opt.shard.text())
+      if (r.info().shard != shard.text())
         throw InputError("--resume", "refusing to resume: " + out + " is shard " + r.info().shard + ", not " +
-                                         opt.shard.text());
+                                         shard.text());
       sum.already_complete = true;
       return std::nullopt;
     }
@@ -332,20 +382,32 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
     return sum;
   }
   CheckpointWriter& journal = *journal_opt;
-  sum.resumed = done.size();
-  std::vector<char> is_done(src.size, 0);
-  std::size_t n_failed = 0;
-  for (const io::ResultRow& r : done) {
-    is_done[r.run] = 1;
-    ++sum.by_status[static_cast<std::size_t>(r.status)];
-    n_failed += failed(r.status);
-  }
+  sum.resumed = resumed.size();
   std::vector<std::size_t> todo;
-  for (std::size_t i : runs)
-    if (!is_done[i]) todo.push_back(i);
+  {
+    std::vector<bool> is_done(src.size, false);
+    for (const CheckpointIndex::Entry& e : resumed) is_done[e.run] = true;
+    for (std::size_t k = 0; k < sum.total; ++k)
+      if (!is_done[run_at(k)]) todo.push_back(run_at(k));
+  }
   if (sum.resumed) log << "slung: resuming: " << sum.resumed << " of " << sum.total << " runs already done\n";
 
-  // ---- the sweep: workers run, one writer thread journals and shows progress
+  // Where the run finished since the last sync is, if this process dies: the journal.
+  auto kept_hint = [&] {
+    std::string h = "; the finished runs are kept in " + ckpt;
+    if (!opt.resume_hint.empty()) h += "; when the cause is fixed, finish the sweep with: " + opt.resume_hint;
+    return h;
+  };
+  std::optional<io::ResultsFileWriter> file_opt;
+  try {
+    file_opt.emplace(out, cols);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(e.what() + kept_hint());
+  }
+  io::ResultsFileWriter& file = *file_opt;
+  CheckpointReader journal_reader(ckpt);
+
+  // ---- the sweep: an executor runs, one writer thread journals, puts rows in run order and shows progress
   const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
   sum.threads = threads;
   Progress::Style style = Progress::Style::none;
@@ -355,38 +417,67 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
     case ProgressMode::plain: style = Progress::Style::plain; break;
     case ProgressMode::none: style = Progress::Style::none; break;
   }
-  Progress progress(log, style, sum.total, done.size());
+  Progress progress(log, style, sum.total, sum.resumed);
   SignalGuard signals;
   Queue queue;
   std::exception_ptr writer_error;
   std::atomic<bool> writer_failed{false};
+  std::size_t done = sum.resumed, n_failed = 0, written = 0;
+  ReorderWindow window;
+  // Rows go to the file as soon as every earlier run of the shard is there.
+  std::size_t resumed_pos = 0;
+  auto write_ready = [&] {
+    while (written < sum.total) {
+      const std::uint64_t run = run_at(written);
+      io::ResultRow row;
+      std::uint64_t traj = kNoRecord;
+      if (resumed_pos < resumed.size() && resumed[resumed_pos].run == run) {
+        row = journal_reader.row(resumed[resumed_pos].row_offset);
+        traj = resumed[resumed_pos].trajectory_offset;
+        ++resumed_pos;
+        n_failed += failed(row.status);
+      } else if (std::optional<ReorderWindow::Waiting> w = window.take(run)) {
+        row = w->row ? std::move(*w->row) : journal_reader.row(w->row_offset);
+        traj = w->trajectory_offset;
+      } else {
+        break;
+      }
+      ++sum.by_status[static_cast<std::size_t>(row.status)];
+      file.append(row);
+      if (traj != kNoRecord) file.append_trajectory(run, row.status, journal_reader.trajectory(traj));
+      ++written;
+    }
+  };
   std::thread writer([&] {
     try {
       auto last_sync = std::chrono::steady_clock::now();
+      write_ready();
       std::deque<OneRun> batch;
       bool more = true;
       while (more) {
         more = queue.pop_all(batch, std::chrono::milliseconds(200));
         for (OneRun& r : batch) {
-          const bool traj = r.has_trajectory;
-          if (traj) traj_offsets[r.row.run] = journal.write_trajectory(r.row.run, r.trajectory);
-          journal.write_row(r.row, traj);
-          ++sum.by_status[static_cast<std::size_t>(r.row.status)];
+          const std::uint64_t traj =
+              r.has_trajectory ? journal.write_trajectory(r.row.run, r.trajectory) : kNoRecord;
+          const std::uint64_t at = journal.write_row(r.row, r.has_trajectory);
+          ++done;
           n_failed += failed(r.row.status);
-          done.push_back(std::move(r.row));
+          window.add(std::move(r.row), at, traj);
         }
         batch.clear();
+        write_ready();
         const auto now = std::chrono::steady_clock::now();
         if (std::chrono::duration<double>(now - last_sync).count() >= opt.sync_seconds) {
           journal.sync();
           last_sync = now;
         }
-        progress.update(done.size(), n_failed);
+        progress.update(done, n_failed);
       }
       journal.sync();
     } catch (...) {
       writer_error = std::current_exception();
       writer_failed = true;
+      queue.close();  // releases workers waiting for space
     }
   });
 
@@ -407,36 +498,47 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   }
   queue.close();
   writer.join();
-  progress.finish(done.size(), n_failed);
-  if (writer_error) std::rethrow_exception(writer_error);
-  sum.done = done.size();
+  progress.finish(done, n_failed);
+  sum.peak_window_rows = window.peak_in_memory();
+  if (writer_error) {
+    try {
+      std::rethrow_exception(writer_error);
+    } catch (const InputError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw std::runtime_error(e.what() + kept_hint());
+    }
+  }
+  sum.done = done;
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
 
-  if (g_signal.load() != 0 && sum.done < sum.total) {
+  if (written < sum.total) {
     journal.close();
+    if (g_signal.load() == 0)
+      throw std::runtime_error("the sweep ended with " + std::to_string(sum.total - done) + " of " +
+                               std::to_string(sum.total) + " runs not done" + kept_hint());
     sum.interrupted = true;
     log << "slung: interrupted: " << sum.done << " of " << sum.total << " runs done, kept in " << ckpt << '\n';
     if (!opt.resume_hint.empty()) log << "slung: finish the sweep with: " << opt.resume_hint << '\n';
     return sum;
   }
-  journal.close();
 
-  // ---- the file, from the rows sorted by run index
-  std::sort(done.begin(), done.end(), [](const io::ResultRow& a, const io::ResultRow& b) { return a.run < b.run; });
-  io::WriteInput in;
-  in.info = base_file_info(src);
-  in.info.threads = threads;
-  in.info.ranks = sum.ranks;
-  in.info.shard = opt.shard.text();
-  in.columns = cols;
-  in.rows = &done;
-  in.params = [&](std::size_t row) { return run_params(src, done[row].run); };
-  in.param_docs = opt.param_docs ? opt.param_docs : io::ParamDocs(default_param_docs);
-  for (const auto& [run, off] : traj_offsets) in.trajectory_runs.push_back(run);
-  in.load_trajectory = [&](std::uint64_t run) { return read_checkpoint_trajectory(ckpt, traj_offsets.at(run)); };
+  // ---- the file: /params and attributes, close, sync, rename; the checkpoint goes last
+  io::FileInfo info = base_file_info(src);
+  info.threads = threads;
+  info.ranks = sum.ranks;
+  info.shard = shard.text();
   const auto t_write = std::chrono::steady_clock::now();
-  io::write_results_file(out, in);
-  std::remove(ckpt.c_str());
+  try {
+    journal.sync();
+    file.finish(info, [&](std::size_t row) { return run_params(src, run_at(row)); },
+                opt.param_docs ? opt.param_docs : io::ParamDocs(default_param_docs));
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error(e.what() + kept_hint());
+  }
+  if (std::remove(ckpt.c_str()) != 0)
+    log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';
+  journal.release();
   sum.write_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_write).count();
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return sum;

@@ -82,9 +82,44 @@ using ParamDocs = std::function<std::pair<std::string, std::string>(const std::s
 /// empty arrays give no leaf.
 std::vector<std::pair<std::string, nlohmann::json>> flatten_params(const nlohmann::json& resolved);
 
-/// Everything write_results_file needs. `params(i)` is the resolved scenario
-/// JSON (scenario_to_json) of rows[i]; it is called twice per row (once to
-/// find the union of the leaves, once to write), so memory stays flat.
+/// Writes a results file row by row, in ascending run order: rows wait in
+/// one block of kRowBlock, then go to extendible chunked datasets, so memory
+/// does not grow with the file. The file is `path + ".tmp"` until finish()
+/// has closed it, synced it and renamed it over `path`; a writer destroyed
+/// before that removes the temporary. Every HDF5 call is checked: a failure
+/// throws std::runtime_error naming the file and the cause (e.g. "No space
+/// left on device"). Every chunk carries a Fletcher-32 checksum, every
+/// string dataset a CRC-32 attribute; the reader verifies both.
+class ResultsFileWriter {
+ public:
+  static constexpr std::size_t kRowBlock = 1024;  ///< rows per chunk and per write
+
+  ResultsFileWriter(const std::string& path, Columns columns);
+  ~ResultsFileWriter();
+  ResultsFileWriter(const ResultsFileWriter&) = delete;
+  ResultsFileWriter& operator=(const ResultsFileWriter&) = delete;
+
+  /// The next row; its run must exceed every earlier row's.
+  void append(const ResultRow& row);
+  /// A kept trajectory, written at once (any order).
+  void append_trajectory(std::uint64_t run, RunStatus status, const Trajectory& trajectory);
+  std::uint64_t rows() const;
+
+  /// Writes /params (`params(i)` is the resolved scenario JSON of row i,
+  /// called twice per row: once for the union of leaves, once to write), the
+  /// root attributes (n_runs, n_ok, n_failed counted here), then closes,
+  /// syncs and renames. `params` may be empty (an empty /params group).
+  void finish(const FileInfo& info, const std::function<nlohmann::json(std::size_t row)>& params,
+              const ParamDocs& param_docs = {});
+
+ private:
+  void create();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Everything write_results_file needs (a whole file from rows in memory:
+/// sim, replay, merge, tests).
 struct WriteInput {
   FileInfo info;  ///< n_runs, n_ok, n_failed are recomputed from rows
   Columns columns;
@@ -96,9 +131,8 @@ struct WriteInput {
   std::function<Trajectory(std::uint64_t run)> load_trajectory;
 };
 
-/// Writes a complete file: to `path + ".tmp"`, then renamed over `path`, so
-/// `path` is either absent, the old file, or complete. Throws
-/// std::runtime_error (H5 errors included) on failure.
+/// ResultsFileWriter over `input`: `path` is either absent, the old file, or
+/// complete. Throws std::runtime_error on failure.
 void write_results_file(const std::string& path, const WriteInput& input);
 
 /// Reads a results file. Throws InputError when `path` is not a readable
@@ -135,6 +169,12 @@ class ResultsReader {
 /// not compared (created and threads differ by design).
 std::map<std::string, std::string> dataset_contents(const std::string& path,
                                                     bool skip_nondeterministic = true);
+
+/// True once a ResultsFileWriter had to leave a file open: HDF5 met a write
+/// error it cannot recover from (on a filesystem without fallocate, where
+/// space cannot be reserved ahead). HDF5 would crash closing it at exit, so
+/// the process should end with std::_Exit once its messages are out.
+bool hdf5_file_abandoned();
 
 /// ISO 8601 UTC of now, e.g. "2026-12-13T13:45:00Z".
 std::string utc_now_iso8601();

@@ -10,6 +10,8 @@
 #include <slung/io/results.hpp>
 
 #include <cstdint>
+#include <fstream>
+#include <optional>
 #include <map>
 #include <string>
 #include <vector>
@@ -41,10 +43,46 @@ struct CheckpointContents {
 /// Reads a journal. Throws InputError if it is not a slung checkpoint.
 CheckpointContents read_checkpoint(const std::string& path);
 
+/// Where each finished run's records are, without holding the rows: what a
+/// resume needs (16 bytes a run instead of a row's ~2 KiB).
+struct CheckpointIndex {
+  CheckpointHeader header;
+  struct Entry {
+    std::uint64_t run;
+    std::uint64_t row_offset;
+    std::uint64_t trajectory_offset;  ///< kNoRecord if none
+  };
+  std::vector<Entry> runs;  ///< sorted by run, one per run (its first row record)
+  std::uint64_t valid_end = 0;
+  bool torn_tail = false;
+};
+inline constexpr std::uint64_t kNoRecord = ~std::uint64_t{0};
+/// Reads a journal's index. Throws InputError if it is not a slung checkpoint.
+CheckpointIndex scan_checkpoint(const std::string& path);
+
+/// Reads records by offset, also while the journal grows.
+class CheckpointReader {
+ public:
+  explicit CheckpointReader(const std::string& path);
+  io::ResultRow row(std::uint64_t offset);
+  Trajectory trajectory(std::uint64_t offset);
+
+ private:
+  std::string payload_at(std::uint64_t offset, char type);
+  std::string path_;
+  std::ifstream f_;
+};
+
 /// Reads the trajectory record at `offset` (from trajectory_offsets).
 Trajectory read_checkpoint_trajectory(const std::string& path, std::uint64_t offset);
 
-/// Appends records. Not thread-safe: one writer thread owns it.
+/// The pid of the process holding the journal's lock (-1 if it cannot be
+/// told), or nothing when it is not locked or does not exist.
+std::optional<long> checkpoint_lock_holder(const std::string& path);
+
+/// Appends records. Not thread-safe: one writer thread owns it. Holds an
+/// exclusive flock on the journal from open to close: a second writer of
+/// the same output is refused (InputError naming the holder's pid).
 class CheckpointWriter {
  public:
   /// Creates (truncating) a journal with `header`. Throws InputError if the
@@ -64,9 +102,11 @@ class CheckpointWriter {
   /// missing trajectory). Returns the record's offset.
   std::uint64_t write_trajectory(std::uint64_t run, const Trajectory& tr);
   /// A finished run; `has_trajectory` links it to its trajectory record.
-  void write_row(const io::ResultRow& row, bool has_trajectory);
-  void sync();   ///< fdatasync
-  void close();  ///< sync and close
+  /// Returns the record's offset.
+  std::uint64_t write_row(const io::ResultRow& row, bool has_trajectory);
+  void sync();     ///< fdatasync; throws on failure
+  void close();    ///< sync and close (releases the lock); throws on failure
+  void release();  ///< close without sync (after the journal is removed)
 
  private:
   explicit CheckpointWriter(int fd, std::uint64_t end, std::string path);

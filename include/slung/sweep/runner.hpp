@@ -88,7 +88,8 @@ struct SweepSummary {
   std::size_t resumed = 0;    ///< taken from the journal
   std::vector<std::size_t> by_status;  ///< indexed by RunStatus
   double wall_seconds = 0.0;
-  double write_seconds = 0.0;  ///< of wall_seconds: writing the HDF5 file
+  double write_seconds = 0.0;  ///< of wall_seconds: finishing the HDF5 file (/params, close)
+  std::size_t peak_window_rows = 0;  ///< most rows held waiting for an earlier run
   int threads = 1;           ///< per process
   int ranks = 1;             ///< processes (MPI ranks) that ran it
   bool interrupted = false;   ///< SIGINT/SIGTERM: journal kept, exit 130
