@@ -84,7 +84,7 @@ slung_module(slung_sim sim)
 target_link_libraries(slung_sim PUBLIC slung_dynamics Boost::headers)
 
 slung_module(slung_io io)
-target_link_libraries(slung_io PUBLIC slung_sim slung_hdf5)
+target_link_libraries(slung_io PUBLIC slung_sim slung_hdf5 PRIVATE OpenMP::OpenMP_CXX)
 
 slung_module(slung_sweep sweep)
 target_link_libraries(slung_sweep PUBLIC slung_io OpenMP::OpenMP_CXX Boost::headers Threads::Threads)

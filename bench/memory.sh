@@ -1,34 +1,40 @@
 #!/usr/bin/env bash
-# Peak memory against run count (issue 5: memory stays flat beyond the result
-# rows). Runs the e2e design (paper obstacle scenario, load mass and k
-# varied) with the horizon cut to 1 s so that 30,000 runs take seconds, at
-# N = 1,000 / 10,000 / 30,000 runs, and prints peak RSS and its growth per run.
+# Peak memory against run count: the streaming writer keeps it flat. Runs the
+# e2e design (paper obstacle scenario, load mass and k varied) with the
+# horizon cut to T_END (default 0.02 s: a run costs almost nothing, so the
+# output path is what is measured) at each run count, and prints peak RSS,
+# wall time, file size and RSS growth per extra run.
 #
-#   bench/memory.sh [THREADS]   SLUNG=path/to/slung (default build/perf/slung)
+#   bench/memory.sh [THREADS] [COUNTS...]   SLUNG=path/to/slung (default build/release/slung)
+#   e.g. bench/memory.sh 2 10000 100000 1000000
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 threads="${1:-2}"
-slung="${SLUNG:-$here/../build/perf/slung}"
+shift || true
+counts=("$@")
+[ ${#counts[@]} -gt 0 ] || counts=(10000 100000 1000000)
+slung="${SLUNG:-$here/../build/release/slung}"
+t_end="${T_END:-0.02}"
 tmp="$(mktemp -d /tmp/slung_mem.XXXXXX)"
 trap 'rm -rf "$tmp"' EXIT
-echo "date: $(date -u +%Y-%m-%dT%H:%M:%SZ); load $(cut -d' ' -f1-3 /proc/loadavg); $slung"
+echo "date: $(date -u +%Y-%m-%dT%H:%M:%SZ); load $(cut -d' ' -f1-3 /proc/loadavg); $slung; t_end $t_end s; -j $threads"
 prev_n=0; prev_rss=0
-for n in 1000 10000 30000; do
+for n in "${counts[@]}"; do
   cat > "$tmp/spec.json" <<JSON
 {"name": "mem_$n", "base_file": "$here/../sweeps/scenarios/paper_obstacle.json",
- "base": {"integration": {"t_end": 1}}, "seed": 5,
+ "base": {"integration": {"t_end": $t_end, "dt_out": 0.01}}, "seed": 5,
  "random": {"samples": $n, "method": "lhs",
             "vary": {"plant.load.mass": {"uniform": [0.15, 0.25]}, "control.nngdac.k": {"uniform": [7, 9]}}}}
 JSON
-  /usr/bin/time -v "$slung" run "$tmp/spec.json" -o "$tmp/out.h5" -j "$threads" --overwrite --quiet 2> "$tmp/time"
+  /usr/bin/time -v "$slung" run "$tmp/spec.json" -o "$tmp/out.h5" -j "$threads" --overwrite --quiet --force 2> "$tmp/time"
   rss=$(sed -n 's/.*Maximum resident set size (kbytes): //p' "$tmp/time")
   wall=$(sed -n 's/.*Elapsed (wall clock) time (h:mm:ss or m:ss): //p' "$tmp/time")
   size=$(stat -c %s "$tmp/out.h5")
+  line="runs $n: peak RSS $((rss / 1024)) MiB, wall $wall, file $((size / 1024)) KiB"
   if [ "$prev_n" -gt 0 ]; then
-    slope=$(awk -v a="$rss" -v b="$prev_rss" -v n="$n" -v m="$prev_n" 'BEGIN { printf "%.2f", 1024 * (a - b) / (n - m) / 1024 }')
-    echo "runs $n: peak RSS $((rss / 1024)) MiB, wall $wall, file $((size / 1024)) KiB; +$slope KiB per extra run"
-  else
-    echo "runs $n: peak RSS $((rss / 1024)) MiB, wall $wall, file $((size / 1024)) KiB"
+    slope=$(awk -v a="$rss" -v b="$prev_rss" -v n="$n" -v m="$prev_n" 'BEGIN { printf "%.1f", 1024 * (a - b) / (n - m) }')
+    line="$line; +$slope bytes per extra run"
   fi
+  echo "$line"
   prev_n=$n; prev_rss=$rss
 done

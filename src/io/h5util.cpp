@@ -3,6 +3,10 @@
 #include <slung/sim/run.hpp>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
 #include <cstdio>
 #include <stdexcept>
 
@@ -186,6 +190,76 @@ void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, hsiz
   file_space.selectHyperslab(H5S_SELECT_SET, &count, &offset);
   H5::DataSpace mem_space(1, &count);
   ds.write(ptr.data(), vlen_str(), mem_space, file_space);
+}
+
+}  // namespace slung::io::h5
+
+namespace slung::io::h5 {
+
+namespace {
+
+constexpr char kChecksumMagic[] = "SLUNG-CHECKSUM 1\n";
+
+// CRC-32 of bytes [from, end) of fd; false on a read error.
+bool crc_from(int fd, std::uint64_t from, std::uint32_t& crc, std::uint64_t& bytes) {
+  boost::crc_32_type sum;
+  std::vector<char> buf(1 << 20);
+  off_t at = static_cast<off_t>(from);
+  bytes = 0;
+  for (;;) {
+    const ssize_t n = ::pread(fd, buf.data(), buf.size(), at);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return false;
+    }
+    if (n == 0) break;
+    sum.process_bytes(buf.data(), static_cast<std::size_t>(n));
+    at += n;
+    bytes += static_cast<std::uint64_t>(n);
+  }
+  crc = sum.checksum();
+  return true;
+}
+
+}  // namespace
+
+void stamp_file_checksum(int fd, const std::string& path) {
+  std::uint32_t crc = 0;
+  std::uint64_t bytes = 0;
+  if (!crc_from(fd, kUserBlock, crc, bytes))
+    throw std::runtime_error("cannot write " + path + ": reading it back: " + std::strerror(errno));
+  char block[kUserBlock] = {};
+  std::snprintf(block, sizeof block, "%scrc32 %08x\nbytes %llu\n", kChecksumMagic, static_cast<unsigned>(crc),
+                static_cast<unsigned long long>(bytes));
+  if (::pwrite(fd, block, sizeof block, 0) != static_cast<ssize_t>(sizeof block))
+    throw std::runtime_error("cannot write " + path + ": its checksum: " + std::strerror(errno));
+}
+
+std::string file_checksum_problem(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return "";  // HDF5's open reports it
+  char block[kUserBlock] = {};
+  const ssize_t got = ::pread(fd, block, sizeof block, 0);
+  std::string problem;
+  const std::size_t magic = sizeof kChecksumMagic - 1;
+  if (got == static_cast<ssize_t>(sizeof block) && std::memcmp(block, kChecksumMagic, magic) == 0) {
+    unsigned want_crc = 0;
+    unsigned long long want_bytes = 0;
+    std::uint32_t crc = 0;
+    std::uint64_t bytes = 0;
+    block[sizeof block - 1] = '\0';
+    if (std::sscanf(block + magic, "crc32 %x\nbytes %llu", &want_crc, &want_bytes) != 2)
+      problem = "its checksum block is damaged";
+    else if (!crc_from(fd, kUserBlock, crc, bytes))
+      problem = std::string("cannot read it: ") + std::strerror(errno);
+    else if (bytes != want_bytes)
+      problem = "it has " + std::to_string(bytes) + " bytes after its header, not " + std::to_string(want_bytes) +
+                " (truncated or appended to)";
+    else if (crc != want_crc)
+      problem = "its contents do not match the checksum written with it (damaged, or changed since slung wrote it)";
+  }
+  ::close(fd);
+  return problem;
 }
 
 }  // namespace slung::io::h5

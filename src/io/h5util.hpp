@@ -68,6 +68,18 @@ bool has_attr(const H5::H5Object& obj, const std::string& name);
 std::string read_attr_str(const H5::H5Object& obj, const std::string& name, const std::string& fallback = "");
 std::int64_t read_attr_i64(const H5::H5Object& obj, const std::string& name, std::int64_t fallback = 0);
 
+/// Every file slung writes starts with a user block of kUserBlock bytes,
+/// which HDF5 skips: it holds a CRC-32 of everything after it, written once
+/// the file is closed. So any flipped bit, in data or in HDF5's own
+/// structures, is found before HDF5 parses the file (HDF5 can crash on
+/// damaged metadata).
+inline constexpr hsize_t kUserBlock = 512;
+/// Writes the checksum into the user block of a closed file.
+void stamp_file_checksum(int fd, const std::string& path);
+/// Verifies it: "" when the file matches its checksum or has none (files of
+/// format_version 1), else why not.
+std::string file_checksum_problem(const std::string& path);
+
 /// Stored data that fails its checksum.
 struct DamagedData : std::runtime_error {
   using std::runtime_error::runtime_error;

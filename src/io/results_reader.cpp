@@ -73,6 +73,8 @@ ResultsReader::ResultsReader(const std::string& path) {
     throw InputError("", path + ": cannot open (missing or unreadable)");
   }
   if (!is_h5) throw InputError("", path + ": not an HDF5 file");
+  if (const std::string problem = h5::file_checksum_problem(path); !problem.empty())
+    throw InputError("", path + " is damaged: " + problem);
   try {
     impl_ = std::make_unique<Impl>(path);
     H5::Group root = impl_->file.openGroup("/");
@@ -244,6 +246,8 @@ herr_t visit_cb(hid_t, const char* name, const H5O_info_t* info, void* data) {
 
 std::map<std::string, std::string> dataset_contents(const std::string& path, bool skip_nondeterministic) {
   h5::capture_errors();
+  if (const std::string problem = h5::file_checksum_problem(path); !problem.empty())
+    throw InputError("", path + " is damaged: " + problem);
   return guarded(path, "its datasets", [&] {
     std::map<std::string, std::string> out;
     H5::H5File file(path, H5F_ACC_RDONLY);

@@ -10,6 +10,7 @@
 #include <fcntl.h>
 #include <filesystem>
 #include <optional>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include <ctime>
 #include <limits>
 #include <map>
+#include <unordered_map>
 #include <stdexcept>
 
 namespace slung::io {
@@ -166,12 +168,41 @@ class PerRun {
 };
 
 using ParamsOf = std::function<nlohmann::json(std::size_t row)>;
+using Leaves = std::vector<std::pair<std::string, nlohmann::json>>;
+
+// The flattened /params of rows [first, first + count), on every OpenMP
+// thread: resolving a scenario costs ~100 us, which would make the file's
+// last step as long as the sweep on one thread.
+std::vector<Leaves> flatten_block(const ParamsOf& params, std::size_t first, std::size_t count) {
+  std::vector<Leaves> out(count);
+  std::exception_ptr error;
+  const long n = static_cast<long>(count);
+#pragma omp parallel for schedule(dynamic, 16)
+  for (long r = 0; r < n; ++r) {
+    try {
+      out[static_cast<std::size_t>(r)] = flatten_params(params(first + static_cast<std::size_t>(r)));
+    } catch (...) {
+#pragma omp critical(slung_params_error)
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+  return out;
+}
 
 void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, const ParamDocs& param_docs,
                   std::size_t n, const std::function<void(std::uint64_t bytes)>& reserve) {
-  std::map<std::string, ParamColumn> cols;
-  for (std::size_t r = 0; r < n; ++r)
-    for (const auto& [path, value] : flatten_params(params(r))) observe(cols[path], value);
+  std::map<std::string, ParamColumn> cols;  // by path: the datasets' order
+  {
+    std::unordered_map<std::string, ParamColumn*> seen;
+    for (std::size_t r0 = 0; r0 < n; r0 += kParamBlock)
+      for (const Leaves& row : flatten_block(params, r0, std::min(kParamBlock, n - r0)))
+        for (const auto& [path, value] : row) {
+          ParamColumn*& c = seen[path];
+          if (!c) c = &cols[path];
+          observe(*c, value);
+        }
+  }
   for (auto it = cols.begin(); it != cols.end();) {
     if (it->second.present == 0) it = cols.erase(it);  // null in every run: nothing to store
     else { decide(it->second, n); ++it; }
@@ -188,6 +219,8 @@ void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, 
     if (doc.second.empty()) doc.second = "scenario key " + path + " (resolved)";
     describe(c.ds, doc.first, doc.second);
   }
+  std::unordered_map<std::string, ParamColumn*> index;
+  for (auto& [path, c] : cols) index.emplace(path, &c);
   for (std::size_t r0 = 0; r0 < n; r0 += kParamBlock) {
     const std::size_t count = std::min(kParamBlock, n - r0);
     for (auto& [path, c] : cols) {
@@ -199,14 +232,23 @@ void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, 
     }
     std::uint64_t bytes = 0;
     for (auto& [path, c] : cols) bytes += count * 8 * std::max<std::size_t>(c.width, 1);
-    for (std::size_t r = 0; r < count; ++r) {
-      std::map<std::string, nlohmann::json> leaves;
-      for (auto& kv : flatten_params(params(r0 + r))) leaves.emplace(std::move(kv));
-      for (auto& [path, c] : cols) {
-        auto it = leaves.find(path);
-        put(c, r, (it == leaves.end() || it->second.is_null()) ? nullptr : &it->second);
+    // Buffers start as "missing" (NaN, ""); int64 and uint8 columns are only chosen when every row has the leaf.
+    // Rows are independent, so each thread fills its own rows of every column.
+    const long nb = static_cast<long>(count);
+    std::exception_ptr error;
+#pragma omp parallel for schedule(dynamic, 16)
+    for (long r = 0; r < nb; ++r) {
+      try {
+        for (const auto& [path, value] : flatten_params(params(r0 + static_cast<std::size_t>(r)))) {
+          const auto it = index.find(path);
+          if (it != index.end() && !value.is_null()) put(*it->second, static_cast<std::size_t>(r), &value);
+        }
+      } catch (...) {
+#pragma omp critical(slung_params_error)
+        if (!error) error = std::current_exception();
       }
     }
+    if (error) std::rethrow_exception(error);
     for (auto& [path, c] : cols)
       for (const std::string& text : c.s) bytes += text.size() + 16;
     reserve(bytes);
@@ -369,8 +411,30 @@ struct ResultsFileWriter::Impl {
     if (::fstat(file_fd, &st) == 0)
       ::fallocate(file_fd, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, st.st_size, off_t{1} << 40);
   }
-  // Last resort when even that close fails: keep every object open (a
-  // second close of a failed one crashes HDF5).
+  // Throws the unfinished file away. Its descriptor is first pointed at an
+  // anonymous in-memory file, so that the close's last writes cannot meet
+  // the full disk that may have stopped it.
+  void discard() noexcept {
+    if (!broken) {
+      void* handle = nullptr;
+      if (file.getId() >= 0 && H5Fget_vfd_handle(file.getId(), H5P_DEFAULT, &handle) >= 0 && handle) {
+        const int mem = ::memfd_create("slung-discarded", MFD_CLOEXEC);
+        if (mem >= 0) {
+          ::dup2(mem, *static_cast<int*>(handle));
+          ::close(mem);
+        }
+      }
+      try {
+        file.close();  // strong close: every open object goes with it
+      } catch (...) {
+        broken = true;
+      }
+    }
+    if (broken) abandon();
+    std::remove(tmp.c_str());
+  }
+  // Once HDF5 itself met a write error it cannot close the file again (a
+  // second close of a failed one crashes HDF5 1.10): every object stays open.
   void abandon() {
     auto keep = [](const H5::IdComponent& obj) {
       const hid_t id = obj.getId();
@@ -445,11 +509,7 @@ ResultsFileWriter::ResultsFileWriter(const std::string& path, Columns columns) :
   try {
     create();
   } catch (...) {
-    try {
-      w.file.close();
-    } catch (...) {
-    }
-    std::remove(w.tmp.c_str());
+    w.discard();
     throw;
   }
 }
@@ -459,6 +519,7 @@ void ResultsFileWriter::create() {
   w.checked("creating the file", [&] {
     H5::FileCreatPropList fcpl;
     H5Pset_obj_track_times(fcpl.getId(), false);
+    fcpl.setUserblock(h5::kUserBlock);  // for the whole-file checksum
     w.file = H5::H5File(w.tmp, H5F_ACC_TRUNC, fcpl, h5::file_access_props());
     H5::Group root = w.file.openGroup("/");
     {
@@ -499,17 +560,7 @@ void ResultsFileWriter::create() {
 }
 
 ResultsFileWriter::~ResultsFileWriter() {
-  if (!impl_ || impl_->finished) return;
-  if (impl_->broken) {
-    impl_->abandon();  // HDF5 met a write error (no reservation here): do not touch the file again
-  } else {
-    try {
-      impl_->file.close();  // strong close: every open object goes with it
-    } catch (...) {
-      impl_->abandon();
-    }
-  }
-  std::remove(impl_->tmp.c_str());
+  if (impl_ && !impl_->finished) impl_->discard();
 }
 
 std::uint64_t ResultsFileWriter::rows() const { return impl_->n + impl_->block.size(); }
@@ -591,7 +642,17 @@ void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const
   });
   // On disk before it takes the name, and the name on disk before the caller drops the checkpoint.
   const int fd = ::open(w.tmp.c_str(), O_RDWR | O_CLOEXEC);
-  if (fd >= 0) Impl::release_reservation(fd);
+  if (fd >= 0) {
+    Impl::release_reservation(fd);
+    try {
+      h5::stamp_file_checksum(fd, w.path);
+    } catch (...) {
+      ::close(fd);
+      std::remove(w.tmp.c_str());
+      w.finished = true;  // closed already: nothing left to discard
+      throw;
+    }
+  }
   if (fd < 0 || ::fsync(fd) != 0) {
     const std::string why = std::strerror(errno);
     if (fd >= 0) ::close(fd);

@@ -106,7 +106,8 @@ class ResultsFileWriter {
   std::uint64_t rows() const;
 
   /// Writes /params (`params(i)` is the resolved scenario JSON of row i,
-  /// called twice per row: once for the union of leaves, once to write), the
+  /// called twice per row: once for the union of leaves, once to write; from
+  /// several OpenMP threads at once, so it must be thread-safe), the
   /// root attributes (n_runs, n_ok, n_failed counted here), then closes,
   /// syncs and renames. `params` may be empty (an empty /params group).
   void finish(const FileInfo& info, const std::function<nlohmann::json(std::size_t row)>& params,
