@@ -275,3 +275,59 @@ TEST(SweepRunner, ReplayWithSimulateReproducesTheRowExactly) {
 }
 
 }  // namespace
+
+namespace {
+
+// One run far slower than the rest: every later run waits behind it to go to
+// the file in order, and the window that holds them stays bounded in memory.
+TEST(SweepRunner, ReorderWindowStaysBoundedBehindOneSlowRun) {
+  const fs::path d = tmpdir("window");
+  const nlohmann::json spec = {{"name", "window_test"},
+                               {"base", {{"integration", {{"t_end", 1.0}}}}},
+                               {"random",
+                                {{"samples", 3000}, {"method", "monte_carlo"}, {"seed", 2},
+                                 {"vary", {{"plant.load.mass", {{"uniform", {0.1, 0.4}}}}}}}}};
+  const sweep::SweepSource src = sweep::source_from_plan(SweepPlan::from_json(spec, "window_test"));
+  const double first_mass = src.scenario(0).plant.load.mass;
+  auto o = options(d / "slow.h5", 2);
+  o.run = [first_mass](const Scenario& s, const RunOptions& ro) {
+    if (s.plant.load.mass == first_mass)  // run 0: held until the others are all done
+      std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    return fake_run(s, ro);
+  };
+  const auto slow = sweep::run_sweep(src, o);
+  EXPECT_EQ(slow.done, 3000u);
+  EXPECT_GT(slow.peak_window_rows, 100u) << "run 0 did not hold the others back: the test proved nothing";
+  EXPECT_LE(slow.peak_window_rows, 1024u);
+  auto ref = options(d / "ref.h5", 1);
+  sweep::run_sweep(src, ref);
+  EXPECT_EQ(io::dataset_contents((d / "slow.h5").string()), io::dataset_contents((d / "ref.h5").string()));
+}
+
+// The largest team the schema allows: thousands of columns, all attached to the run scale.
+TEST(SweepRunner, WritesTheLargestTeamTheSchemaAllows) {
+  const fs::path d = tmpdir("uav64");
+  const nlohmann::json spec = {
+      {"name", "uav64"},
+      {"base",
+       {{"n_uav", 64},
+        {"plant", {{"load", {{"cable_angle_deg", 40}}}}},
+        {"control", {{"apf", {{"rho_obs", 30}}}}},
+        {"integration", {{"t_end", 0.1}}}}},
+      {"grid", {{"plant.load.mass", {0.2, 0.3}}}}};
+  const sweep::SweepSource src = sweep::source_from_plan(SweepPlan::from_json(spec, "uav64"));
+  auto o = options(d / "out.h5", 2);
+  sweep::run_sweep(src, o);
+  io::ResultsReader r((d / "out.h5").string());
+  EXPECT_EQ(r.info().n_uav, 64);
+  EXPECT_EQ(r.columns().metrics.size(), metric_columns(64).size());
+  const auto rows = r.rows();
+  ASSERT_EQ(rows.size(), 2u);
+  const std::vector<double> want = fake_run(src.scenario(1), RunOptions{}).metrics;
+  const std::vector<ColumnInfo>& cols = r.columns().metrics;
+  ASSERT_EQ(rows[1].metrics.size(), want.size());
+  for (std::size_t k = 0; k < want.size(); ++k)
+    if (cols[k].name != "wall_seconds") EXPECT_EQ(rows[1].metrics[k], want[k]) << cols[k].name;
+}
+
+}  // namespace
