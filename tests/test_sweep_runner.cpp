@@ -326,8 +326,11 @@ TEST(SweepRunner, WritesTheLargestTeamTheSchemaAllows) {
   const std::vector<double> want = fake_run(src.scenario(1), RunOptions{}).metrics;
   const std::vector<ColumnInfo>& cols = r.columns().metrics;
   ASSERT_EQ(rows[1].metrics.size(), want.size());
-  for (std::size_t k = 0; k < want.size(); ++k)
-    if (cols[k].name != "wall_seconds") EXPECT_EQ(rows[1].metrics[k], want[k]) << cols[k].name;
+  for (std::size_t k = 0; k < want.size(); ++k) {
+    if (cols[k].name != "wall_seconds") {
+      EXPECT_EQ(rows[1].metrics[k], want[k]) << cols[k].name;
+    }
+  }
 }
 
 }  // namespace
