@@ -54,8 +54,11 @@ H5::DSetCreatPropList dataset_props(const std::vector<hsize_t>& dims, hsize_t ch
 
 H5::FileAccPropList file_access_props() {
   H5::FileAccPropList p;
+  // No raw-data chunk cache: every chunk is written once, whole, so caching
+  // it (1 MiB per dataset by default) would only hold the last 1 MiB of each
+  // of hundreds of columns in memory.
   if (H5Pset_libver_bounds(p.getId(), H5F_LIBVER_V110, H5F_LIBVER_LATEST) < 0 ||
-      H5Pset_fclose_degree(p.getId(), H5F_CLOSE_STRONG) < 0)
+      H5Pset_fclose_degree(p.getId(), H5F_CLOSE_STRONG) < 0 || H5Pset_cache(p.getId(), 0, 0, 0, 0.75) < 0)
     throw std::runtime_error("HDF5: cannot set file access properties");
   return p;
 }

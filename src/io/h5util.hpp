@@ -36,8 +36,9 @@ H5::DSetCreatPropList dataset_props(const std::vector<hsize_t>& dims, hsize_t ch
 
 /// File access properties of every file slung writes: the HDF5 1.10 format
 /// (checksummed object headers and chunk indexes; attributes over 64 KiB,
-/// such as a run scale attached to thousands of columns) and a strong close
-/// (H5Fclose closes what is open and reports a failed flush).
+/// such as a run scale attached to thousands of columns), a strong close
+/// (H5Fclose closes what is open and reports a failed flush) and no raw-data
+/// chunk cache.
 H5::FileAccPropList file_access_props();
 
 /// Replaces HDF5's printing of errors by recording the cause of the first

@@ -65,8 +65,9 @@ def test_layout_contract(sweep_file):
     out, _ = sweep_file
     with h5py.File(out, "r") as f:
         a = f.attrs
-        assert int(a["format_version"]) == 1
-        for key in ("tool_version", "git_sha", "spec", "spec_hash", "spec_name", "created", "threads",
+        assert int(a["format_version"]) == 2
+        assert open(out, "rb").read(16) == b"SLUNG-CHECKSUM 1"  # the user block h5py skips
+        for key in ("tool_version", "git_sha", "spec", "spec_hash", "spec_name", "created", "threads", "ranks",
                     "n_runs", "n_ok", "n_failed", "n_uav", "varied_params"):
             assert key in a, key
         spec = json.loads(a["spec"])

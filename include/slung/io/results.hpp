@@ -1,11 +1,11 @@
 #pragma once
 /// \file results.hpp
-/// The HDF5 results file (docs/FILE_FORMAT.md; the layout contract of the
-/// team brief). One writer call produces a complete file from result rows,
-/// the resolved scenarios (for /params) and the kept trajectories, always in
-/// run order, so equal inputs give equal datasets whatever produced them
-/// (thread count, shards + merge, kill + resume). The reader gives back what
-/// replay, info, merge and the tests need.
+/// The HDF5 results file (docs/FILE_FORMAT.md). The writer takes result
+/// rows in run order as they come (ResultsFileWriter) or all at once
+/// (write_results_file), then the resolved scenarios (for /params), so equal
+/// inputs give equal datasets whatever produced them (thread count, shards +
+/// merge, kill + resume, MPI). The reader gives back what replay, info,
+/// merge and the tests need, and verifies the file's checksums first.
 ///
 /// Not thread-safe (Debian's HDF5 is built without thread safety): only one
 /// thread may call into this module at a time.
@@ -23,7 +23,7 @@
 
 namespace slung::io {
 
-inline constexpr int kFormatVersion = 1;
+inline constexpr int kFormatVersion = 2;  ///< 2: HDF5 1.10 format, checksums (FILE_FORMAT.md)
 
 /// One run's outcome, as one row of the per-run datasets.
 struct ResultRow {

@@ -1,14 +1,15 @@
 #pragma once
 /// \file runner.hpp
-/// The parallel sweep runner (DESIGN.md "Parallelism and scale",
-/// "Reliability"; issue 3). OpenMP `parallel for schedule(dynamic)` over the
-/// runs of this shard; each thread builds its own scenario and workspace (in
-/// simulate()); one writer thread appends finished runs to the checkpoint
-/// journal (checkpoint.hpp) and draws the progress; the HDF5 file is written
-/// once, by the calling thread, from the rows sorted by run index. So a run's
-/// row depends only on (spec, run index), and the file's datasets are the
-/// same for any thread count, for shards + merge, and for kill + resume
-/// (docs/FILE_FORMAT.md lists the nondeterministic exceptions).
+/// The sweep runner (docs/DECISIONS.md "Runner and HDF5"). An executor
+/// (executor.hpp: OpenMP threads, or MPI ranks) runs the runs of this shard,
+/// each with its own scenario and workspace (in simulate()); one writer
+/// thread appends finished runs to the checkpoint journal (checkpoint.hpp),
+/// puts them in run order through a bounded reorder window, streams them to
+/// the HDF5 file and draws the progress. So a run's row depends only on
+/// (spec, run index), memory does not grow with the sweep, and the file's
+/// datasets are the same for any thread or rank count, for shards + merge,
+/// and for kill + resume (docs/FILE_FORMAT.md lists the nondeterministic
+/// exceptions).
 #include <slung/io/results.hpp>
 #include <slung/sim/run.hpp>
 #include <slung/sweep/spec.hpp>
