@@ -6,6 +6,7 @@
 #include <slung/sweep/checkpoint.hpp>
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
+#include <slung/sweep/statistics.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -25,7 +26,7 @@ constexpr const char* kDefaultSpecFile = "sweeps/default.json";  // the text com
 
 // ------------------------------------------------------------------ run
 struct RunOpts {
-  std::string spec, output, shard;
+  std::string spec, output, shard, junit;
   int threads = 0;
   bool resume = false, overwrite = false, dry_run = false, quiet = false, force = false;
 };
@@ -101,8 +102,14 @@ int cmd_run(const RunOpts& o) {
   ro.resume_hint = hint.str();
   const sweep::SweepSummary s = sweep::run_sweep(src, ro);
   if (s.interrupted) return 130;
-  if (s.already_complete) return 0;
-  if (!o.quiet) sweep::print_summary(std::cerr, s);
+  if (!s.already_complete && !o.quiet) sweep::print_summary(std::cerr, s);
+  // From the finished file, as `slung check` does; a shard holds only some runs.
+  int verdict = 0;
+  if (shard.count > 1 && !plan.expectations().empty())
+    std::fprintf(stderr, "slung: expectations are not checked on a shard: `slung check` the merged file\n");
+  else if (!plan.expectations().empty() || !o.junit.empty())
+    verdict = gate_expectations(plan.expectations(), output, plan.name(), o.junit);
+  if (s.already_complete) return verdict;
   std::size_t failed = 0;
   for (std::size_t k = 0; k < s.by_status.size(); ++k)
     if (k != static_cast<std::size_t>(RunStatus::ok) && k != static_cast<std::size_t>(RunStatus::not_run))
@@ -111,7 +118,7 @@ int cmd_run(const RunOpts& o) {
     std::cerr << "slung: " << failed << " runs failed and the spec sets fail_on_failed_runs: exit 1\n";
     return 1;
   }
-  return 0;
+  return verdict;
 }
 
 // --------------------------------------------------------------- replay
@@ -147,16 +154,7 @@ int cmd_replay(const ReplayOpts& o) {
 }
 
 // ----------------------------------------------------------------- info
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  const double pos = q * double(v.size() - 1);
-  const std::size_t lo = static_cast<std::size_t>(std::floor(pos));
-  const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(lo), v.end());
-  const double a = v[lo];
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(hi), v.end());
-  return a + (pos - double(lo)) * (v[hi] - a);
-}
+using stats::quantile;
 
 void print_quantiles(const io::ResultsReader& rd, const std::string& group, const std::vector<ColumnInfo>& cols,
                      const std::vector<std::string>& wanted) {
@@ -302,6 +300,10 @@ void register_results(CLI::App& app, Action& action) {
     c->add_flag("--dry-run", o->dry_run, "validate the spec and every run, print what would run, run nothing");
     c->add_flag("-q,--quiet", o->quiet, "no progress and no summary");
     c->add_flag("--force", o->force, "allow a spec that expands past 1,000,000 runs");
+    c->add_option("--junit", o->junit, "write the spec's expectations as a JUnit XML report (one test case each)");
+    c->footer("Exit codes: 0 done and every expectation of the spec's `expect` list met, 1 error (or a failed\n"
+              "run with fail_on_failed_runs), 2 bad input (nothing ran), 3 an expectation not met, 130\n"
+              "interrupted (finish with --resume).");
     c->callback([o, &action] { action = [o] { return cmd_run(*o); }; });
   }
   {

@@ -155,6 +155,8 @@ struct SweepPlan::Impl {
   std::size_t replicates = 1;
   OutputOptions output;
   bool fail_on_failed = false;
+  std::vector<Expectation> expect;
+  int n_uav = 0;  ///< of the base scenario (metric columns depend on it)
   std::size_t grid_size = 1;
   std::size_t size = 1;
   std::string canonical, hash;
@@ -165,6 +167,7 @@ struct SweepPlan::Impl {
   Param lookup(const std::string& path, const std::string& spec_path) const;
   void set(nlohmann::json& scenario, const Param& p, const nlohmann::json& value) const;
   void check_value(const Param& p, const nlohmann::json& v, const std::string& spec_path) const;
+  Expectation parse_expectation(const nlohmann::json& e, const std::string& spec_path) const;
   std::size_t design_rows() const { return design ? design->rows() : 1; }
 };
 
@@ -287,7 +290,7 @@ std::string stem_of(const std::string& path) {
 }
 
 const char* kSpecKeys[] = {"$schema", "name",   "description", "base",   "base_file", "seed", "grid",
-                           "zip",     "random", "replicates",  "output", "fail_on_failed_runs"};
+                           "zip",     "random", "replicates",  "output", "fail_on_failed_runs", "expect"};
 
 void check_keys(const nlohmann::json& j, const std::string& prefix, const std::vector<std::string>& keys,
                 const std::string& source) {
@@ -372,6 +375,63 @@ void SweepPlan::Impl::check_value(const Param& p, const nlohmann::json& v, const
   }
 }
 
+Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const std::string& sp) const {
+  if (!e.is_object())
+    fail(sp, std::string("expected an object {metric, statistic, max/min}, got ") + e.type_name());
+  check_keys(e, sp, {"name", "note", "metric", "statistic", "q", "alpha", "min", "max", "where", "runs"}, source);
+  Expectation x;
+  x.spec_path = sp;
+  if (!e.contains("metric")) fail(sp + ".metric", "missing: a metric column, `uub.<column>` or `failure_rate`");
+  if (!e["metric"].is_string()) fail(sp + ".metric", "expected a string, got " + json_short(e["metric"]));
+  x.metric = e["metric"].get<std::string>();
+  std::vector<std::string> names{"failure_rate"};
+  for (const ColumnInfo& c : metric_columns(n_uav)) names.push_back(c.name);
+  for (const ColumnInfo& c : uub_columns()) names.push_back("uub." + c.name);
+  if (std::find(names.begin(), names.end(), x.metric) == names.end()) {
+    const std::string near = nearest_key(x.metric, names);
+    fail(sp + ".metric", "unknown metric " + quote(x.metric) + " (a /metrics column, `uub.<column>` or `failure_rate`)" +
+                             (near.empty() ? std::string() : "; did you mean " + quote(near) + "?"));
+  }
+  if (x.is_failure_rate()) {
+    for (const char* k : {"statistic", "q", "alpha"})
+      if (e.contains(k)) fail(sp + "." + k, "`failure_rate` is a share of runs already: it takes no statistic");
+  } else {
+    x.statistic = stats::parse_statistic(e, sp, source);
+  }
+  x.bound = stats::parse_bound(e, sp, source);
+  for (const char* k : {"name", "note"}) {
+    if (!e.contains(k)) continue;
+    if (!e[k].is_string()) fail(sp + "." + k, "expected a string, got " + json_short(e[k]));
+    (std::string(k) == "name" ? x.name : x.note) = e[k].get<std::string>();
+  }
+  if (e.contains("runs")) {
+    if (e["runs"] != "all" && e["runs"] != "ok")
+      fail(sp + ".runs", "expected \"all\" (default: a failed run's NaN fails the expectation) or \"ok\", got " +
+                             json_short(e["runs"]));
+    x.ok_runs_only = e["runs"] == "ok";
+  }
+  std::string where_text;
+  if (e.contains("where")) {
+    const auto& w = e["where"];
+    if (!w.is_object() || w.empty())
+      fail(sp + ".where", "expected a non-empty object {parameter path: {min, max}}");
+    for (auto it = w.begin(); it != w.end(); ++it) {
+      const std::string wp = sp + ".where." + it.key();
+      const Param p = lookup(it.key(), wp);
+      if (!numeric_scalar(p.info->type) && p.info->type != ParamType::boolean)
+        fail(wp, quote(it.key()) + " is " + p.info->type_text() + ": only a number (or a vector's element) selects runs");
+      if (!it.value().is_object()) fail(wp, "expected an object {min, max}, got " + json_short(it.value()));
+      check_keys(it.value(), wp, {"min", "max"}, source);
+      x.where.push_back({it.key(), stats::parse_bound(it.value(), wp, source)});
+      where_text += (where_text.empty() ? " where " : ", ") + it.key() + " " + x.where.back().range.text();
+    }
+  }
+  if (x.name.empty())
+    x.name = (x.is_failure_rate() ? x.metric : x.statistic.text() + " of " + x.metric) +
+             (x.ok_runs_only ? " (ok runs)" : "") + where_text;
+  return x;
+}
+
 void SweepPlan::Impl::set(nlohmann::json& scenario, const Param& p, const nlohmann::json& value) const {
   const auto toks = split_path(p.path);
   nlohmann::json* cur = &scenario;
@@ -447,7 +507,9 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
     m.base.merge_patch(b);
   }
   try {
-    m.resolved_base = scenario_to_json(scenario_from_json(m.base));
+    const Scenario base = scenario_from_json(m.base);
+    m.n_uav = base.n_uav;
+    m.resolved_base = scenario_to_json(base);
   } catch (const InputError& e) {
     fail(src, "", std::string("base scenario: ") + e.what());
   }
@@ -642,6 +704,12 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
     m.fail_on_failed = spec["fail_on_failed_runs"].get<bool>();
   }
 
+  if (spec.contains("expect")) {
+    const auto& e = spec["expect"];
+    if (!e.is_array()) fail(src, "expect", std::string("expected a list of expectations, got ") + e.type_name());
+    for (std::size_t k = 0; k < e.size(); ++k) m.expect.push_back(m.parse_expectation(e[k], "expect." + std::to_string(k)));
+  }
+
   // ---- canonical text: every default filled in, base inlined, keys sorted.
   nlohmann::json c;
   c["name"] = m.name;
@@ -667,6 +735,7 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   traj["every"] = m.output.trajectories.every;
   c["output"] = {{"file", m.output.file}, {"trajectories", traj}};
   c["fail_on_failed_runs"] = m.fail_on_failed;
+  if (spec.contains("expect")) c["expect"] = spec["expect"];  // absent: the text (and hash) of older specs
   m.canonical = c.dump(2);
   m.hash = hex_fnv1a64(m.canonical);
 
@@ -766,6 +835,7 @@ const OutputOptions& SweepPlan::output() const { return impl_->output; }
 const std::string& SweepPlan::source() const { return impl_->source; }
 const std::string& SweepPlan::description() const { return impl_->description; }
 bool SweepPlan::fail_on_failed_runs() const { return impl_->fail_on_failed; }
+const std::vector<Expectation>& SweepPlan::expectations() const { return impl_->expect; }
 std::size_t SweepPlan::grid_size() const { return impl_->grid_size; }
 std::size_t SweepPlan::zip_size() const { return impl_->zip_rows; }
 std::size_t SweepPlan::design_rows() const { return impl_->design_rows(); }

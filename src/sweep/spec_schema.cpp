@@ -95,6 +95,60 @@ json distribution_schema() {
                                                     {"minItems", 1}})})}};
 }
 
+json expectation_schema() {
+  json metrics = json::array({"failure_rate"});
+  for (const ColumnInfo& c : metric_columns(2)) metrics.push_back(c.name);
+  for (const ColumnInfo& c : uub_columns()) metrics.push_back("uub." + c.name);
+  const json bound = {{"type", "number"}};
+  json range = {{"type", "object"},
+                {"description", "inclusive range of the run's value of this parameter"},
+                {"properties", {{"min", bound}, {"max", bound}}},
+                {"minProperties", 1},
+                {"additionalProperties", false}};
+  auto needs = [](const char* statistic, const char* key) {
+    return json{{"if", {{"properties", {{"statistic", {{"const", statistic}}}}}, {"required", json::array({"statistic"})}}},
+                {"then", {{"required", json::array({key})}}},
+                {"else", {{"not", {{"required", json::array({key})}}}}}};
+  };
+  return {
+      {"type", "object"},
+      {"description",
+       "A bound on a statistic of a metric over the runs, checked on the finished file (`slung run` exits 3 "
+       "when one is not met; `slung check` evaluates them again). A failed run's NaN makes the statistic NaN, "
+       "which fails, unless `runs` is \"ok\"."},
+      {"properties",
+       {{"name", {{"type", "string"}, {"description", "label in the table and the JUnit report"}}},
+        {"note", {{"type", "string"}, {"description", "free text: why this bound"}}},
+        {"metric", {{"anyOf", json::array({{{"enum", metrics}},
+                                            {{"type", "string"}, {"pattern", "^[a-z_]+(_uav[0-9]+|_[0-9]+)$"}}})},
+                    {"description",
+                     "a /metrics column (a 2-UAV team's listed; per-UAV `_uavK` and pair `_IJ` columns follow n_uav), "
+                     "`uub.<column>` for /uub, or failure_rate: the share of the selected runs whose status is not ok"}}},
+        {"statistic", {{"enum", json::array({"mean", "max", "min", "quantile", "cvar"})},
+                       {"description",
+                        "over the selected runs; quantile: type 7 (numpy's default) with q; cvar: mean of the "
+                        "worst (largest) 1 - alpha share. Not for failure_rate."}}},
+        {"q", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}, {"description", "quantile level"}}},
+        {"alpha", {{"type", "number"}, {"minimum", 0}, {"exclusiveMaximum", 1}, {"description", "cvar level"}}},
+        {"min", {{"type", "number"}, {"description", "the statistic must be >= min"}}},
+        {"max", {{"type", "number"}, {"description", "the statistic must be <= max"}}},
+        {"where", {{"type", "object"},
+                   {"minProperties", 1},
+                   {"propertyNames", {{"$ref", "#/$defs/parameter_path"}}},
+                   {"additionalProperties", range},
+                   {"description", "only runs whose parameters are in these ranges (all of them)"}}},
+        {"runs", {{"enum", json::array({"all", "ok"})},
+                  {"default", "all"},
+                  {"description", "ok: only runs with status ok (failures are then failure_rate's business)"}}}}},
+      {"required", json::array({"metric"})},
+      {"anyOf", json::array({{{"required", json::array({"min"})}}, {{"required", json::array({"max"})}}})},
+      {"allOf", json::array({needs("quantile", "q"), needs("cvar", "alpha"),
+                             {{"if", {{"properties", {{"metric", {{"const", "failure_rate"}}}}}}},
+                              {"then", {{"not", {{"required", json::array({"statistic"})}}}}},
+                              {"else", {{"required", json::array({"statistic"})}}}}})},
+      {"additionalProperties", false}};
+}
+
 }  // namespace
 
 nlohmann::json sweep_spec_json_schema() {
@@ -170,7 +224,10 @@ nlohmann::json sweep_spec_json_schema() {
                     {"trajectories", trajectories}}},
                   {"additionalProperties", false}}},
       {"fail_on_failed_runs", {{"type", "boolean"}, {"default", false},
-                               {"description", "exit 1 when any run fails (default: failed runs are rows, exit 0)"}}}};
+                               {"description", "exit 1 when any run fails (default: failed runs are rows, exit 0)"}}},
+      {"expect", {{"type", "array"},
+                  {"items", {{"$ref", "#/$defs/expectation"}}},
+                  {"description", "CI gate: bounds the finished sweep must meet (exit 3 otherwise)"}}}};
 
   return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
           {"title", "slung sweep specification"},
@@ -182,6 +239,7 @@ nlohmann::json sweep_spec_json_schema() {
           {"additionalProperties", false},
           {"$defs", {{"scenario", scenario},
                      {"distribution", distribution_schema()},
+                     {"expectation", expectation_schema()},
                      {"parameter_path", parameter_path_schema()}}}};
 }
 

@@ -4,6 +4,7 @@
 /// into runs. Expansion is pure and random-access: run i's scenario and
 /// seed depend only on (spec, i), never on the thread, shard or resume.
 #include <slung/scenario.hpp>
+#include <slung/sweep/statistics.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -29,6 +30,30 @@ struct TrajectorySelection {
 struct OutputOptions {
   std::string file = "results/sweep.h5";  ///< relative to the working directory
   TrajectorySelection trajectories;
+};
+
+/// A range of one numeric scenario parameter (spec `expect.i.where`):
+/// runs whose /params value at `path` is within `range` (inclusive).
+struct ParamRange {
+  std::string path;  ///< dotted scenario path, an element by index (`plant.air.wind.0`)
+  stats::Bound range;
+};
+
+/// One entry of the spec's `expect` list: a statistic of a metric over the
+/// runs (or the failure rate), and the bound it must meet. Checked on the
+/// finished file (sweep/gate.hpp), so `slung run` and `slung check` agree.
+struct Expectation {
+  std::string spec_path;  ///< "expect.2", for messages
+  std::string name;       ///< label in tables and JUnit (default: from metric, statistic, where)
+  std::string note;       ///< free text: why this bound
+  /// A /metrics column, `uub.<column>` for a /uub column, or `failure_rate`
+  /// (the share of the selected runs whose status is not ok).
+  std::string metric;
+  stats::Statistic statistic;  ///< unused for failure_rate
+  stats::Bound bound;
+  std::vector<ParamRange> where;  ///< all must hold; empty = every run
+  bool ok_runs_only = false;      ///< `"runs": "ok"`: only runs with status ok
+  bool is_failure_rate() const { return metric == "failure_rate"; }
 };
 
 /// One planned run: the user-level scenario JSON (base with this run's
@@ -71,6 +96,9 @@ class SweepPlan {
   const std::string& source() const;           ///< file name, for messages
   const std::string& description() const;
   bool fail_on_failed_runs() const;            ///< spec `fail_on_failed_runs` (default false)
+  /// Spec `expect` (empty without one); metric names and parameter paths
+  /// were checked against the columns and scenario keys when parsing.
+  const std::vector<Expectation>& expectations() const;
 
   /// Run index order (outermost first): grid point g (row-major over the
   /// grid's paths in sorted order, first path slowest), zip row z, design

@@ -1,0 +1,65 @@
+#pragma once
+/// \file statistics.hpp
+/// Statistics over the runs of a sweep: what a spec's `expect` list bounds
+/// (`slung run`, `slung check`) and what an optimiser's objective and
+/// constraints are made of. One definition each (docs/DECISIONS.md "CI gate"):
+///
+/// - mean, max, min: of the values given.
+/// - quantile(q), 0 ≤ q ≤ 1: linear interpolation between order statistics,
+///   x[⌊h⌋] + (h − ⌊h⌋)(x[⌊h⌋+1] − x[⌊h⌋]) with h = q·(n − 1) on the sorted
+///   values (Hyndman & Fan type 7, numpy's and R's default).
+/// - cvar(alpha), 0 ≤ alpha < 1: the mean of the worst (largest) (1 − alpha)
+///   share of the empirical distribution; m = (1 − alpha)·n values count, the
+///   boundary value with weight m − ⌊m⌋. alpha = 0 is the mean; as alpha → 1
+///   it tends to the max.
+/// - failure rate: the share of runs whose status is not ok (not_run counts
+///   as not ok).
+///
+/// NaN: a NaN value (a failed run's metric, a metric undefined for that run)
+/// makes every statistic NaN, and so does an empty set of values; a NaN is
+/// never within a bound (Bound::holds). Callers that want only ok runs pick
+/// them before (the spec's `"runs": "ok"`).
+#include <slung/sim/run.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace slung::stats {
+
+double mean(const std::vector<double>& v);
+double max(const std::vector<double>& v);
+double min(const std::vector<double>& v);
+double quantile(std::vector<double> v, double q);
+double cvar(std::vector<double> v, double alpha);
+double failure_rate(const std::vector<RunStatus>& statuses);
+
+/// A statistic over runs and its parameter.
+struct Statistic {
+  enum class Kind { mean, max, min, quantile, cvar } kind = Kind::mean;
+  double param = 0.0;  ///< q for quantile, alpha for cvar
+  std::string text() const;  ///< "mean", "quantile(q=0.95)", "cvar(alpha=0.9)"
+  double operator()(const std::vector<double>& v) const;
+};
+
+/// Reads `statistic` (and `q` for quantile, `alpha` for cvar) of the object
+/// `obj` at JSON path `path`. Throws InputError naming `source` and the path
+/// (e.g. `expect.2.q`) for an unknown statistic, a missing or out-of-range
+/// parameter, or a parameter the statistic does not take.
+Statistic parse_statistic(const nlohmann::json& obj, const std::string& path, const std::string& source);
+
+/// `min` ≤ value ≤ `max`; either side may be open (±inf). NaN never holds.
+struct Bound {
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  bool holds(double value) const { return value >= min && value <= max; }
+  std::string text() const;  ///< "≤ 0.5", "≥ 1", "in [0, 2]"
+};
+
+/// Reads `min` and/or `max` of `obj` (at least one; min ≤ max). Throws
+/// InputError naming `source` and the path.
+Bound parse_bound(const nlohmann::json& obj, const std::string& path, const std::string& source);
+
+}  // namespace slung::stats

@@ -1,0 +1,228 @@
+// Expectations on a finished file, and two files compared (include/slung/sweep/gate.hpp).
+#include <slung/scenario_schema.hpp>
+#include <slung/sweep/gate.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace slung::sweep {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+[[noreturn]] void fail(const std::string& file, const std::string& path, const std::string& msg) {
+  throw InputError(path, file + ": " + (path.empty() ? "" : "`" + path + "`: ") + msg, InputError::Verbatim{});
+}
+
+// Where a metric's values are in a row: /metrics, or /uub for `uub.<name>`.
+struct Column {
+  bool found = false;
+  bool uub = false;
+  std::size_t index = 0;
+};
+
+Column find_column(const io::Columns& cols, const std::string& metric) {
+  const bool uub = metric.rfind("uub.", 0) == 0;
+  const auto& list = uub ? cols.uub : cols.metrics;
+  const std::string name = uub ? metric.substr(4) : metric;
+  for (std::size_t k = 0; k < list.size(); ++k)
+    if (list[k].name == name) return {true, uub, k};
+  return {};
+}
+
+double value_of(const io::ResultRow& r, const Column& c) {
+  const auto& v = c.uub ? r.uub : r.metrics;
+  return c.index < v.size() ? v[c.index] : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::vector<std::string> column_names(const io::Columns& cols) {
+  std::vector<std::string> names;
+  for (const auto& c : cols.metrics) names.push_back(c.name);
+  for (const auto& c : cols.uub) names.push_back("uub." + c.name);
+  return names;
+}
+
+std::string number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
+// Values of the runs with a finite value (the distribution shift ignores NaN).
+std::vector<double> finite(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  return v;
+}
+
+}  // namespace
+
+std::vector<double> param_values(const io::ResultsReader& file, const std::string& path, const std::string& what) {
+  const std::vector<std::string> names = file.param_names();
+  std::string dataset = path;
+  std::size_t element = 0;
+  bool is_element = false;
+  if (!std::binary_search(names.begin(), names.end(), path)) {
+    const auto dot = path.rfind('.');
+    const bool index_tail = dot != std::string::npos && dot + 1 < path.size() &&
+                            path.find_first_not_of("0123456789", dot + 1) == std::string::npos;
+    if (!index_tail || !std::binary_search(names.begin(), names.end(), path.substr(0, dot)))
+      fail(file.path(), what, "the file has no /params column `" + path + "`");
+    dataset = path.substr(0, dot);
+    element = std::stoul(path.substr(dot + 1));
+    is_element = true;
+  }
+  const std::vector<std::size_t> shape = file.shape("/params/" + dataset);
+  const std::size_t width = shape.size() > 1 ? shape[1] : 1;
+  if ((width > 1) != is_element || element >= width)
+    fail(file.path(), what, "/params/" + dataset + " has " + std::to_string(width) + " column(s): `" + path +
+                                "` does not name one number per run");
+  std::vector<double> all;
+  try {
+    all = file.numeric_column("/params/" + dataset);
+  } catch (const std::exception&) {
+    fail(file.path(), what, "/params/" + dataset + " is not numeric");
+  }
+  std::vector<double> out(shape.empty() ? 0 : shape[0]);
+  for (std::size_t r = 0; r < out.size(); ++r) out[r] = all[r * width + element];
+  return out;
+}
+
+std::vector<ExpectationResult> evaluate_expectations(const io::ResultsReader& file,
+                                                     const std::vector<Expectation>& expectations) {
+  const std::vector<io::ResultRow> rows = file.rows();
+  std::vector<ExpectationResult> out;
+  for (const Expectation& x : expectations) {
+    ExpectationResult res{x, 0.0, 0, 0, false, ""};
+    std::vector<bool> selected(rows.size(), true);
+    for (std::size_t r = 0; r < rows.size(); ++r)
+      if (x.ok_runs_only && rows[r].status != RunStatus::ok) selected[r] = false;
+    for (const ParamRange& w : x.where) {
+      const std::vector<double> v = param_values(file, w.path, x.spec_path + ".where." + w.path);
+      for (std::size_t r = 0; r < rows.size(); ++r)
+        if (!w.range.holds(v[r])) selected[r] = false;
+    }
+    std::vector<double> values;
+    std::vector<RunStatus> statuses;
+    Column col;
+    if (!x.is_failure_rate()) {
+      col = find_column(file.columns(), x.metric);
+      if (!col.found) fail(file.path(), x.spec_path + ".metric", "the file has no metric column `" + x.metric + "`");
+    }
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      if (!selected[r]) continue;
+      ++res.runs;
+      statuses.push_back(rows[r].status);
+      if (col.found) {
+        values.push_back(value_of(rows[r], col));
+        res.nan_runs += std::isnan(values.back());
+      }
+    }
+    res.value = x.is_failure_rate() ? stats::failure_rate(statuses) : x.statistic(values);
+    res.passed = x.bound.holds(res.value);
+    if (res.runs == 0)
+      res.message = "no run is selected (where/runs): nothing to check, which is not a pass";
+    else if (res.nan_runs > 0)
+      res.message = std::to_string(res.nan_runs) + " of " + std::to_string(res.runs) +
+                    " runs have no value (NaN: failed runs?); give \"runs\": \"ok\" to take only ok runs";
+    else if (!res.passed)
+      res.message = "value " + number(res.value) + " is not " + x.bound.text();
+    out.push_back(std::move(res));
+  }
+  return out;
+}
+
+bool Comparison::within() const {
+  if (!status_changed_runs.empty()) return false;
+  return std::all_of(metrics.begin(), metrics.end(), [](const MetricComparison& m) { return m.beyond.empty(); });
+}
+
+Comparison compare_files(const io::ResultsReader& now, const io::ResultsReader& baseline,
+                         const CompareOptions& o) {
+  if (!(o.rtol >= 0.0)) throw InputError("--rtol", "must be >= 0");
+  if (!(o.atol >= 0.0)) throw InputError("--atol", "must be >= 0");
+  const io::FileInfo& a = now.info();
+  const io::FileInfo& b = baseline.info();
+  const std::string both = now.path() + " and " + baseline.path();
+  auto refuse = [&](const std::string& why) {
+    throw InputError("", "cannot compare " + both + ": " + why, InputError::Verbatim{});
+  };
+  const std::vector<io::ResultRow> ra = now.rows(), rb = baseline.rows();
+  Comparison c;
+  c.runs = ra.size();
+  if (ra.size() != rb.size())
+    refuse("they hold different runs (" + std::to_string(ra.size()) + " vs " + std::to_string(rb.size()) + " rows)");
+  for (std::size_t r = 0; r < ra.size(); ++r)
+    if (ra[r].run != rb[r].run)
+      refuse("row " + std::to_string(r) + " is run " + std::to_string(ra[r].run) + " in one, run " +
+             std::to_string(rb[r].run) + " in the other");
+  if (a.spec_hash == b.spec_hash) {
+    c.matched_by = "spec hash";
+  } else {
+    const std::string specs = "different specs (hash " + a.spec_hash + " vs " + b.spec_hash + ") and ";
+    if (a.varied_params != b.varied_params)
+      refuse(specs + "different varied parameters");
+    for (const std::string& p : a.varied_params) {
+      if (io::is_design_bookkeeping(p)) continue;
+      const std::vector<double> x = param_values(now, p, "varied parameter " + p);
+      const std::vector<double> y = param_values(baseline, p, "varied parameter " + p);
+      for (std::size_t r = 0; r < x.size(); ++r)
+        if (!(x[r] == y[r] || (std::isnan(x[r]) && std::isnan(y[r]))))
+          refuse(specs + "`" + p + "` differs at run " + std::to_string(ra[r].run) + " (" + number(x[r]) + " vs " +
+                 number(y[r]) + ")");
+    }
+    c.matched_by = "varied parameters";
+  }
+
+  for (std::size_t r = 0; r < ra.size(); ++r)
+    if (ra[r].status != rb[r].status) {
+      ++c.status_changes[{rb[r].status, ra[r].status}];
+      c.status_changed_runs.push_back(ra[r].run);
+    }
+
+  std::vector<std::string> metrics = o.metrics;
+  const std::vector<std::string> in_a = column_names(now.columns()), in_b = column_names(baseline.columns());
+  if (metrics.empty()) {
+    for (const std::string& m : in_a)
+      if (!io::is_nondeterministic_column(m) && std::find(in_b.begin(), in_b.end(), m) != in_b.end())
+        metrics.push_back(m);
+  }
+  for (const std::string& m : metrics) {
+    const Column ca = find_column(now.columns(), m), cb = find_column(baseline.columns(), m);
+    if (!ca.found || !cb.found) {
+      const std::string near = nearest_key(m, in_a);
+      throw InputError("--metrics", "`" + m + "` is not a metric column of both files" +
+                                        (near.empty() ? std::string() : "; did you mean `" + near + "`?"));
+    }
+    MetricComparison mc;
+    mc.metric = m;
+    std::vector<double> before, after;
+    for (std::size_t r = 0; r < ra.size(); ++r) {
+      const double x = value_of(ra[r], ca), y = value_of(rb[r], cb);
+      after.push_back(x);
+      before.push_back(y);
+      if (x == y || (std::isnan(x) && std::isnan(y))) continue;
+      const double abs = std::isnan(x) || std::isnan(y) ? kInf : std::fabs(x - y);
+      const double rel = y == 0.0 ? kInf : abs / std::fabs(y);
+      if (abs > mc.max_abs) {
+        mc.max_abs = abs;
+        mc.max_abs_run = ra[r].run;
+      }
+      if (rel > mc.max_rel) {
+        mc.max_rel = rel;
+        mc.max_rel_run = ra[r].run;
+      }
+      if (!(abs <= o.atol + o.rtol * std::fabs(y))) mc.beyond.push_back(ra[r].run);
+    }
+    const std::vector<double> fb = finite(before), fa = finite(after);
+    mc.median_before = stats::quantile(fb, 0.5);
+    mc.median_after = stats::quantile(fa, 0.5);
+    mc.p95_before = stats::quantile(fb, 0.95);
+    mc.p95_after = stats::quantile(fa, 0.95);
+    c.metrics.push_back(std::move(mc));
+  }
+  return c;
+}
+
+}  // namespace slung::sweep
