@@ -354,6 +354,69 @@ TEST(SpecBadInput, PathNamingNoScenarioKeyNamesNearest) {
   EXPECT_HAS(spec_error(R"({"grid": {"plant.air.wind": [[0,0,0]], "plant.air.wind.0": [1]}})"), "varied twice");
 }
 
+TEST(SpecExpect, ParsedIntoTheCanonicalTextAndAbsentLeavesItAlone) {
+  const std::string grid = R"("grid": {"plant.load.mass": [0.1, 0.2]})";
+  auto plain = plan_of("{" + grid + "}");
+  EXPECT_TRUE(plain.expectations().empty());
+  EXPECT_FALSE(json::parse(plain.canonical_text()).contains("expect"));  // older specs keep their hash
+  auto plan = plan_of("{" + grid + R"(, "expect": [
+      {"metric": "failure_rate", "max": 0},
+      {"metric": "tracking_settled_max", "statistic": "quantile", "q": 0.95, "max": 0.2, "runs": "ok",
+       "where": {"plant.load.mass": {"max": 0.15}, "plant.air.wind.0": {"min": -1, "max": 1}}},
+      {"metric": "uub.lambda_min_C", "statistic": "cvar", "alpha": 0.9, "min": -5, "name": "stability", "note": "why"},
+      {"metric": "distance_min_12", "statistic": "min", "min": 0.3}]})");
+  const auto& x = plan.expectations();
+  ASSERT_EQ(x.size(), 4u);
+  EXPECT_TRUE(x[0].is_failure_rate());
+  EXPECT_EQ(x[0].name, "failure_rate");
+  EXPECT_EQ(x[1].spec_path, "expect.1");
+  EXPECT_EQ(x[1].statistic.kind, slung::stats::Statistic::Kind::quantile);
+  EXPECT_EQ(x[1].statistic.param, 0.95);
+  EXPECT_EQ(x[1].bound.max, 0.2);
+  EXPECT_TRUE(x[1].ok_runs_only);
+  ASSERT_EQ(x[1].where.size(), 2u);
+  EXPECT_EQ(x[1].where[0].path, "plant.air.wind.0");  // sorted keys
+  EXPECT_EQ(x[1].where[1].range.max, 0.15);
+  EXPECT_EQ(x[1].name, "quantile(q=0.95) of tracking_settled_max (ok runs) where plant.air.wind.0 in [-1, 1], "
+                       "plant.load.mass <= 0.15");
+  EXPECT_EQ(x[2].name, "stability");
+  EXPECT_EQ(x[2].note, "why");
+  EXPECT_EQ(x[2].bound.min, -5.0);
+  const json canon = json::parse(plan.canonical_text());
+  EXPECT_EQ(canon["expect"].size(), 4u);
+  EXPECT_EQ(SweepPlan::from_json(canon, "stored").expectations().size(), 4u);  // `slung check` reads it back
+  EXPECT_NE(plan.hash(), plain.hash());
+}
+
+TEST(SpecExpect, BadExpectationsNameTheJsonPath) {
+  auto expect = [](const std::string& entry) { return spec_error(R"({"expect": [)" + entry + "]}"); };
+  auto e = expect(R"({"metric": "tracking_rmss", "statistic": "max", "max": 1})");
+  EXPECT_HAS(e, "test.json: `expect.0.metric`: unknown metric `tracking_rmss`");
+  EXPECT_HAS(e, "did you mean `tracking_rms`");
+  EXPECT_HAS(expect(R"({"metric": "distance_min_13", "statistic": "max", "max": 1})"), "unknown metric");  // 2 UAVs
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "quantile", "max": 1})"), "`expect.0.q`: missing");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "min": 1, "max": 0})"),
+             "`expect.0.min`: min 1 is greater than max 0");
+  e = expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1, "where": {"plant.load.mas": {"max": 1}}})");
+  EXPECT_HAS(e, "`expect.0.where.plant.load.mas`");
+  EXPECT_HAS(e, "did you mean `plant.load.mass`");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1,
+                       "where": {"integration.stepper": {"max": 1}}})"),
+             "only a number");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1,
+                       "where": {"plant.load.mass": {"below": 1}}})"),
+             "`expect.0.where.plant.load.mass.below`: unknown key");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1,
+                       "where": {"plant.load.mass": {"min": 2, "max": 1}}})"),
+             "`expect.0.where.plant.load.mass.min`");
+  EXPECT_HAS(expect(R"({"metric": "failure_rate", "statistic": "mean", "max": 0})"), "`expect.0.statistic`");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1, "runs": "good"})"), "`expect.0.runs`");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1, "maxx": 2})"),
+             "`expect.0.maxx`: unknown key");
+  EXPECT_HAS(expect(R"({"statistic": "mean", "max": 1})"), "`expect.0.metric`: missing");
+  EXPECT_HAS(spec_error(R"({"expect": {"metric": "failure_rate"}})"), "`expect`: expected a list");
+}
+
 TEST(SpecBadInput, EmptyGridAndUnequalZip) {
   EXPECT_HAS(spec_error(R"({"grid": {"plant.load.mass": []}})"), "empty list");
   const auto e = spec_error(R"({"zip": {"plant.load.mass": [0.1, 0.2], "control.nngdac.k": [6, 8, 10]}})");
