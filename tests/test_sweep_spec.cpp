@@ -409,6 +409,13 @@ TEST(SpecExpect, BadExpectationsNameTheJsonPath) {
   EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1,
                        "where": {"plant.load.mass": {"min": 2, "max": 1}}})"),
              "`expect.0.where.plant.load.mass.min`");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1,
+                       "where": {"plant.load.cable_angle_deg": {"max": 40}}})"),
+             "null in the base scenario and not varied");
+  EXPECT_TRUE(plan_of(R"({"grid": {"plant.load.cable_angle_deg": [30, 45]}, "expect": [{"metric": "tracking_rms",
+                "statistic": "mean", "max": 1, "where": {"plant.load.cable_angle_deg": {"max": 40}}}]})")
+                  .expectations()
+                  .size() == 1);
   EXPECT_HAS(expect(R"({"metric": "failure_rate", "statistic": "mean", "max": 0})"), "`expect.0.statistic`");
   EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1, "runs": "good"})"), "`expect.0.runs`");
   EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1, "maxx": 2})"),

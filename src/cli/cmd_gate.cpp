@@ -112,9 +112,16 @@ struct CheckOpts {
 
 int cmd_check(const CheckOpts& o) {
   const io::ResultsReader rd(o.file);
-  const SweepPlan plan = o.spec.empty()
-                             ? SweepPlan::from_json(nlohmann::json::parse(rd.info().spec), o.file + " (stored spec)")
-                             : SweepPlan::from_file(o.spec);
+  nlohmann::json stored;
+  if (o.spec.empty()) {
+    try {
+      stored = nlohmann::json::parse(rd.info().spec);
+    } catch (const nlohmann::json::exception&) {
+      throw InputError("", o.file + ": its `spec` attribute is not JSON; give --spec SPEC", InputError::Verbatim{});
+    }
+  }
+  const SweepPlan plan =
+      o.spec.empty() ? SweepPlan::from_json(stored, o.file + " (stored spec)") : SweepPlan::from_file(o.spec);
   if (plan.expectations().empty())
     throw InputError("expect", (o.spec.empty() ? o.file + ": the stored spec" : o.spec) +
                                    " has no `expect` list: nothing to check (give --spec SPEC with one)",
@@ -181,6 +188,10 @@ int cmd_compare(const CompareOpts& o) {
               "run", "median before -> after", "p95 before -> after", "runs beyond");
   md << "| metric | max abs change (run) | max rel change (run) | median before → after | p95 before → after | runs "
         "beyond tolerance |\n|---|---:|---:|---:|---:|---:|\n";
+  if (changed == 0 && o.c.metrics.empty()) {
+    std::printf("  (none)\n");
+    md << "| (no metric changed) | | | | | |\n";
+  }
   for (const auto& m : c.metrics) {
     const std::string detail = "max |abs| " + num(m.max_abs) + " (run " + std::to_string(m.max_abs_run) +
                                "), max rel " + num(m.max_rel) + " (run " + std::to_string(m.max_rel_run) +

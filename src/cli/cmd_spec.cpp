@@ -75,6 +75,8 @@ int do_validate(const SpecArgs& a) {
             << "  output:      " << plan.output().file << " (trajectories: " << trajectories_text(plan.output().trajectories)
             << ")\n"
             << "  spec hash:   " << plan.hash() << '\n';
+  for (const Expectation& x : plan.expectations())
+    std::cout << "  expect:      " << x.name << ": must be " << x.bound.text() << '\n';
   return 0;
 }
 

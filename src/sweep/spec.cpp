@@ -420,6 +420,14 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
       const Param p = lookup(it.key(), wp);
       if (!numeric_scalar(p.info->type) && p.info->type != ParamType::boolean)
         fail(wp, quote(it.key()) + " is " + p.info->type_text() + ": only a number (or a vector's element) selects runs");
+      // A null leaf has no /params column unless the design sets it.
+      const auto toks = split_path(it.key());
+      const nlohmann::json* v = walk(resolved_base, toks, toks.size());
+      const auto varied = [&](const auto& params) {
+        return std::any_of(params.begin(), params.end(), [&](const auto& a) { return a.param.path == it.key(); });
+      };
+      if ((!v || v->is_null()) && !varied(grid) && !varied(zip) && !varied(random))
+        fail(wp, quote(it.key()) + " is null in the base scenario and not varied: no run has a value to select by");
       if (!it.value().is_object()) fail(wp, "expected an object {min, max}, got " + json_short(it.value()));
       check_keys(it.value(), wp, {"min", "max"}, source);
       x.where.push_back({it.key(), stats::parse_bound(it.value(), wp, source)});

@@ -60,6 +60,12 @@ BAD = [
     ({"base": {"plant": {"load": {"mass": -1}}}}, "minimum"),
     ({"base": {"control": {"rbf": {"neurons": 2.5}}}}, "is not of type 'integer'"),
     ({"grdi": {"plant.load.mass": [0.1]}}, "'grdi' was unexpected"),
+    ({"expect": [{"metric": "tracking_rms", "statistic": "quantile", "max": 1}]}, "'q' is a required property"),
+    ({"expect": [{"metric": "tracking_rms", "statistic": "mean"}]}, "is not valid under any of the given schemas"),
+    ({"expect": [{"metric": "tracking_rms", "statistic": "avg", "max": 1}]}, "'avg' is not one of"),
+    ({"expect": [{"metric": "tracking_rms", "max": 1}]}, "'statistic' is a required property"),
+    ({"expect": [{"metric": "tracking_rms", "statistic": "max", "max": 1, "where": {"plant.load.mass": {"below": 1}}}]},
+     "'below' was unexpected"),
 ]
 
 
