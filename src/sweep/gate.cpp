@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 namespace slung::sweep {
@@ -16,25 +17,22 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
   throw InputError(path, file + ": " + (path.empty() ? "" : "`" + path + "`: ") + msg, InputError::Verbatim{});
 }
 
-// Where a metric's values are in a row: /metrics, or /uub for `uub.<name>`.
-struct Column {
-  bool found = false;
-  bool uub = false;
-  std::size_t index = 0;
-};
-
-Column find_column(const io::Columns& cols, const std::string& metric) {
+// One column at a time, never all rows: a million-run file stays cheap to check.
+std::vector<double> metric_values(const io::ResultsReader& file, const std::string& metric) {
   const bool uub = metric.rfind("uub.", 0) == 0;
-  const auto& list = uub ? cols.uub : cols.metrics;
-  const std::string name = uub ? metric.substr(4) : metric;
-  for (std::size_t k = 0; k < list.size(); ++k)
-    if (list[k].name == name) return {true, uub, k};
-  return {};
+  return file.numeric_column(uub ? "/uub/" + metric.substr(4) : "/metrics/" + metric);
 }
 
-double value_of(const io::ResultRow& r, const Column& c) {
-  const auto& v = c.uub ? r.uub : r.metrics;
-  return c.index < v.size() ? v[c.index] : std::numeric_limits<double>::quiet_NaN();
+std::vector<RunStatus> statuses(const io::ResultsReader& file) {
+  std::vector<RunStatus> out;
+  for (double v : file.numeric_column("/status")) out.push_back(static_cast<RunStatus>(static_cast<int>(v)));
+  return out;
+}
+
+std::vector<std::uint64_t> run_indices(const io::ResultsReader& file) {
+  std::vector<std::uint64_t> out;
+  for (double v : file.numeric_column("/run")) out.push_back(static_cast<std::uint64_t>(v));
+  return out;
 }
 
 std::vector<std::string> column_names(const io::Columns& cols) {
@@ -42,6 +40,11 @@ std::vector<std::string> column_names(const io::Columns& cols) {
   for (const auto& c : cols.metrics) names.push_back(c.name);
   for (const auto& c : cols.uub) names.push_back("uub." + c.name);
   return names;
+}
+
+bool has_column(const io::Columns& cols, const std::string& metric) {
+  const std::vector<std::string> names = column_names(cols);
+  return std::find(names.begin(), names.end(), metric) != names.end();
 }
 
 std::string number(double x) {
@@ -91,35 +94,36 @@ std::vector<double> param_values(const io::ResultsReader& file, const std::strin
 
 std::vector<ExpectationResult> evaluate_expectations(const io::ResultsReader& file,
                                                      const std::vector<Expectation>& expectations) {
-  const std::vector<io::ResultRow> rows = file.rows();
+  const std::vector<RunStatus> status = statuses(file);
   std::vector<ExpectationResult> out;
   for (const Expectation& x : expectations) {
     ExpectationResult res{x, 0.0, 0, 0, false, ""};
-    std::vector<bool> selected(rows.size(), true);
-    for (std::size_t r = 0; r < rows.size(); ++r)
-      if (x.ok_runs_only && rows[r].status != RunStatus::ok) selected[r] = false;
+    std::vector<bool> selected(status.size(), true);
+    for (std::size_t r = 0; r < status.size(); ++r)
+      if (x.ok_runs_only && status[r] != RunStatus::ok) selected[r] = false;
     for (const ParamRange& w : x.where) {
       const std::vector<double> v = param_values(file, w.path, x.spec_path + ".where." + w.path);
-      for (std::size_t r = 0; r < rows.size(); ++r)
+      for (std::size_t r = 0; r < status.size(); ++r)
         if (!w.range.holds(v[r])) selected[r] = false;
     }
-    std::vector<double> values;
-    std::vector<RunStatus> statuses;
-    Column col;
+    std::vector<double> column;
     if (!x.is_failure_rate()) {
-      col = find_column(file.columns(), x.metric);
-      if (!col.found) fail(file.path(), x.spec_path + ".metric", "the file has no metric column `" + x.metric + "`");
+      if (!has_column(file.columns(), x.metric))
+        fail(file.path(), x.spec_path + ".metric", "the file has no metric column `" + x.metric + "`");
+      column = metric_values(file, x.metric);
     }
-    for (std::size_t r = 0; r < rows.size(); ++r) {
+    std::vector<double> values;
+    std::vector<RunStatus> picked;
+    for (std::size_t r = 0; r < status.size(); ++r) {
       if (!selected[r]) continue;
       ++res.runs;
-      statuses.push_back(rows[r].status);
-      if (col.found) {
-        values.push_back(value_of(rows[r], col));
-        res.nan_runs += std::isnan(values.back());
+      picked.push_back(status[r]);
+      if (!column.empty()) {
+        values.push_back(column[r]);
+        res.nan_runs += std::isnan(column[r]);
       }
     }
-    res.value = x.is_failure_rate() ? stats::failure_rate(statuses) : x.statistic(values);
+    res.value = x.is_failure_rate() ? stats::failure_rate(picked) : x.statistic(values);
     res.passed = x.bound.holds(res.value);
     if (res.runs == 0)
       res.message = "no run is selected (where/runs): nothing to check, which is not a pass";
@@ -148,15 +152,15 @@ Comparison compare_files(const io::ResultsReader& now, const io::ResultsReader& 
   auto refuse = [&](const std::string& why) {
     throw InputError("", "cannot compare " + both + ": " + why, InputError::Verbatim{});
   };
-  const std::vector<io::ResultRow> ra = now.rows(), rb = baseline.rows();
+  const std::vector<std::uint64_t> ra = run_indices(now), rb = run_indices(baseline);
   Comparison c;
   c.runs = ra.size();
   if (ra.size() != rb.size())
     refuse("they hold different runs (" + std::to_string(ra.size()) + " vs " + std::to_string(rb.size()) + " rows)");
   for (std::size_t r = 0; r < ra.size(); ++r)
-    if (ra[r].run != rb[r].run)
-      refuse("row " + std::to_string(r) + " is run " + std::to_string(ra[r].run) + " in one, run " +
-             std::to_string(rb[r].run) + " in the other");
+    if (ra[r] != rb[r])
+      refuse("row " + std::to_string(r) + " is run " + std::to_string(ra[r]) + " in one, run " +
+             std::to_string(rb[r]) + " in the other");
   if (a.spec_hash == b.spec_hash) {
     c.matched_by = "spec hash";
   } else {
@@ -169,16 +173,17 @@ Comparison compare_files(const io::ResultsReader& now, const io::ResultsReader& 
       const std::vector<double> y = param_values(baseline, p, "varied parameter " + p);
       for (std::size_t r = 0; r < x.size(); ++r)
         if (!(x[r] == y[r] || (std::isnan(x[r]) && std::isnan(y[r]))))
-          refuse(specs + "`" + p + "` differs at run " + std::to_string(ra[r].run) + " (" + number(x[r]) + " vs " +
+          refuse(specs + "`" + p + "` differs at run " + std::to_string(ra[r]) + " (" + number(x[r]) + " vs " +
                  number(y[r]) + ")");
     }
     c.matched_by = "varied parameters";
   }
 
+  const std::vector<RunStatus> sa = statuses(now), sb = statuses(baseline);
   for (std::size_t r = 0; r < ra.size(); ++r)
-    if (ra[r].status != rb[r].status) {
-      ++c.status_changes[{rb[r].status, ra[r].status}];
-      c.status_changed_runs.push_back(ra[r].run);
+    if (sa[r] != sb[r]) {
+      ++c.status_changes[{sb[r], sa[r]}];
+      c.status_changed_runs.push_back(ra[r]);
     }
 
   std::vector<std::string> metrics = o.metrics;
@@ -189,31 +194,28 @@ Comparison compare_files(const io::ResultsReader& now, const io::ResultsReader& 
         metrics.push_back(m);
   }
   for (const std::string& m : metrics) {
-    const Column ca = find_column(now.columns(), m), cb = find_column(baseline.columns(), m);
-    if (!ca.found || !cb.found) {
+    if (!has_column(now.columns(), m) || !has_column(baseline.columns(), m)) {
       const std::string near = nearest_key(m, in_a);
       throw InputError("--metrics", "`" + m + "` is not a metric column of both files" +
                                         (near.empty() ? std::string() : "; did you mean `" + near + "`?"));
     }
     MetricComparison mc;
     mc.metric = m;
-    std::vector<double> before, after;
+    const std::vector<double> after = metric_values(now, m), before = metric_values(baseline, m);
     for (std::size_t r = 0; r < ra.size(); ++r) {
-      const double x = value_of(ra[r], ca), y = value_of(rb[r], cb);
-      after.push_back(x);
-      before.push_back(y);
+      const double x = after[r], y = before[r];
       if (x == y || (std::isnan(x) && std::isnan(y))) continue;
       const double abs = std::isnan(x) || std::isnan(y) ? kInf : std::fabs(x - y);
       const double rel = y == 0.0 ? kInf : abs / std::fabs(y);
       if (abs > mc.max_abs) {
         mc.max_abs = abs;
-        mc.max_abs_run = ra[r].run;
+        mc.max_abs_run = ra[r];
       }
       if (rel > mc.max_rel) {
         mc.max_rel = rel;
-        mc.max_rel_run = ra[r].run;
+        mc.max_rel_run = ra[r];
       }
-      if (!(abs <= o.atol + o.rtol * std::fabs(y))) mc.beyond.push_back(ra[r].run);
+      if (!(abs <= o.atol + o.rtol * std::fabs(y))) mc.beyond.push_back(ra[r]);
     }
     const std::vector<double> fb = finite(before), fa = finite(after);
     mc.median_before = stats::quantile(fb, 0.5);
