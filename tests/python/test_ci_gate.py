@@ -144,6 +144,19 @@ def test_check_gives_the_verdict_of_run(tmp_path):
         assert strip((tmp_path / "run.xml").read_text()) == strip((tmp_path / "check.xml").read_text())
 
 
+def test_shards_skip_the_check_and_the_merged_file_gives_the_verdict(tmp_path):
+    expect = [{"metric": "tension_max", "statistic": "max", "max": 1e-9}, {"metric": "failure_rate", "max": 1}]
+    spec = spec_with(tmp_path, expect)
+    whole = slung("run", spec, "-o", tmp_path / "whole.h5", "--quiet")
+    assert whole.returncode == 3
+    for k in (1, 2):
+        p = slung("run", spec, "--shard", "%d/2" % k, "-o", tmp_path / ("s%d.h5" % k), "--quiet")
+        assert p.returncode == 0 and "not checked on a shard" in p.stderr, p.stdout + p.stderr
+    assert slung("merge", tmp_path / "s1.h5", tmp_path / "s2.h5", "-o", tmp_path / "m.h5").returncode == 0
+    merged = slung("check", tmp_path / "m.h5")
+    assert merged.returncode == 3 and table(merged.stdout) == table(whole.stdout)
+
+
 def junit_cases(path):
     """Parses a JUnit report and checks the schema's shape; returns {name: failure message or None}."""
     root = ET.parse(path).getroot()
