@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -50,6 +51,12 @@ int cmd_run(const RunOpts& o) {
     std::fprintf(stderr, "slung: no spec given: running the default sweep (%s, %zu runs)\n", spec_name.c_str(),
                  plan.size());
   plan.validate_all(o.force);
+  if (!o.junit.empty()) {  // refused now, not after the sweep
+    const bool existed = fs::exists(o.junit);
+    if (!std::ofstream(o.junit, std::ios::app))
+      throw InputError("--junit", o.junit + ": cannot write the JUnit report", InputError::Verbatim{});
+    if (!existed) fs::remove(o.junit);
+  }
   const sweep::SweepSource src = sweep::source_from_plan(plan);
   const std::string output = o.output.empty() ? shard_file(plan.output().file, shard) : o.output;
   std::size_t mine = 0;

@@ -265,6 +265,13 @@ def test_bad_expectations_exit_2_before_any_run(tmp_path, entry, path, hint):
     assert not out.exists() and not os.path.exists(str(out) + ".ckpt")
 
 
+def test_an_unwritable_junit_report_is_refused_before_any_run(tmp_path):
+    out = tmp_path / "never.h5"
+    p = slung("run", spec_with(tmp_path, None), "-o", out, "--junit", "/proc/slung_nope/r.xml", "--quiet")
+    assert p.returncode == 2 and "cannot write the JUnit report" in p.stderr, p.stderr
+    assert not out.exists()
+
+
 def test_check_without_expectations_is_bad_input(baseline):
     p = slung("check", baseline)
     assert p.returncode == 2 and "no `expect` list" in p.stderr, p.stderr
