@@ -184,8 +184,8 @@ int cmd_compare(const CompareOpts& o) {
   cases.push_back({"status", c.status_changed_runs.empty() ? "" : "status changed in " +
                                  std::to_string(c.status_changed_runs.size()) + " runs: " + status_text,
                    c.status_changed_runs.empty() ? "" : "runs " + runs_text(c.status_changed_runs, 50)});
-  std::printf("%-28s %11s %6s %11s %6s  %-25s %-25s %s\n", "metric (changed only)", "max |abs|", "run", "max rel",
-              "run", "median before -> after", "p95 before -> after", "runs beyond");
+  std::printf("%-28s %11s %6s %11s %6s  %-25s %-25s %s\n", o.c.metrics.empty() ? "metric (changed only)" : "metric",
+              "max |abs|", "run", "max rel", "run", "median before -> after", "p95 before -> after", "runs beyond");
   md << "| metric | max abs change (run) | max rel change (run) | median before → after | p95 before → after | runs "
         "beyond tolerance |\n|---|---:|---:|---:|---:|---:|\n";
   if (changed == 0 && o.c.metrics.empty()) {
