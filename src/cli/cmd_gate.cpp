@@ -207,7 +207,7 @@ int cmd_compare(const CompareOpts& o) {
                 m.beyond.size(), m.beyond.empty() ? "" : (" (" + runs_text(m.beyond, 5) + ")").c_str());
     md << "| `" << m.metric << "` | " << num(m.max_abs) << " (" << m.max_abs_run << ") | " << num(m.max_rel) << " ("
        << m.max_rel_run << ") | " << shift(m.median_before, m.median_after) << " | " << shift(m.p95_before, m.p95_after)
-       << " | " << m.beyond.size() << " |\n";
+       << " | " << m.beyond.size() << (m.beyond.empty() ? "" : " (" + runs_text(m.beyond, 5) + ")") << " |\n";
   }
   std::printf("%zu of %zu metrics changed, %zu beyond tolerance: %s%s\n", changed, c.metrics.size(), beyond,
               verdict.c_str(), c.within() ? "" : " (exit 3)");
