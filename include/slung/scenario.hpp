@@ -212,6 +212,15 @@ struct Obstacle {
 enum class StepperKind { rk4, dopri5 };
 
 /// MODEL.md §7. JSON key `integration`.
+/// Observer samples per run (t_end / dt_out) at most, and rk4 steps per
+/// sample (dt_out / dt): a run's time and memory stay bounded
+/// (docs/DECISIONS.md "Scenario").
+constexpr double kMaxSamplesPerRun = 1e7;
+constexpr double kMaxRk4StepsPerSample = 1e9;
+struct IntegrationParams;
+/// Throws InputError (at integration.dt_out or .dt) past those limits.
+void check_integration_limits(const IntegrationParams& ip);
+
 struct IntegrationParams {
   StepperKind stepper = StepperKind::dopri5;  ///< JSON "rk4" | "dopri5"
   double dt = 1e-3;                ///< rk4 step (s)

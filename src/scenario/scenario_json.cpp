@@ -4,13 +4,10 @@
 #include "registry.hpp"
 
 #include <slung/graph.hpp>
+#include <slung/json_input.hpp>
 
 #include <cmath>
-#include <fstream>
-#include <iterator>
-#include <memory>
-#include <set>
-#include <sstream>
+#include <algorithm>
 
 namespace slung {
 namespace {
@@ -30,7 +27,7 @@ std::string found(const json& v) {
   switch (v.type()) {
     case json::value_t::null: return "null";
     case json::value_t::boolean: return v.dump();
-    case json::value_t::string: return "the string " + v.dump();
+    case json::value_t::string: return "the string " + shorten(v.dump());
     case json::value_t::array: return "a list of " + std::to_string(v.size());
     case json::value_t::object: return "an object";
     default: return v.is_number() ? "the number " + v.dump() : v.type_name();
@@ -106,7 +103,7 @@ void walk(const Entry& group, const json& v, const std::string& path, int n) {
     if (!c) {
       const auto names = group.child_names();
       const std::string near = nearest_key(key, names);
-      std::string msg = "unknown key `" + full + "`";
+      std::string msg = "unknown key `" + shorten(full) + "`";
       if (!near.empty() && detail::levenshtein(detail::lower(key), detail::lower(near)) <=
                                std::max<std::size_t>(2, std::max(key.size(), near.size()) / 2)) {
         msg += "; did you mean `" + near + "`?";
@@ -214,43 +211,21 @@ void check_cross(const Scenario& s) {
     fail("integration.dt_out", "must be <= t_end = " + num_text(ip.t_end) + " (got " + num_text(ip.dt_out) + ")");
   if (ip.stepper == StepperKind::rk4 && ip.dt > ip.dt_out)
     fail("integration.dt", "must be <= dt_out = " + num_text(ip.dt_out) + " with rk4 (got " + num_text(ip.dt) + ")");
-}
-
-/// nlohmann keeps the last of duplicate keys silently; a scenario file with
-/// one is almost surely an editing mistake, so reject it with its path.
-json::parser_callback_t duplicate_key_guard() {
-  struct Frame {
-    bool object;
-    std::set<std::string> keys;
-    std::string key;
-    std::size_t index = 0;
-  };
-  auto stack = std::make_shared<std::vector<Frame>>();
-  return [stack](int, json::parse_event_t ev, json& parsed) {
-    auto& st = *stack;
-    auto element_done = [&] { if (!st.empty() && !st.back().object) ++st.back().index; };
-    switch (ev) {
-      case json::parse_event_t::object_start: st.push_back({true, {}, {}, 0}); break;
-      case json::parse_event_t::array_start: st.push_back({false, {}, {}, 0}); break;
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end: st.pop_back(); element_done(); break;
-      case json::parse_event_t::value: element_done(); break;
-      case json::parse_event_t::key: {
-        Frame& f = st.back();
-        f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second) {
-          std::string p;
-          for (const Frame& g : st) p = join(p, g.object ? g.key : std::to_string(g.index));
-          fail(p, "duplicate key (JSON would keep only the last one)");
-        }
-        break;
-      }
-    }
-    return true;
-  };
+  check_integration_limits(ip);
 }
 
 }  // namespace
+
+void check_integration_limits(const IntegrationParams& ip) {
+  if (!(ip.t_end / ip.dt_out <= kMaxSamplesPerRun))
+    fail("integration.dt_out", "t_end / dt_out = " + num_text(ip.t_end / ip.dt_out) +
+                                   " observer samples, more than the limit of 1e7 per run (got dt_out = " +
+                                   num_text(ip.dt_out) + ")");
+  if (ip.stepper == StepperKind::rk4 && !(ip.dt_out / ip.dt <= kMaxRk4StepsPerSample))
+    fail("integration.dt", "dt_out / dt = " + num_text(ip.dt_out / ip.dt) +
+                               " rk4 steps per observer sample, more than the limit of 1e9 (got dt = " +
+                               num_text(ip.dt) + ")");
+}
 
 Scenario scenario_from_json(const json& user) {
   const Entry& root = detail::root();
@@ -295,26 +270,7 @@ bool operator==(const Scenario& a, const Scenario& b) {
 }
 
 Scenario load_scenario_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError("", path + ": cannot open the scenario file");
-  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  json j;
-  try {
-    j = json::parse(text, duplicate_key_guard());
-  } catch (const InputError& e) {
-    throw InputError(e.path(), path + ": " + e.what(), InputError::Verbatim{});
-  } catch (const json::parse_error& e) {
-    // e.byte counts the bytes read, the last one being the offending one.
-    const std::size_t pos = std::min<std::size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    const std::size_t line = 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + pos, '\n'));
-    const std::size_t nl = pos == 0 ? std::string::npos : text.rfind('\n', pos - 1);
-    const std::size_t col = nl == std::string::npos ? pos + 1 : pos - nl;
-    std::string what = e.what();
-    const auto c = what.find("column");
-    const auto colon = c == std::string::npos ? std::string::npos : what.find(": ", c);
-    if (colon != std::string::npos) what = what.substr(colon + 2);
-    throw InputError("", path + ":" + std::to_string(line) + ":" + std::to_string(col) + ": malformed JSON: " + what);
-  }
+  const json j = read_json_file(path, "the scenario file");
   try {
     return scenario_from_json(j);
   } catch (const InputError& e) {

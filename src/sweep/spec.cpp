@@ -4,14 +4,15 @@
 // random.vary are taken in sorted order (nlohmann::json sorts object keys),
 // so the run order is the same however the spec was read; the run index is
 // i = ((g·Z + z)·S + s)·R + r; run seeds are SplitMix64(spec seed) outputs.
+#include <slung/json_input.hpp>
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/design.hpp>
 #include <slung/sweep/spec.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -23,7 +24,7 @@ constexpr std::size_t kMaxRunsWithoutForce = 1000000;
 // Beyond this even --force refuses: indices and the LHS table must fit.
 constexpr std::size_t kMaxRunsHard = std::size_t(1) << 40;
 
-std::string quote(const std::string& s) { return "`" + s + "`"; }
+std::string quote(const std::string& s) { return "`" + shorten(s) + "`"; }
 
 // An InputError whose message starts with the file name.
 [[noreturn]] void fail(const std::string& source, const std::string& path, const std::string& msg) {
@@ -46,9 +47,11 @@ std::vector<std::string> split_path(const std::string& p) {
   return out;
 }
 
-bool is_index(const std::string& t) {
-  return !t.empty() && t.size() < 10 && std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
+bool is_digits(const std::string& t) {
+  return !t.empty() && std::all_of(t.begin(), t.end(), [](char c) { return c >= '0' && c <= '9'; });
 }
+
+bool is_index(const std::string& t) { return t.size() < 10 && is_digits(t); }
 
 // The valid scenario paths for "did you mean" (`*` shown as 0).
 const std::vector<std::string>& scenario_path_names() {
@@ -80,11 +83,7 @@ std::string nearest_scenario_path(const std::string& path) {
   return nearest_key(generic, scenario_path_names());
 }
 
-std::string json_short(const nlohmann::json& v) {
-  std::string s = v.dump();
-  if (s.size() > 60) s = s.substr(0, 57) + "...";
-  return s;
-}
+std::string json_short(const nlohmann::json& v) { return shorten(v.dump(), 60); }
 
 // Walks a resolved scenario JSON along a dotted path; nullptr when absent.
 const nlohmann::json* walk(const nlohmann::json& j, const std::vector<std::string>& toks, std::size_t n) {
@@ -165,6 +164,7 @@ struct SweepPlan::Impl {
   Param lookup(const std::string& path, const std::string& spec_path) const;
   void set(nlohmann::json& scenario, const Param& p, const nlohmann::json& value) const;
   void check_value(const Param& p, const nlohmann::json& v, const std::string& spec_path) const;
+  void check_list_indices(const nlohmann::json& spec) const;
   std::size_t design_rows() const { return design ? design->rows() : 1; }
 };
 
@@ -201,78 +201,6 @@ std::size_t components_of(const ParamInfo& info, const nlohmann::json* resolved,
 bool numeric_scalar(ParamType t) {
   return t == ParamType::number || t == ParamType::integer || t == ParamType::auto_or_number ||
          t == ParamType::null_or_number;
-}
-
-std::string line_col(const std::string& text, std::size_t byte) {
-  std::size_t line = 1, col = 1;
-  for (std::size_t i = 0; i < std::min(byte, text.size()); ++i) {
-    if (text[i] == '\n') {
-      ++line;
-      col = 1;
-    } else {
-      ++col;
-    }
-  }
-  // nlohmann reports the byte after the offending character.
-  return std::to_string(line) + ":" + std::to_string(col > 1 ? col - 1 : col);
-}
-
-// nlohmann keeps the last of duplicate keys silently; in a spec that is an
-// editing mistake (two grids, say), so it is an error naming the path.
-nlohmann::json::parser_callback_t duplicate_key_guard(const std::string& file) {
-  struct Frame {
-    bool object;
-    std::set<std::string> keys;
-    std::string key;
-    std::size_t index = 0;
-  };
-  auto stack = std::make_shared<std::vector<Frame>>();
-  return [stack, file](int, nlohmann::json::parse_event_t ev, nlohmann::json& parsed) {
-    auto& st = *stack;
-    auto element_done = [&] {
-      if (!st.empty() && !st.back().object) ++st.back().index;
-    };
-    using E = nlohmann::json::parse_event_t;
-    switch (ev) {
-      case E::object_start: st.push_back({true, {}, {}, 0}); break;
-      case E::array_start: st.push_back({false, {}, {}, 0}); break;
-      case E::object_end:
-      case E::array_end:
-        st.pop_back();
-        element_done();
-        break;
-      case E::value: element_done(); break;
-      case E::key: {
-        Frame& f = st.back();
-        f.key = parsed.get<std::string>();
-        if (!f.keys.insert(f.key).second) {
-          std::string p;
-          for (const Frame& g : st) p += (p.empty() ? "" : ".") + (g.object ? g.key : std::to_string(g.index));
-          fail(file, p, "duplicate key (JSON would keep only the last one)");
-        }
-        break;
-      }
-    }
-    return true;
-  };
-}
-
-nlohmann::json read_json_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("", path + ": cannot read " + what, InputError::Verbatim{});
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
-  try {
-    return nlohmann::json::parse(text, duplicate_key_guard(path));
-  } catch (const nlohmann::json::parse_error& e) {
-    std::string msg = e.what();
-    // Drop nlohmann's "[json.exception.parse_error.101] parse error at line 1, column 2: ".
-    const auto k = msg.find(": ");
-    if (k != std::string::npos && msg.find("parse error") != std::string::npos) msg = msg.substr(k + 2);
-    throw InputError("", path + ":" + line_col(text, e.byte) + ": malformed JSON: " + msg,
-                     InputError::Verbatim{});
-  }
 }
 
 std::string dir_of(const std::string& path) {
@@ -314,6 +242,15 @@ std::uint64_t get_uint(const nlohmann::json& j, const std::string& path, const s
   }
   fail(source, path, "expected a whole number ≥ " + std::to_string(min_value) + ", got " + j.type_name() +
                          (j.is_primitive() ? " " + j.dump() : ""));
+}
+
+// A NUL would cut the name where the system reads it (the output and its
+// checkpoint could become one file).
+std::string file_name(const nlohmann::json& j, const std::string& path, const std::string& source) {
+  if (!j.is_string() || j.get<std::string>().empty()) fail(source, path, "expected a file name (string)");
+  const std::string& s = j.get_ref<const std::string&>();
+  if (s.find('\0') != std::string::npos) fail(source, path, "a file name must not contain NUL (\\u0000)");
+  return s;
 }
 
 std::size_t checked_mul(std::size_t a, std::size_t b, const std::string& source) {
@@ -372,6 +309,50 @@ void SweepPlan::Impl::check_value(const Param& p, const nlohmann::json& v, const
   }
 }
 
+// One spelling per path, and new entries of an object list (obstacles) take
+// the next indices: `obstacles.K` with K past the base's entries needs K-1
+// varied too, so no path makes a list longer than the paths name.
+void SweepPlan::Impl::check_list_indices(const nlohmann::json& spec) const {
+  std::map<std::string, std::map<std::size_t, std::string>> fresh;  // list → index past its end → spec path
+  for (const char* section : {"grid", "zip", "random"}) {
+    const auto it = spec.find(section);
+    if (it == spec.end() || !it->is_object()) continue;
+    const nlohmann::json* paths = &*it;
+    if (std::string(section) == "random") {
+      const auto v = it->find("vary");
+      if (v == it->end() || !v->is_object()) continue;
+      paths = &*v;
+    }
+    for (auto p = paths->begin(); p != paths->end(); ++p) {
+      const std::string sp = std::string(section == std::string("random") ? "random.vary" : section) + "." + p.key();
+      const auto toks = split_path(p.key());
+      for (std::size_t i = 0; i < toks.size(); ++i) {
+        if (!is_digits(toks[i])) continue;
+        if (toks[i].size() > 1 && toks[i][0] == '0')
+          fail(sp, "index " + quote(toks[i]) + " has a leading zero; write it without (one spelling per path)");
+        if (!is_index(toks[i])) fail(sp, "index " + quote(toks[i]) + " is too large");
+        const ParamInfo* list = find_parameter(join(toks, i));
+        if (!list || list->type != ParamType::object_list) continue;  // other lists: set() checks the end
+        const std::size_t k = std::stoul(toks[i]);
+        const nlohmann::json* have = walk(resolved_base, toks, i);
+        if (k >= (have && have->is_array() ? have->size() : 0)) fresh[join(toks, i)].emplace(k, sp);
+      }
+    }
+  }
+  for (const auto& [list, indices] : fresh) {
+    const nlohmann::json* have = walk(resolved_base, split_path(list), split_path(list).size());
+    const std::size_t n = have && have->is_array() ? have->size() : 0;
+    std::size_t next = n;
+    for (const auto& [k, sp] : indices) {
+      if (k != next)
+        fail(sp, "index " + std::to_string(k) + " is past the end of " + quote(list) + " (" + std::to_string(n) +
+                     " entries in the base scenario" + (next > n ? ", " + std::to_string(next - n) + " added by other paths" : "") +
+                     "); a new entry takes the next index, " + std::to_string(next));
+      ++next;
+    }
+  }
+}
+
 void SweepPlan::Impl::set(nlohmann::json& scenario, const Param& p, const nlohmann::json& value) const {
   const auto toks = split_path(p.path);
   nlohmann::json* cur = &scenario;
@@ -425,14 +406,13 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   };
   m.name = get_string("name", stem_of(src == "<spec>" ? "sweep" : src));
   if (m.name.empty()) fail(src, "name", "must not be empty");
+  if (m.name.find('\0') != std::string::npos) fail(src, "name", "must not contain NUL (\\u0000): it names the output");
   m.description = get_string("description", "");
 
   // ---- base: base_file (relative to the spec), then base merged over it (RFC 7386).
   m.base = nlohmann::json::object();
   if (spec.contains("base_file")) {
-    const auto& bf = spec["base_file"];
-    if (!bf.is_string() || bf.get<std::string>().empty()) fail(src, "base_file", "expected a file name (string)");
-    std::string file = bf.get<std::string>();
+    std::string file = file_name(spec["base_file"], "base_file", src);
     if (file[0] != '/') file = base_dir + "/" + file;
     try {
       m.base = read_json_file(file, "the base scenario");
@@ -451,6 +431,7 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   } catch (const InputError& e) {
     fail(src, "", std::string("base scenario: ") + e.what());
   }
+  m.check_list_indices(spec);
 
   // ---- seed: top level, or random.seed (the same seed; both must agree).
   bool have_seed = false;
@@ -588,11 +569,7 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
     const auto& o = spec["output"];
     if (!o.is_object()) fail(src, "output", std::string("expected an object, got ") + o.type_name());
     check_keys(o, "output", {"file", "trajectories"}, src);
-    if (o.contains("file")) {
-      if (!o["file"].is_string() || o["file"].get<std::string>().empty())
-        fail(src, "output.file", "expected a file name (string)");
-      m.output.file = o["file"].get<std::string>();
-    }
+    if (o.contains("file")) m.output.file = file_name(o["file"], "output.file", src);
     if (o.contains("trajectories")) {
       const auto& t = o["trajectories"];
       if (!t.is_object()) fail(src, "output.trajectories", "expected an object {runs, every}");
