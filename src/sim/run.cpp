@@ -158,6 +158,7 @@ void check_integration(const IntegrationParams& p) {
     positive(p.abs_tol, "integration.abs_tol");
     positive(p.rel_tol, "integration.rel_tol");
   }
+  check_integration_limits(p);
 }
 
 }  // namespace

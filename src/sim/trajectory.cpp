@@ -19,11 +19,7 @@ TrajectoryRecorder::TrajectoryRecorder(const StateLayout& layout, int every, std
     : layout_(layout), every_(std::max(1, every)) {
   const std::size_t n = static_cast<std::size_t>(layout.n_uav);
   auto add = [&](const char* name, const char* unit, const char* desc, std::vector<std::size_t> shape) {
-    Series s{name, unit, desc, std::move(shape), {}};
-    std::size_t inner = 1;
-    for (auto k : s.inner_shape) inner *= k;
-    s.data.reserve(inner * (expected / every_ + 1));
-    traj_.series.push_back(std::move(s));
+    traj_.series.push_back(Series{name, unit, desc, std::move(shape), {}});
   };
   add("p_uav", "m", "UAV positions", {n, 3});
   add("v_uav", "m/s", "UAV velocities", {n, 3});
@@ -47,7 +43,21 @@ TrajectoryRecorder::TrajectoryRecorder(const StateLayout& layout, int every, std
   add("swing", "rad", "load swing angle sigma", {});
   add("load_on_ground", "1", "1 while the load rests on the ground", {});
   if (layout.n_uav == 2) add("alpha", "rad", "out-of-plane angle alpha of the load (N = 2)", {});
-  traj_.t.reserve(expected / every_ + 1);
+  // Bounded before allocating: the scenario limits samples, not their width (N UAVs).
+  const std::size_t kept = expected / every_ + 1;
+  auto inner = [](const Series& s) {
+    std::size_t w = 1;
+    for (auto k : s.inner_shape) w *= k;
+    return w;
+  };
+  std::size_t width = 1;  // t
+  for (const Series& s : traj_.series) width += inner(s);
+  if (static_cast<double>(kept) * static_cast<double>(width) > kMaxTrajectoryValues)
+    throw InputError("integration.dt_out", "a kept trajectory of " + std::to_string(kept) + " samples x " +
+                                               std::to_string(width) + " values is more than the limit of 1e8 values "
+                                               "(800 MB); raise dt_out, lower t_end or keep every K-th sample");
+  traj_.t.reserve(kept);
+  for (Series& s : traj_.series) s.data.reserve(inner(s) * kept);
 }
 
 void TrajectoryRecorder::observe(long index, double t, const State& x, const Diagnostics& d) {

@@ -11,8 +11,12 @@
 
 namespace slung {
 
+/// Values (samples x series widths) a kept trajectory may hold: 800 MB.
+constexpr double kMaxTrajectoryValues = 1e8;
+
 class TrajectoryRecorder {
  public:
+  /// Throws InputError past kMaxTrajectoryValues.
   TrajectoryRecorder(const StateLayout& layout, int every, std::size_t expected_samples);
   /// Sample number `index` (0-based, at dt_out); kept when index % every == 0.
   void observe(long index, double t, const State& x, const Diagnostics& d);
