@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <regex>
 #include <sstream>
 
 namespace slung::cli {
@@ -50,7 +51,8 @@ int cmd_run(const RunOpts& o) {
                  plan.size());
   plan.validate_all(o.force);
   const sweep::SweepSource src = sweep::source_from_plan(plan);
-  const std::string output = o.output.empty() ? shard_file(plan.output().file, shard) : o.output;
+  const std::string output = sweep::output_file(o.output.empty() ? shard_file(plan.output().file, shard) : o.output,
+                                               shard_file(plan.name() + ".h5", shard));
   std::size_t mine = 0;
   for (std::size_t i = 0; i < src.size; ++i) mine += shard.contains(i);
 
@@ -122,8 +124,10 @@ struct ReplayOpts {
   bool overwrite = false;
 };
 
-int cmd_replay(const ReplayOpts& o) {
+int cmd_replay(const ReplayOpts& opts) {
+  ReplayOpts o = opts;
   if (o.every < 1) throw InputError("--every", "must be >= 1");
+  o.output = sweep::output_file(o.output, fs::path(o.file).stem().string() + ".run-" + std::to_string(o.run) + ".h5");
   std::error_code ec;
   if (fs::equivalent(o.file, o.output, ec)) throw InputError("--output", "the output is the input file");
   sweep::prepare_output(o.output, o.overwrite);
@@ -273,7 +277,11 @@ struct MergeOpts {
   bool overwrite = false;
 };
 
-int cmd_merge(const MergeOpts& o) {
+int cmd_merge(const MergeOpts& opts) {
+  MergeOpts o = opts;
+  if (!o.shards.empty())  // in a directory: the first shard's name without .shard-K-of-N
+    o.output = sweep::output_file(
+        o.output, std::regex_replace(fs::path(o.shards.front()).filename().string(), std::regex("\\.shard-[0-9]+-of-[0-9]+"), ""));
   sweep::prepare_output(o.output, o.overwrite);
   const sweep::MergeSummary m = sweep::merge_files(o.shards, o.output, o.overwrite);
   std::printf("merged %zu shard file(s): %zu runs, %zu trajectories -> %s\n", o.shards.size(), m.runs,

@@ -40,9 +40,11 @@ void print_columns(const std::vector<ColumnInfo>& cols, const std::vector<double
     }
 }
 
-int run_sim(const SimOptions& o) {
+int run_sim(const SimOptions& opts) {
+  SimOptions o = opts;
   if (o.every < 1) throw InputError("--every", "must be >= 1");
   const Scenario sc = load_scenario_file(o.scenario);
+  o.output = sweep::output_file(o.output, std::filesystem::path(o.scenario).stem().string() + ".h5");
   sweep::prepare_output(o.output, o.overwrite);
   nlohmann::json spec = {{"name", std::filesystem::path(o.scenario).stem().string()},
                          {"base", scenario_to_json(sc)},

@@ -158,11 +158,23 @@ ReplayResult replay_run(const std::string& file, std::size_t run, int every, con
 
 namespace slung::sweep {
 
+std::string output_file(const std::string& given, const std::string& default_name) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (given.empty()) throw InputError("--output", "no output file given");
+  if (given.back() == '/') return given + default_name;
+  if (fs::is_directory(given, ec))
+    throw InputError("--output", "cannot write output " + given + ": it is a directory (write " + given +
+                                     "/ to put " + default_name + " in it)");
+  return given;
+}
+
 void prepare_output(const std::string& path, bool overwrite) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (path.empty()) throw InputError("--output", "no output file given");
-  if (fs::is_directory(path, ec)) throw InputError("--output", "cannot write output " + path + ": it is a directory");
+  if (fs::is_directory(path, ec) || path.back() == '/')
+    throw InputError("--output", "cannot write output " + path + ": it is a directory");
   if (!overwrite && fs::exists(path, ec)) throw InputError("--output", path + " exists; use --overwrite to replace it");
   const fs::path parent = fs::path(path).parent_path();
   if (!parent.empty() && !fs::exists(parent, ec)) {

@@ -158,4 +158,10 @@ namespace slung::sweep {
 /// directory, or a place that cannot be written (InputError → exit 2);
 /// creates missing parent directories.
 void prepare_output(const std::string& path, bool overwrite);
+
+/// The output file that `-o given` names: `given` ending in '/' is a
+/// directory (made if missing) to write `default_name` in; any other
+/// `given` is the file itself and must not be an existing directory
+/// (InputError at --output, with the hint).
+std::string output_file(const std::string& given, const std::string& default_name);
 }  // namespace slung::sweep
