@@ -646,6 +646,8 @@ nlohmann::json scenario_json_schema() {
 }
 
 std::string nearest_key(std::string_view unknown, const std::vector<std::string>& candidates) {
+  // No key is this long, and the distance costs |unknown| x |candidate| per candidate.
+  if (unknown.size() > 128) return {};
   std::string best;
   std::pair<std::size_t, std::size_t> best_d{SIZE_MAX, SIZE_MAX};
   const std::string lu = detail::lower(unknown);

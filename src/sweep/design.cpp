@@ -120,8 +120,12 @@ UnitDesign::UnitDesign(Method method, std::size_t dims, std::size_t samples, std
     }
   }
   if (method_ == Method::lhs && dims_ > 0 && samples_ > 0) {
-    if (samples_ > std::numeric_limits<std::uint32_t>::max())
-      throw InputError("random.samples", "too many samples for lhs");
+    // The permutation table is built here, before the run count is checked: bound it first.
+    constexpr std::size_t kMaxCells = std::size_t(1) << 24;  // 64 MiB
+    if (samples_ > kMaxCells / dims_)
+      throw InputError("random.samples", "lhs needs a table of samples x dimensions = " + std::to_string(samples_) +
+                                             " x " + std::to_string(dims_) + " entries, more than the limit of 2^24 (" +
+                                             std::to_string(kMaxCells) + "); use sobol or fewer samples");
     auto perm = std::make_shared<std::vector<std::uint32_t>>(dims_ * samples_);
     // Its own stream, distinct from every run stream (those are SplitMix64 outputs).
     RunStream rng(design_seed ^ 0x4C48535F5045524DULL);  // "LHS_PERM"
