@@ -2,6 +2,7 @@
 // spec text stored in a file, so their output equals a single-machine run.
 #include <slung/sweep/runner.hpp>
 
+#include <slung/json_input.hpp>
 #include <slung/scenario_schema.hpp>
 
 #include <algorithm>
@@ -35,13 +36,8 @@ io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultR
 
 SweepSource source_from_file(const io::ResultsReader& reader) {
   const std::string& text = reader.info().spec;
-  nlohmann::json spec;
-  try {
-    spec = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError("", reader.path() + ": the stored spec is not JSON: " + e.what());
-  }
-  return source_from_plan(SweepPlan::from_json(spec, reader.path() + " (stored spec)"));
+  const std::string name = reader.path() + " (stored spec)";
+  return source_from_plan(SweepPlan::from_json(parse_json_text(text, name), name));
 }
 
 void write_single_run(const std::string& output, const SweepSource& src, const OneRun& run) {
