@@ -65,7 +65,11 @@ json::parser_callback_t guard(const std::string& source) {
       case E::key: {
         Frame& f = st.back();
         f.key = parsed.get<std::string>();
-        if (f.key.find('\0') != std::string::npos) fail(source, path(), "a key must not contain NUL (\\u0000)");
+        if (f.key.find('\0') != std::string::npos) {
+          // Shown escaped: a message is cut at a NUL.
+          for (std::size_t k; (k = f.key.find('\0')) != std::string::npos;) f.key.replace(k, 1, "\\u0000");
+          fail(source, path(), "a key must not contain NUL (\\u0000)");
+        }
         if (!f.keys.insert(f.key).second) fail(source, path(), "duplicate key (JSON would keep only the last one)");
         break;
       }

@@ -314,17 +314,11 @@ void SweepPlan::Impl::check_value(const Param& p, const nlohmann::json& v, const
 // varied too, so no path makes a list longer than the paths name.
 void SweepPlan::Impl::check_list_indices(const nlohmann::json& spec) const {
   std::map<std::string, std::map<std::size_t, std::string>> fresh;  // list → index past its end → spec path
-  for (const char* section : {"grid", "zip", "random"}) {
-    const auto it = spec.find(section);
-    if (it == spec.end() || !it->is_object()) continue;
-    const nlohmann::json* paths = &*it;
-    if (std::string(section) == "random") {
-      const auto v = it->find("vary");
-      if (v == it->end() || !v->is_object()) continue;
-      paths = &*v;
-    }
+  for (const std::string section : {"grid", "zip", "random.vary"}) {
+    const nlohmann::json* paths = walk(spec, split_path(section), split_path(section).size());
+    if (!paths || !paths->is_object()) continue;
     for (auto p = paths->begin(); p != paths->end(); ++p) {
-      const std::string sp = std::string(section == std::string("random") ? "random.vary" : section) + "." + p.key();
+      const std::string sp = section + "." + p.key();
       const auto toks = split_path(p.key());
       for (std::size_t i = 0; i < toks.size(); ++i) {
         if (!is_digits(toks[i])) continue;
