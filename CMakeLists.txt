@@ -12,6 +12,13 @@ option(SLUNG_BUILD_TESTS "Build the test suite" ON)
 option(SLUNG_BUILD_BENCH "Build the Google Benchmark suite" OFF)
 option(SLUNG_SANITIZE "Build with ASan and UBSan" OFF)
 option(SLUNG_NATIVE "Tune for the build machine (-march=native)" OFF)
+option(SLUNG_FUZZ "Build only the libFuzzer target of the spec and scenario readers (clang; tests/fuzz)" OFF)
+
+if(SLUNG_FUZZ)  # a build of its own: no HDF5, OpenMP or tests, and every object instrumented
+  enable_testing()
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost 1.71 REQUIRED)

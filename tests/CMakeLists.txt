@@ -20,6 +20,13 @@ foreach(f ${cli_tests})
   include(${f})
 endforeach()
 
+# The fuzzer (tests/fuzz/README.md): a clang build of its own next to this
+# one, then 60 s of fuzzing; skipped without clang.
+add_test(NAME fuzz_readers
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_SOURCE_DIR} -DBUILD=${CMAKE_BINARY_DIR}/fuzz -DSECONDS=60
+          -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER} -P ${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz_run.cmake)
+set_tests_properties(fuzz_readers PROPERTIES LABELS fuzz TIMEOUT 900 SKIP_REGULAR_EXPRESSION "SKIP:")
+
 # Python tests need the interpreter that has numpy, h5py, matplotlib.
 find_program(SLUNG_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT SLUNG_PYTHON)
