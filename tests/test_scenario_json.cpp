@@ -1,5 +1,6 @@
 // Scenario JSON: defaults, round trip, every class of bad input.
 #include <slung/graph.hpp>
+#include <slung/json_input.hpp>
 #include <slung/scenario.hpp>
 #include <slung/scenario_schema.hpp>
 
@@ -434,4 +435,79 @@ TEST(ScenarioJson, FileErrorsNameTheFile) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
   }
+}
+
+// ------------------------------------------------------------ hostile input
+
+namespace {
+std::string parse_error(const std::string& text) {
+  try {
+    parse_json_text(text, "x.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+std::string file_error(const std::string& path) {
+  try {
+    load_scenario_file(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+#define EXPECT_CONTAINS(hay, needle) EXPECT_NE((hay).find(needle), std::string::npos) << (hay)
+}  // namespace
+
+TEST(JsonInput, NestingIsBoundedWithThePath) {
+  const auto nested = [](int levels) { return std::string(levels, '[') + std::string(levels, ']'); };
+  EXPECT_NO_THROW(parse_json_text(nested(kMaxJsonDepth), "x.json"));
+  const std::string e = parse_error("{\"a\": " + nested(100000) + "}");
+  EXPECT_EQ(e.rfind("x.json: `a.0.0.", 0), 0u) << e;
+  EXPECT_CONTAINS(e, "nested deeper than 64 levels, the limit");
+  EXPECT_LT(e.size(), 300u);
+}
+
+TEST(JsonInput, NulInKeysAndStringsIsAnError) {
+  EXPECT_CONTAINS(parse_error(R"({"a": {"b\u0000c": 1}})"), "x.json: `a.b");
+  EXPECT_CONTAINS(parse_error(R"({"a": {"b\u0000c": 1}})"), "a key must not contain NUL");
+  EXPECT_CONTAINS(parse_error(R"({"f": ["ok", "x\u0000y"]})"), "x.json: `f.1`: a string must not contain NUL");
+}
+
+TEST(JsonInput, NumberOverflowIsAnInputErrorWithItsPosition) {
+  const std::string e = parse_error("{\n  \"a\": [1, 1e999]}");
+  EXPECT_EQ(e.rfind("x.json:2:", 0), 0u) << e;
+  EXPECT_CONTAINS(e, "number overflow parsing '1e999'");
+  EXPECT_EQ(e.find("json.exception"), std::string::npos) << e;
+}
+
+TEST(JsonInput, OnlyRegularFilesOfAtMost16MiB) {
+  EXPECT_CONTAINS(file_error(::testing::TempDir()), "cannot read the scenario file: it is a directory");
+  EXPECT_CONTAINS(file_error("/dev/zero"), "/dev/zero: cannot read the scenario file: not a regular file");
+  EXPECT_CONTAINS(file_error("/nonexistent/x.json"), "cannot read the scenario file");
+  const std::string big = ::testing::TempDir() + "slung_big_scenario.json";
+  {
+    std::ofstream f(big);
+    f << '{' << std::string(kMaxJsonFileBytes, ' ') << '}';
+  }
+  EXPECT_CONTAINS(file_error(big), "larger than 16777216 bytes; the limit for JSON input is 16 MiB");
+  std::remove(big.c_str());
+}
+
+TEST(JsonInput, ShortenCutsAtACharacterBoundary) {
+  EXPECT_EQ(shorten("abc", 80), "abc");
+  EXPECT_EQ(shorten(std::string(100, 'a'), 80), std::string(80, 'a') + "…");
+  EXPECT_EQ(shorten("aé", 2), "a…");  // é is 2 bytes: not cut inside it
+  EXPECT_CONTAINS(std::string(error_of(json{{"plant", {{"load", {{"model", std::string(1 << 20, 'y')}}}}}}).what()),
+                  std::string(60, 'y') + "…");
+  EXPECT_LT(std::string(error_of(json{{"plant", {{std::string(1 << 20, 'k'), 1}}}}).what()).size(), 1000u);
+}
+
+TEST(ScenarioJson, SamplesAndStepsPerRunAreBounded) {
+  EXPECT_MSG(json({{"integration", {{"dt_out", 1e-9}}}}), "`integration.dt_out`",
+             "t_end / dt_out = 40000000000 observer samples, more than the limit of 1e7 per run");
+  EXPECT_MSG(json({{"integration", {{"dt_out", 1e-320}}}}), "`integration.dt_out`", "inf observer samples");
+  EXPECT_NO_THROW(scenario_from_json(json({{"integration", {{"dt_out", 1e-6}, {"t_end", 10}}}})));  // 1e7
+  EXPECT_MSG(json({{"integration", {{"stepper", "rk4"}, {"dt", 1e-320}}}}), "`integration.dt`",
+             "rk4 steps per observer sample, more than the limit of 1e9");
 }

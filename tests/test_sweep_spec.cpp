@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -432,4 +433,81 @@ TEST(SpecShipped, EveryShippedSpecValidates) {
   for (const char* f : {"paper.json", "paper_obstacle.json"})
     EXPECT_NO_THROW(slung::load_scenario_file((dir / "scenarios" / f).string())) << f;
   EXPECT_EQ(slung::load_scenario_file((dir / "scenarios" / "paper_obstacle.json").string()).obstacles.size(), 1u);
+}
+
+// ------------------------------------------------------------ hostile specs
+
+TEST(SpecBadInput, ListIndexPastTheEndNamesTheListAndItsLength) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string e = spec_error(R"({"grid": {"obstacles.10000000.radius": [0.1]}})");
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));  // nothing built up to the index
+  EXPECT_HAS(e, "test.json: `grid.obstacles.10000000.radius`: index 10000000 is past the end of `obstacles` "
+                "(0 entries in the base scenario); a new entry takes the next index, 0");
+  EXPECT_HAS(spec_error(R"({"base": {"obstacles": [{"radius": 1}]},
+                           "random": {"samples": 2, "vary": {"obstacles.2.radius": {"uniform": [0, 1]}}}})"),
+             "`random.vary.obstacles.2.radius`: index 2 is past the end of `obstacles` (1 entries");
+  EXPECT_HAS(spec_error(R"({"grid": {"obstacles.0.radius": [1], "obstacles.2.radius": [2]}})"),
+             "(0 entries in the base scenario, 1 added by other paths); a new entry takes the next index, 1");
+  EXPECT_HAS(spec_error(R"({"grid": {"plant.load.cable_length.2": [1]}})"), "past the end");
+}
+
+TEST(SpecValues, NewObstaclesTakeTheNextIndices) {
+  auto plan = plan_of(R"({"grid": {"obstacles.0.radius": [0.1]}, "zip": {"obstacles.1.radius": [0.2]}})");
+  const slung::Scenario s = plan.scenario(0);
+  ASSERT_EQ(s.obstacles.size(), 2u);
+  EXPECT_EQ(s.obstacles[0].radius, 0.1);
+  EXPECT_EQ(s.obstacles[1].radius, 0.2);
+}
+
+TEST(SpecBadInput, AnIndexHasOneSpelling) {
+  EXPECT_HAS(spec_error(R"({"grid": {"obstacles.0.radius": [0.1], "obstacles.00.radius": [0.2]}})"),
+             "`grid.obstacles.00.radius`: index `00` has a leading zero");
+  EXPECT_HAS(spec_error(R"({"grid": {"obstacles.01.radius": [0.1]}})"), "leading zero");
+}
+
+TEST(SpecBadInput, NulInFileNamesIsAnError) {
+  const std::string nul("x.h5\0junk", 9);
+  EXPECT_HAS(error_of([&] { SweepPlan::from_json(json{{"output", {{"file", nul}}}}, "t.json"); }),
+             "t.json: `output.file`: a file name must not contain NUL");
+  EXPECT_HAS(error_of([&] { SweepPlan::from_json(json{{"base_file", nul}}, "t.json"); }),
+             "t.json: `base_file`: a file name must not contain NUL");
+  EXPECT_HAS(error_of([&] { SweepPlan::from_json(json{{"name", nul}}, "t.json"); }), "`name`: must not contain NUL");
+  const auto dir = temp_dir();
+  write(dir / "nul.json", R"({"base_file": "paper.json\u0000junk"})");
+  EXPECT_HAS(error_of([&] { SweepPlan::from_file((dir / "nul.json").string()); }),
+             "nul.json: `base_file`: a string must not contain NUL");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SpecBadInput, BaseFileMustBeARegularFile) {
+  EXPECT_HAS(spec_error(R"({"base_file": "/dev/zero"})"),
+             "test.json: `base_file`: /dev/zero: cannot read the base scenario: not a regular file");
+  EXPECT_HAS(spec_error(R"({"base_file": "/tmp"})"), "/tmp: cannot read the base scenario: it is a directory");
+}
+
+TEST(SpecBadInput, DeepNestingInAValueIsAnError) {
+  const auto dir = temp_dir();
+  write(dir / "deep.json", "{\"grid\": {\"plant.load.mass\": " + std::string(100000, '[') + std::string(100000, ']') +
+                               "}}");
+  EXPECT_HAS(error_of([&] { SweepPlan::from_file((dir / "deep.json").string()); }),
+             "deep.json: `grid.plant.load.mass.0.0.0");
+  std::string base = "{\"base\": ";
+  for (int i = 0; i < 60000; ++i) base += "{\"a\": ";
+  base += "1" + std::string(60000, '}') + "}";
+  write(dir / "deep_base.json", base);
+  EXPECT_HAS(error_of([&] { SweepPlan::from_file((dir / "deep_base.json").string()); }),
+             "nested deeper than 64 levels, the limit");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(SpecBadInput, LhsTableIsBoundedBeforeItIsBuilt) {
+  EXPECT_HAS(spec_error(R"({"random": {"samples": 4000000000, "method": "lhs",
+                                       "vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}}}})"),
+             "lhs needs a table of samples x dimensions = 4000000000 x 1 entries, more than the limit of 2^24");
+}
+
+TEST(SpecBadInput, EchoedValuesAreShortened) {
+  const std::string e = spec_error(R"({"grid": {")" + std::string(1 << 20, 'x') + R"(": [1]}})");
+  EXPECT_HAS(e, "names no scenario key");
+  EXPECT_LT(e.size(), 400u);
 }
