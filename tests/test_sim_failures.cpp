@@ -163,3 +163,20 @@ TEST(SimFailures, StepCountsAreConsistent) {
 }
 
 }  // namespace
+
+// Sizes past the limits are bad input, refused before anything is allocated
+// or integrated (scenarios built in code skip the parser's check).
+TEST(SimFailures, RunAndTrajectorySizesAreBoundedBeforeAllocating) {
+  Scenario s = paper();
+  s.integration.dt_out = 1e-9;  // 4e10 samples
+  EXPECT_THROW(slung::simulate(s, slung::RunOptions{false, 1}), slung::InputError);
+  s = paper();
+  s.integration.t_end = 1e5;  // 1e7 samples: allowed, but as a trajectory 8e8 values
+  try {
+    slung::simulate(s, slung::RunOptions{true, 1});
+    ADD_FAILURE() << "no InputError";
+  } catch (const slung::InputError& e) {
+    EXPECT_EQ(e.path(), "integration.dt_out");
+    EXPECT_NE(std::string(e.what()).find("more than the limit of 1e8 values"), std::string::npos) << e.what();
+  }
+}
