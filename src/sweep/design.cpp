@@ -1,4 +1,5 @@
 // Unit-cube designs and inverse-CDF distributions (include/slung/sweep/design.hpp).
+#include <slung/json_input.hpp>
 #include <slung/scenario.hpp>
 #include <slung/sweep/design.hpp>
 
@@ -104,7 +105,7 @@ const char* to_string(Method m) {
 Method method_from_string(const std::string& s, const std::string& path) {
   for (Method m : {Method::monte_carlo, Method::lhs, Method::sobol, Method::halton, Method::saltelli})
     if (s == to_string(m)) return m;
-  throw InputError(path, "unknown method \"" + s +
+  throw InputError(path, "unknown method \"" + shorten(s) +
                              "\"; expected one of monte_carlo, lhs, sobol, halton, saltelli");
 }
 

@@ -241,7 +241,7 @@ std::uint64_t get_uint(const nlohmann::json& j, const std::string& path, const s
     return static_cast<std::uint64_t>(j.get<double>());
   }
   fail(source, path, "expected a whole number ≥ " + std::to_string(min_value) + ", got " + j.type_name() +
-                         (j.is_primitive() ? " " + j.dump() : ""));
+                         (j.is_primitive() ? " " + json_short(j) : ""));
 }
 
 // A NUL would cut the name where the system reads it (the output and its
@@ -584,7 +584,7 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
             sel.first = std::stoull(s.substr(6));
           } else {
             fail(src, sp, "expected \"none\", \"failed\", \"all\", \"first:K\" or a list of run indices, got " +
-                              rr.dump());
+                              json_short(rr));
           }
         } else if (rr.is_array()) {
           sel.kind = TrajectorySelection::Kind::list;
