@@ -646,12 +646,16 @@ nlohmann::json scenario_json_schema() {
 }
 
 std::string nearest_key(std::string_view unknown, const std::vector<std::string>& candidates) {
-  // No key is this long, and the distance costs |unknown| x |candidate| per candidate.
-  if (unknown.size() > 128) return {};
+  // No key is near one this long (the longest path has 36 characters), and
+  // each distance costs |unknown| x |candidate|.
+  if (unknown.size() > 64) return {};
   std::string best;
   std::pair<std::size_t, std::size_t> best_d{SIZE_MAX, SIZE_MAX};
   const std::string lu = detail::lower(unknown);
   for (const std::string& c : candidates) {
+    // The distance is at least the difference in length: skip who cannot win.
+    const std::size_t gap = unknown.size() > c.size() ? unknown.size() - c.size() : c.size() - unknown.size();
+    if (best_d.first != SIZE_MAX && gap > best_d.first) continue;
     const std::pair<std::size_t, std::size_t> d{detail::levenshtein(lu, detail::lower(c)),
                                                 detail::levenshtein(unknown, c)};
     if (d < best_d) { best_d = d; best = c; }
