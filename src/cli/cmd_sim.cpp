@@ -54,7 +54,12 @@ int run_sim(const SimOptions& opts) {
   const sweep::SweepSource src = sweep::source_from_plan(plan);
 
   const bool keep = !o.no_trajectory;
-  RunResult r = simulate(sc, RunOptions{keep, o.every});  // InputError (cannot build) -> exit 2
+  RunResult r;
+  try {
+    r = simulate(sc, RunOptions{keep, o.every});
+  } catch (const InputError& e) {  // cannot be built, or too large to keep: exit 2, naming the file
+    throw InputError(e.path(), o.scenario + ": " + e.what(), InputError::Verbatim{});
+  }
   sweep::OneRun one;
   one.row = io::make_row(0, src.seed ? src.seed(0) : 0, r);
   one.has_trajectory = keep;

@@ -26,6 +26,7 @@ file(WRITE ${_h}/nul_output.json "{\"output\": {\"file\": \"${_h}/nul.h5\\u0000j
 string(REPEAT "y" 1000000 _long)
 file(WRITE ${_h}/long_value.json "{\"base\": {\"plant\": {\"load\": {\"model\": \"${_long}\"}}}}\n")
 file(WRITE ${_h}/long_key.json "{\"grid\": {\"${_long}\": [1]}}\n")
+file(WRITE ${_h}/long_run.json "{\"integration\": {\"t_end\": 100000}}\n")
 file(WRITE ${_h}/short.json "{\"integration\": {\"t_end\": 0.5}}\n")
 file(WRITE ${_h}/tiny.json "{\"name\": \"tiny\", \"base\": {\"integration\": {\"t_end\": 0.5}}}\n")
 
@@ -82,3 +83,6 @@ slung_expect(sim_output_trailing_slash EXIT 0 MATCH "wrote .*sim_dir/short.h5" C
              EXISTS ${_h}/sim_dir/short.h5 ARGS sim ${_h}/short.json -o ${_h}/sim_dir/)
 slung_expect(output_existing_directory EXIT 2 MATCH "it is a directory .write .*existing_dir/ to put tiny.h5 in it"
              ABSENT ${_h}/existing_dir/tiny.h5 ARGS run ${_h}/tiny.json -o ${_h}/existing_dir --quiet)
+slung_expect(sim_trajectory_too_large EXIT 2
+             MATCH "long_run.json: `integration.dt_out`: a kept trajectory of 10000002 samples x 83 values is more than the limit of 1e8 values"
+             ABSENT ${_h}/long_run.h5 ARGS sim ${_h}/long_run.json -o ${_h}/long_run.h5)
