@@ -40,9 +40,11 @@ void print_columns(const std::vector<ColumnInfo>& cols, const std::vector<double
     }
 }
 
-int run_sim(const SimOptions& o) {
+int run_sim(const SimOptions& opts) {
+  SimOptions o = opts;
   if (o.every < 1) throw InputError("--every", "must be >= 1");
   const Scenario sc = load_scenario_file(o.scenario);
+  o.output = sweep::output_file(o.output, std::filesystem::path(o.scenario).stem().string() + ".h5");
   sweep::prepare_output(o.output, o.overwrite);
   nlohmann::json spec = {{"name", std::filesystem::path(o.scenario).stem().string()},
                          {"base", scenario_to_json(sc)},
@@ -52,7 +54,12 @@ int run_sim(const SimOptions& o) {
   const sweep::SweepSource src = sweep::source_from_plan(plan);
 
   const bool keep = !o.no_trajectory;
-  RunResult r = simulate(sc, RunOptions{keep, o.every});  // InputError (cannot build) -> exit 2
+  RunResult r;
+  try {
+    r = simulate(sc, RunOptions{keep, o.every});
+  } catch (const InputError& e) {  // cannot be built, or too large to keep: exit 2, naming the file
+    throw InputError(e.path(), o.scenario + ": " + e.what(), InputError::Verbatim{});
+  }
   sweep::OneRun one;
   one.row = io::make_row(0, src.seed ? src.seed(0) : 0, r);
   one.has_trajectory = keep;

@@ -2,6 +2,7 @@
 // spec text stored in a file, so their output equals a single-machine run.
 #include <slung/sweep/runner.hpp>
 
+#include <slung/json_input.hpp>
 #include <slung/scenario_schema.hpp>
 
 #include <algorithm>
@@ -35,13 +36,8 @@ io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultR
 
 SweepSource source_from_file(const io::ResultsReader& reader) {
   const std::string& text = reader.info().spec;
-  nlohmann::json spec;
-  try {
-    spec = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError("", reader.path() + ": the stored spec is not JSON: " + e.what());
-  }
-  return source_from_plan(SweepPlan::from_json(spec, reader.path() + " (stored spec)"));
+  const std::string name = reader.path() + " (stored spec)";
+  return source_from_plan(SweepPlan::from_json(parse_json_text(text, name), name));
 }
 
 void write_single_run(const std::string& output, const SweepSource& src, const OneRun& run) {
@@ -158,11 +154,23 @@ ReplayResult replay_run(const std::string& file, std::size_t run, int every, con
 
 namespace slung::sweep {
 
+std::string output_file(const std::string& given, const std::string& default_name) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (given.empty()) throw InputError("--output", "no output file given");
+  if (given.back() == '/') return given + default_name;
+  if (fs::is_directory(given, ec))
+    throw InputError("--output", "cannot write output " + given + ": it is a directory (write " + given +
+                                     "/ to put " + default_name + " in it)");
+  return given;
+}
+
 void prepare_output(const std::string& path, bool overwrite) {
   namespace fs = std::filesystem;
   std::error_code ec;
   if (path.empty()) throw InputError("--output", "no output file given");
-  if (fs::is_directory(path, ec)) throw InputError("--output", "cannot write output " + path + ": it is a directory");
+  if (fs::is_directory(path, ec) || path.back() == '/')
+    throw InputError("--output", "cannot write output " + path + ": it is a directory");
   if (!overwrite && fs::exists(path, ec)) throw InputError("--output", path + " exists; use --overwrite to replace it");
   const fs::path parent = fs::path(path).parent_path();
   if (!parent.empty() && !fs::exists(parent, ec)) {
