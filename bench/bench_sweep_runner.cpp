@@ -2,6 +2,7 @@
 // small sweep of the paper obstacle scenario (N = 2, m = 25, 40 s, default
 // dopri5), load mass varied, journal + HDF5 file written to /tmp; and the same
 // for the shipped CI smoke sweep (sweeps/ci_smoke.json: 8 s runs, 1e-4).
+#include <slung/sweep/executor.hpp>
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
 
@@ -61,6 +62,58 @@ void BM_RunnerCiSmoke(benchmark::State& st) {
 }
 BENCHMARK(BM_RunnerCiSmoke)->ArgName("threads")->Arg(1)->Arg(2)
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()->Iterations(1);
+
+// The writing process's ceiling: an executor that hands the runner finished
+// runs as fast as it can take them (copies of one real paper-obstacle row, no
+// simulation), so what is timed is the writer thread alone -- checkpoint
+// record, reorder window, HDF5 rows -- as on the writing rank of an MPI job.
+// rows/s counts the streaming phase; finish_s (the /params pass, resolved
+// per row, then close and rename) is reported apart.
+class FloodExecutor final : public slung::sweep::Executor {
+ public:
+  explicit FloodExecutor(slung::sweep::OneRun row) : row_(std::move(row)) {}
+  void execute(const std::vector<std::size_t>& todo, const slung::sweep::ExecutionContext&,
+               const slung::sweep::Deliver& deliver) override {
+    for (std::size_t run : todo) {
+      slung::sweep::OneRun r = row_;
+      r.row.run = run;
+      deliver(std::move(r));
+    }
+  }
+
+ private:
+  slung::sweep::OneRun row_;
+};
+
+void BM_WriterRowsPerSecond(benchmark::State& st) {
+  const int runs = static_cast<int>(st.range(0));
+  const slung::sweep::SweepSource src = slung::sweep::source_from_plan(paper_plan(runs));
+  slung::sweep::SweepSource one = src;
+  slung::Scenario sc = src.scenario(0);
+  sc.integration.t_end = 1.0;
+  one.scenario = [sc](std::size_t) { return sc; };
+  FloodExecutor flood(slung::sweep::run_one(one, 0, {}));
+  const std::string out = "/tmp/slung_bench_writer_" + std::to_string(::getpid()) + ".h5";
+  std::ostringstream log;
+  slung::sweep::RunnerOptions opt;
+  opt.output = out;
+  opt.overwrite = true;
+  opt.progress = slung::sweep::ProgressMode::none;
+  opt.log = &log;
+  opt.executor = &flood;
+  double stream_s = 0.0, finish_s = 0.0;
+  for (auto _ : st) {
+    const auto s = slung::sweep::run_sweep(src, opt);
+    stream_s += s.wall_seconds - s.write_seconds;
+    finish_s += s.write_seconds;
+  }
+  std::remove(out.c_str());
+  const double n = static_cast<double>(st.iterations());
+  st.counters["rows_per_s"] = runs * n / stream_s;
+  st.counters["finish_s"] = finish_s / n;
+}
+BENCHMARK(BM_WriterRowsPerSecond)->ArgName("runs")->Arg(20000)->Arg(100000)->Iterations(1)
+    ->Unit(benchmark::kSecond)->UseRealTime();
 
 }  // namespace
 
