@@ -387,8 +387,12 @@ void CheckpointWriter::write_record(const std::string& payload) {
   std::memcpy(&rec[0], &len, 4);
   std::memcpy(&rec[4], &crc, 4);
   rec += payload;
-  write_all(fd_, rec.data(), rec.size(), path_);  // one write: a kill leaves a whole or a torn record
   end_ += rec.size();
+  if (batching_) {
+    batch_ += rec;
+    return;
+  }
+  write_all(fd_, rec.data(), rec.size(), path_);  // one write: a kill leaves a whole or a torn record
 }
 
 std::uint64_t CheckpointWriter::write_trajectory(std::uint64_t run, const Trajectory& tr) {
@@ -403,13 +407,25 @@ std::uint64_t CheckpointWriter::write_row(const io::ResultRow& r, bool has_traje
   return at;
 }
 
+void CheckpointWriter::begin_batch() { batching_ = true; }
+
+void CheckpointWriter::flush() {
+  batching_ = false;
+  if (batch_.empty()) return;
+  std::string out;
+  out.swap(batch_);
+  write_all(fd_, out.data(), out.size(), path_);
+}
+
 void CheckpointWriter::sync() {
+  flush();
   if (fd_ >= 0 && ::fdatasync(fd_) != 0)
     throw std::runtime_error("cannot sync checkpoint " + path_ + ": " + std::strerror(errno));
 }
 
 void CheckpointWriter::close() {
   if (fd_ < 0) return;
+  flush();
   const int fd = fd_;
   fd_ = -1;
   const bool synced = ::fdatasync(fd) == 0;

@@ -456,6 +456,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
       bool more = true;
       while (more) {
         more = queue.pop_all(batch, std::chrono::milliseconds(200));
+        journal.begin_batch();
         for (OneRun& r : batch) {
           const std::uint64_t traj =
               r.has_trajectory ? journal.write_trajectory(r.row.run, r.trajectory) : kNoRecord;
@@ -464,6 +465,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
           n_failed += failed(r.row.status);
           window.add(std::move(r.row), at, traj);
         }
+        journal.flush();  // before any of these rows is read back
         batch.clear();
         write_ready();
         const auto now = std::chrono::steady_clock::now();

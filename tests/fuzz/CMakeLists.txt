@@ -8,7 +8,9 @@ find_package(nlohmann_json 3.9 REQUIRED)
 file(GLOB scenario_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/scenario/*.cpp)
 add_executable(fuzz_readers fuzz_readers.cpp ${scenario_srcs}
   ${CMAKE_SOURCE_DIR}/src/sweep/spec.cpp ${CMAKE_SOURCE_DIR}/src/sweep/spec_schema.cpp
-  ${CMAKE_SOURCE_DIR}/src/sweep/design.cpp)
+  ${CMAKE_SOURCE_DIR}/src/sweep/design.cpp ${CMAKE_SOURCE_DIR}/src/sweep/statistics.cpp
+  # the metric and UUB column names that `expect` entries are checked against
+  ${CMAKE_SOURCE_DIR}/src/sim/metrics.cpp ${CMAKE_SOURCE_DIR}/src/sim/uub.cpp)
 target_compile_features(fuzz_readers PRIVATE cxx_std_17)
 target_include_directories(fuzz_readers PRIVATE ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(fuzz_readers PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Boost::headers)

@@ -129,7 +129,7 @@ def test_kill9_then_resume_is_identical(tmp_path):
 
 def test_sigint_stops_cleanly_and_resumes(tmp_path):
     spec = tmp_path / "spec.json"
-    spec.write_text(json.dumps(spec_json(6)))  # 24 runs
+    spec.write_text(json.dumps(spec_json(100)))  # 400 runs of a few ms: the signal lands mid-sweep
     out = tmp_path / "out.h5"
     ckpt = str(out) + ".ckpt"
     proc = start(spec, out, "-j", 2)
@@ -144,7 +144,7 @@ def test_sigint_stops_cleanly_and_resumes(tmp_path):
     p = run("run", spec, "-o", out, "--resume", "--quiet")
     assert p.returncode == 0, p.stderr
     with h5py.File(out, "r") as f:
-        assert int(f.attrs["n_runs"]) == 24
+        assert int(f.attrs["n_runs"]) == 400
 
 
 def test_unwritable_output_exits_2_before_any_run(tmp_path):

@@ -104,7 +104,12 @@ class CheckpointWriter {
   /// A finished run; `has_trajectory` links it to its trajectory record.
   /// Returns the record's offset.
   std::uint64_t write_row(const io::ResultRow& row, bool has_trajectory);
-  void sync();     ///< fdatasync; throws on failure
+  /// From here to flush(), records collect in memory and go out in one
+  /// write(): a batch of finished runs costs one system call, and a kill
+  /// loses at most the batch (a torn tail is cut on resume).
+  void begin_batch();
+  void flush();    ///< writes the batch (no sync)
+  void sync();     ///< flush + fdatasync; throws on failure
   void close();    ///< sync and close (releases the lock); throws on failure
   void release();  ///< close without sync (after the journal is removed)
 
@@ -112,8 +117,10 @@ class CheckpointWriter {
   explicit CheckpointWriter(int fd, std::uint64_t end, std::string path);
   void write_record(const std::string& payload);
   int fd_ = -1;
-  std::uint64_t end_ = 0;
+  std::uint64_t end_ = 0;  ///< offset of the next record, batch included
   std::string path_;
+  bool batching_ = false;
+  std::string batch_;
 };
 
 /// The journal path of an output file.
