@@ -4,6 +4,9 @@
 #include <slung/io/results.hpp>
 #include <slung/scenario.hpp>
 #include <slung/sweep/checkpoint.hpp>
+#ifdef SLUNG_HAVE_MPI
+#include <slung/sweep/mpi.hpp>
+#endif
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
 
@@ -13,6 +16,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 namespace slung::cli {
@@ -38,14 +42,23 @@ std::string shard_file(const std::string& file, const sweep::Shard& sh) {
       .string();
 }
 
-int cmd_run(const RunOpts& o) {
+// What every rank of a run needs: the plan, its source and the runner's options.
+struct PreparedRun {
+  SweepPlan plan;
+  sweep::SweepSource src;
+  sweep::RunnerOptions ro;
+};
+
+// Reads and validates the spec (InputError -> exit 2) and, for --dry-run,
+// prints what would run and returns nothing. `speak`: print at all (MPI: rank 0 only).
+std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
   if (o.threads < 0) throw InputError("-j", "must be >= 1");
   const sweep::Shard shard = o.shard.empty() ? sweep::Shard{} : sweep::parse_shard(o.shard);
   const bool embedded = o.spec.empty();
   const std::string spec_name = embedded ? std::string(kDefaultSpecFile) + " (embedded)" : o.spec;
   const SweepPlan plan = embedded ? SweepPlan::from_json(nlohmann::json::parse(kDefaultSpec), spec_name)
                                   : SweepPlan::from_file(o.spec);
-  if (embedded && !o.quiet)
+  if (embedded && !o.quiet && speak)
     std::fprintf(stderr, "slung: no spec given: running the default sweep (%s, %zu runs)\n", spec_name.c_str(),
                  plan.size());
   plan.validate_all(o.force);
@@ -55,6 +68,7 @@ int cmd_run(const RunOpts& o) {
   for (std::size_t i = 0; i < src.size; ++i) mine += shard.contains(i);
 
   if (o.dry_run) {
+    if (!speak) return std::nullopt;
     std::printf("spec %s (%s), hash %s\n", plan.name().c_str(), spec_name.c_str(), plan.hash().c_str());
     std::printf("runs: %zu", src.size);
     if (shard.count > 1) std::printf(" (shard %s: %zu of them)", shard.text().c_str(), mine);
@@ -83,7 +97,7 @@ int cmd_run(const RunOpts& o) {
     }
     std::printf("(dry run: nothing was run; `slung expand %s` lists every run)\n",
                 embedded ? kDefaultSpecFile : o.spec.c_str());
-    return 0;
+    return std::nullopt;
   }
 
   sweep::RunnerOptions ro;
@@ -99,7 +113,11 @@ int cmd_run(const RunOpts& o) {
   if (!o.shard.empty()) hint << " --shard " << o.shard;
   if (o.force) hint << " --force";
   ro.resume_hint = hint.str();
-  const sweep::SweepSummary s = sweep::run_sweep(src, ro);
+  return PreparedRun{plan, src, ro};
+}
+
+// The summary and the exit code of a finished run_sweep.
+int report_run(const RunOpts& o, const PreparedRun& p, const sweep::SweepSummary& s) {
   if (s.interrupted) return 130;
   if (s.already_complete) return 0;
   if (!o.quiet) sweep::print_summary(std::cerr, s);
@@ -107,11 +125,63 @@ int cmd_run(const RunOpts& o) {
   for (std::size_t k = 0; k < s.by_status.size(); ++k)
     if (k != static_cast<std::size_t>(RunStatus::ok) && k != static_cast<std::size_t>(RunStatus::not_run))
       failed += s.by_status[k];
-  if (failed > 0 && plan.fail_on_failed_runs()) {
+  if (failed > 0 && p.plan.fail_on_failed_runs()) {
     std::cerr << "slung: " << failed << " runs failed and the spec sets fail_on_failed_runs: exit 1\n";
     return 1;
   }
   return 0;
+}
+
+#ifdef SLUNG_HAVE_MPI
+// Under mpirun/srun: every rank reads the same spec (so all fail alike, and
+// one that fails alone stops the others); rank 0 runs the sweep and writes,
+// the others serve it until rank 0 releases them with its exit code.
+int cmd_run_mpi(const RunOpts& o) {
+  sweep::mpi::Session mpi;
+  const bool root = mpi.rank() == 0;
+  std::optional<PreparedRun> p;
+  std::exception_ptr error;
+  int code = 0;
+  try {
+    p = prepare_run(o, root);
+  } catch (const InputError&) {
+    error = std::current_exception();
+    code = 2;
+  } catch (const std::exception&) {
+    error = std::current_exception();
+    code = 1;
+  }
+  const std::vector<int> codes = mpi.allgather(code);
+  if (const int worst = *std::max_element(codes.begin(), codes.end()); worst != 0) {
+    if (code != 0 && (root || codes[0] == 0)) std::rethrow_exception(error);  // one message, not one per rank
+    return worst;
+  }
+  if (!p) return 0;  // --dry-run
+  if (mpi.size() == 1) return report_run(o, *p, sweep::run_sweep(p->src, p->ro));
+  if (!root) return sweep::mpi::serve(mpi, p->src, {}, o.threads);
+  sweep::mpi::MpiExecutor executor(mpi);
+  p->ro.executor = &executor;
+  int rc = 1;
+  try {
+    rc = report_run(o, *p, sweep::run_sweep(p->src, p->ro));
+  } catch (const InputError&) {
+    executor.release(2);  // a refusal before any run (output exists, ...): the workers must not wait
+    throw;
+  } catch (...) {
+    executor.release(1);
+    throw;
+  }
+  executor.release(rc);
+  return rc;
+}
+#endif
+
+int cmd_run(const RunOpts& o) {
+#ifdef SLUNG_HAVE_MPI
+  if (sweep::mpi::launched()) return cmd_run_mpi(o);
+#endif
+  const std::optional<PreparedRun> p = prepare_run(o, true);
+  return p ? report_run(o, *p, sweep::run_sweep(p->src, p->ro)) : 0;
 }
 
 // --------------------------------------------------------------- replay
