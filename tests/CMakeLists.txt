@@ -34,3 +34,21 @@ foreach(py ${py_tests})
   set_tests_properties(py_${name} PROPERTIES TIMEOUT 900
     ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_PYTHON=${SLUNG_PYTHON}")
 endforeach()
+
+# MPI tests (label mpi) run under mpirun; OpenMPI refuses root unless told,
+# and CI runs as root, so the tests (not the user's shell) allow it.
+set(SLUNG_MPI_TEST_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+if(SLUNG_HAVE_MPI)
+  add_executable(test_mpi_executor mpi/test_mpi_executor.cpp)
+  target_link_libraries(test_mpi_executor PRIVATE slung_mpi GTest::gtest slung_warnings)
+  add_test(NAME mpi_executor
+    COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} 3 $<TARGET_FILE:test_mpi_executor>)
+  set_tests_properties(py_test_mpi PROPERTIES ENVIRONMENT
+    "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE};${SLUNG_MPI_TEST_ENV}")
+else()
+  add_test(NAME mpi_executor COMMAND sh -c "echo 'skipped: slung was built without MPI (SLUNG_WITH_MPI=OFF or MPI not found)'; exit 77")
+  set_tests_properties(py_test_mpi PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped in"
+    ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endif()
+set_tests_properties(mpi_executor PROPERTIES LABELS mpi TIMEOUT 300 SKIP_RETURN_CODE 77 ENVIRONMENT "${SLUNG_MPI_TEST_ENV}")
+set_tests_properties(py_test_mpi PROPERTIES LABELS mpi)
