@@ -52,3 +52,9 @@ else()
 endif()
 set_tests_properties(mpi_executor PROPERTIES LABELS mpi TIMEOUT 300 SKIP_RETURN_CODE 77 ENVIRONMENT "${SLUNG_MPI_TEST_ENV}")
 set_tests_properties(py_test_mpi PROPERTIES LABELS mpi)
+
+# A one-node Slurm started by the test itself (root only; skipped otherwise).
+add_test(NAME cluster_slurm_e2e
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cluster/slurm_e2e.sh $<TARGET_FILE:slung> ${CMAKE_SOURCE_DIR} ${SLUNG_PYTHON}
+          $<IF:$<BOOL:${SLUNG_HAVE_MPI}>,mpi,nompi>)
+set_tests_properties(cluster_slurm_e2e PROPERTIES LABELS cluster TIMEOUT 900 SKIP_RETURN_CODE 77)

@@ -1,0 +1,148 @@
+#!/bin/bash
+# End-to-end test of cluster/slurm/ on a one-node Slurm started here, as root:
+# munged with a generated key, slurmctld and slurmd on localhost with a
+# generated slurm.conf, everything in a temporary directory. Submits
+#   (a) cluster/slurm/mpi.sbatch: one MPI job, 2 ranks (srun --mpi=pmix),
+#   (b) cluster/slurm/submit_shards.sh: an array of 3 shards + a dependent merge,
+# on sweeps/ci_smoke.json and checks that both files have the datasets of
+# `slung run -j 2` on one machine. Installs nothing; stops what it started.
+#   tests/cluster/slurm_e2e.sh SLUNG_BINARY SOURCE_DIR [PYTHON [mpi|nompi]]
+# (nompi: slung was built without MPI; only (b) runs.)
+# Exit 0 ok, 1 a difference, a failed job or a timeout, 77 skipped (not root,
+# or the Slurm / munge binaries missing).
+set -u
+slung=${1:?usage: slurm_e2e.sh SLUNG_BINARY SOURCE_DIR [PYTHON]}
+src=${2:?usage: slurm_e2e.sh SLUNG_BINARY SOURCE_DIR [PYTHON]}
+python=${3:-/usr/bin/python3}
+with_mpi=${4:-mpi}
+timeout_s=${SLUNG_E2E_TIMEOUT:-600}
+slung=$(realpath "$slung") src=$(realpath "$src")
+
+skip() { echo "skipped: $*"; exit 77; }
+[ "$(id -u)" = 0 ] || skip "needs root (it starts munged, slurmctld and slurmd)"
+for b in munged slurmctld slurmd sbatch squeue scontrol sinfo srun; do
+  command -v "$b" > /dev/null || PATH=$PATH:/usr/sbin:/sbin command -v "$b" > /dev/null ||
+    skip "$b not found (apt-get install slurm-wlm munge)"
+done
+export PATH=$PATH:/usr/sbin:/sbin
+
+tmp=$(mktemp -d /tmp/slung_slurm_e2e.XXXXXX)
+pids=()
+cleanup() {
+  [ -f "$tmp/slurm.conf" ] && SLURM_CONF=$tmp/slurm.conf scancel --quiet --user=root 2> /dev/null
+  for p in "${pids[@]}"; do kill "$p" 2> /dev/null; done
+  sleep 1
+  for p in "${pids[@]}"; do kill -9 "$p" 2> /dev/null; done
+  wait 2> /dev/null
+  if [ "${keep:-0}" = 1 ]; then echo "logs kept in $tmp"; else rm -rf "$tmp"; fi
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*"
+  for f in "$tmp"/*.log "$tmp"/jobs/*.out; do [ -f "$f" ] && { echo "---- $f"; tail -n 30 "$f"; }; done
+  exit 1
+}
+
+# ---- munge
+mkdir -p "$tmp/munge" "$tmp/state" "$tmp/spool" "$tmp/jobs"
+chmod 700 "$tmp/munge"
+head -c 1024 /dev/urandom > "$tmp/munge/munge.key"
+chmod 400 "$tmp/munge/munge.key"
+munged -F -f --key-file="$tmp/munge/munge.key" --socket="$tmp/munge/munge.socket" \
+  --pid-file="$tmp/munge/munged.pid" --log-file="$tmp/munged.log" --seed-file="$tmp/munge/seed" > /dev/null 2>&1 &
+pids+=($!)
+
+# ---- slurm.conf on two free ports
+read -r ctld_port d_port < <("$python" -c '
+import socket
+ss = [socket.socket() for _ in range(2)]
+for s in ss: s.bind(("127.0.0.1", 0))
+print(*[s.getsockname()[1] for s in ss])')
+cat > "$tmp/slurm.conf" << EOF
+ClusterName=slunge2e
+SlurmctldHost=localhost(127.0.0.1)
+SlurmctldPort=$ctld_port
+SlurmdPort=$d_port
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+AuthInfo=socket=$tmp/munge/munge.socket
+StateSaveLocation=$tmp/state
+SlurmdSpoolDir=$tmp/spool
+SlurmctldPidFile=$tmp/slurmctld.pid
+SlurmdPidFile=$tmp/slurmd.pid
+SlurmctldLogFile=$tmp/slurmctld.log
+SlurmdLogFile=$tmp/slurmd.log
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+SchedulerType=sched/builtin
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/none
+JobAcctGatherType=jobacct_gather/none
+MpiDefault=none
+ReturnToService=2
+SlurmdParameters=config_overrides
+MinJobAge=600
+NodeName=localhost NodeAddr=127.0.0.1 CPUs=2 State=UNKNOWN
+PartitionName=e2e Nodes=localhost Default=YES MaxTime=INFINITE State=UP
+EOF
+export SLURM_CONF=$tmp/slurm.conf
+for i in $(seq 50); do [ -S "$tmp/munge/munge.socket" ] && break; sleep 0.1; done
+slurmctld -D -c -f "$SLURM_CONF" > /dev/null 2>&1 &
+pids+=($!)
+slurmd -D -N localhost -f "$SLURM_CONF" > /dev/null 2>&1 &
+pids+=($!)
+up=0
+for i in $(seq 60); do
+  if sinfo -h -N -o '%T' 2> /dev/null | grep -qE '^(idle|mixed|allocated)'; then up=1; break; fi
+  sleep 1
+done
+[ "$up" = 1 ] || fail "the one-node Slurm did not come up in 60 s"
+
+# ---- the reference, and the two jobs
+spec=$src/sweeps/ci_smoke.json
+"$slung" run "$spec" -j 2 -o "$tmp/ref.h5" --quiet || fail "the reference sweep failed"
+export SLUNG=$slung
+one=(--nodes=1 --cpus-per-task=1 --chdir="$tmp/jobs")
+mpi_job=
+if [ "$with_mpi" = mpi ]; then
+  mpi_job=$(sbatch --parsable "${one[@]}" --ntasks=2 --ntasks-per-node=2 -o "$tmp/jobs/mpi.out" \
+    "$src/cluster/slurm/mpi.sbatch" "$spec" -o "$tmp/mpi.h5" --quiet) || fail "sbatch mpi.sbatch"
+else
+  echo "slung was built without MPI: the MPI job (a) is not tested"
+fi
+shards=$("$src/cluster/slurm/submit_shards.sh" "$spec" "$tmp/sharded.h5" 3 "${one[@]}" \
+  -o "$tmp/jobs/%x-%A_%a.out") || fail "submit_shards.sh"
+echo "submitted: mpi job $mpi_job; $shards"
+read -r array_job merge_job < <(echo "$shards" | sed -E 's/^shards: job ([0-9]+).*merge: job ([0-9]+)$/\1 \2/')
+
+t0=$SECONDS
+while squeue -h -o %i 2> /dev/null | grep -q .; do
+  [ $((SECONDS - t0)) -lt "$timeout_s" ] || fail "jobs still queued or running after $timeout_s s: $(squeue -h)"
+  sleep 2
+done
+for j in $mpi_job "$array_job" "$merge_job"; do
+  lines=$(scontrol -o show job "$j")  # one line per array task
+  echo "$lines" | grep -oE '^JobId=[0-9]+|JobState=[A-Z_]+|ExitCode=[0-9:]+' | paste -sd ' '
+  [ -n "$lines" ] && ! echo "$lines" | grep -qvE 'JobState=COMPLETED .*ExitCode=0:0' || fail "job $j did not complete"
+done
+
+"$python" - "$src" "$tmp/ref.h5" "$tmp/sharded.h5" ${mpi_job:+"$tmp/mpi.h5"} << 'EOF' || fail "the files differ"
+import sys
+sys.path.insert(0, sys.argv[1] + "/tests/python")
+import h5py
+from test_resume_kill import contents
+ref = contents(sys.argv[2])
+for path, ranks in zip(sys.argv[3:], (1, 2)):  # sharded (ranks 1), then the MPI file
+    got = contents(path)
+    bad = sorted(k for k in set(ref) | set(got) if ref.get(k) != got.get(k))
+    with h5py.File(path, "r") as f:
+        r = int(f.attrs["ranks"])
+    print(f"{path}: {len(got)} datasets, {len(bad)} differ from the -j 2 file, ranks {r}")
+    if bad or r != ranks:
+        print("  differ:", bad[:10])
+        sys.exit(1)
+EOF
+echo "ok: the merged shards${mpi_job:+ and the MPI job} equal the single-machine file"
