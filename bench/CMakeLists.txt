@@ -17,3 +17,10 @@ add_custom_target(bench_all
   DEPENDS ${bench_names}
   USES_TERMINAL
   COMMENT "Running every bench/bench_*.cpp")
+
+# MPI: rank 0's receive + write rate (bench/mpi_writer.sh runs it under mpirun).
+if(SLUNG_HAVE_MPI)
+  add_executable(mpi_writer mpi_writer.cpp)
+  target_link_libraries(mpi_writer PRIVATE slung_mpi slung_warnings)
+  target_compile_definitions(mpi_writer PRIVATE SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

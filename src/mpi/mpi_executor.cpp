@@ -39,6 +39,9 @@ namespace {
 constexpr int kDown = 1, kUp = 2;
 enum Kind : std::uint8_t { kWork = 0, kEnd = 1, kStop = 2, kExit = 3 };
 constexpr std::size_t kMaxMessage = std::size_t{64} << 20;  // split bigger batches (MPI counts are int)
+constexpr double kChunkSeconds = 0.02;
+constexpr double kMaxChunk = 4096;
+using Clock = std::chrono::steady_clock;
 
 bool env_set(const char* name) {
   const char* v = std::getenv(name);
@@ -58,9 +61,38 @@ T get(const std::string& b, std::size_t& pos) {
   return v;
 }
 
+// Blocking: used by workers (rank 0 always receives) and for kExit.
 void send(const std::string& b, int dest, int tag) {
   MPI_Send(b.data(), static_cast<int>(b.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD);
 }
+
+// Rank 0's sends, non-blocking: a blocking send of a big chunk could wait
+// for a worker that is itself blocked sending its results to rank 0.
+class Outgoing {
+ public:
+  void send(std::string b, int dest, int tag) {
+    Item& it = items_.emplace_back();
+    it.bytes = std::move(b);
+    MPI_Isend(it.bytes.data(), static_cast<int>(it.bytes.size()), MPI_BYTE, dest, tag, MPI_COMM_WORLD, &it.req);
+  }
+  void progress() {
+    int done = 1;
+    while (!items_.empty() && done) {
+      MPI_Test(&items_.front().req, &done, MPI_STATUS_IGNORE);
+      if (done) items_.pop_front();
+    }
+  }
+  ~Outgoing() {
+    for (Item& it : items_) MPI_Wait(&it.req, MPI_STATUS_IGNORE);
+  }
+
+ private:
+  struct Item {
+    std::string bytes;
+    MPI_Request req = MPI_REQUEST_NULL;
+  };
+  std::deque<Item> items_;  // a deque: the buffers of pending sends never move
+};
 
 // A pending message from `source` (MPI_ANY_SOURCE allowed) into `out`; false if none.
 bool try_receive(int source, int tag, std::string& out, int& from) {
@@ -76,19 +108,22 @@ bool try_receive(int source, int tag, std::string& out, int& from) {
   return true;
 }
 
-// Sleeps longer the longer nothing happens (20 us .. 1 ms): quick replies
-// while busy, ~1,000 wake-ups per second while idle.
+// Sleeps longer the longer nothing happens (20 us .. `max_us`): quick
+// replies while busy, few wake-ups while idle.
 class Backoff {
  public:
+  explicit Backoff(int max_us) : max_us_(max_us) {}
   void idle() {
-    us_ = std::min(1000, std::max(20, us_ * 2));
+    us_ = std::min(max_us_, std::max(20, us_ * 2));
     std::this_thread::sleep_for(std::chrono::microseconds(us_));
   }
   void busy() { us_ = 0; }
 
  private:
-  int us_ = 0;
+  int max_us_, us_ = 0;
 };
+constexpr int kSweepPollUs = 250;   // during a sweep: a refill or a batch waits at most this
+constexpr int kIdlePollUs = 2000;   // a worker between sweeps
 
 std::string down(Kind k) { return std::string(1, static_cast<char>(k)); }
 
@@ -126,16 +161,23 @@ class WorkerSweep {
       std::lock_guard<std::mutex> lk(m_);
       outbox_.push_back(std::move(bytes));
       --running_;
+      ++completed_;
     }
   }
 
   void communicate(int computing) {
-    // Keep between `chunk` and 2 * `chunk` runs queued: a thread never waits
-    // for a round trip, and at the end no rank holds more than two runs per thread.
-    const std::uint32_t chunk = static_cast<std::uint32_t>(std::max(1, computing));
+    // Keep between `chunk` and 2 * `chunk` runs queued, a chunk being one
+    // run per thread or what this rank finishes in kChunkSeconds, if more
+    // (short runs): a thread never waits for a round trip, rank 0 gets a
+    // request per ~20 ms of work, and at the end no rank holds more than
+    // ~2 chunks of work, so a 10x cost spread still balances.
+    const std::uint32_t threads = static_cast<std::uint32_t>(std::max(1, computing));
+    std::uint32_t chunk = threads;
     bool asked = false;
-    Backoff backoff;
+    Backoff backoff(kSweepPollUs);
     std::string msg;
+    Clock::time_point window = Clock::now();
+    std::size_t done_at_window = 0;
     for (;;) {
       bool finished = false;
       std::uint32_t want = 0;
@@ -148,6 +190,14 @@ class WorkerSweep {
           up += outbox_.front();
           outbox_.pop_front();
           ++n_runs;
+        }
+        const Clock::time_point now = Clock::now();
+        const double dt = std::chrono::duration<double>(now - window).count();
+        if (dt >= kChunkSeconds) {
+          const double per_chunk = double(completed_ - done_at_window) * kChunkSeconds / dt;
+          chunk = static_cast<std::uint32_t>(std::clamp(per_chunk, double(threads), double(kMaxChunk)));
+          window = now;
+          done_at_window = completed_;
         }
         if (!end_ && !asked && queue_.size() < chunk) want = chunk;
         finished = end_ && queue_.empty() && running_ == 0 && outbox_.empty();
@@ -193,6 +243,7 @@ class WorkerSweep {
     std::string bytes = encode_run(run_one(src_, run, fn_));
     std::lock_guard<std::mutex> lk(m_);
     outbox_.push_back(std::move(bytes));
+    ++completed_;
   }
 
   const SweepSource& src_;
@@ -203,6 +254,7 @@ class WorkerSweep {
   std::deque<std::size_t> queue_;
   std::deque<std::string> outbox_;
   int running_ = 0;
+  std::size_t completed_ = 0;
   bool end_ = false;
 };
 
@@ -283,18 +335,20 @@ void MpiExecutor::execute(const std::vector<std::size_t>& todo, const ExecutionC
     }
   } else {
     std::vector<char> ended(static_cast<std::size_t>(size_), 0);
-    for (int w = 1; w <= workers; ++w) send(down(kWork), w, kDown);  // a sweep begins
+    Outgoing out;
+    for (int w = 1; w <= workers; ++w) out.send(down(kWork), w, kDown);  // a sweep begins
     int active = workers;
     bool stop_sent = false;
-    Backoff backoff;
+    Backoff backoff(kSweepPollUs);
     std::string msg;
     while (active > 0) {
       if (!stop_sent && (stopped() || error)) {
         for (int w = 1; w <= workers; ++w)
-          if (!ended[static_cast<std::size_t>(w)]) send(down(kStop), w, kDown);
+          if (!ended[static_cast<std::size_t>(w)]) out.send(down(kStop), w, kDown);
         std::fill(ended.begin(), ended.end(), 1);
         stop_sent = true;
       }
+      out.progress();
       int w = 0;
       if (!try_receive(MPI_ANY_SOURCE, kUp, msg, w)) {
         backoff.idle();
@@ -320,12 +374,12 @@ void MpiExecutor::execute(const std::vector<std::size_t>& todo, const ExecutionC
       } else if (want > 0 && !ended[static_cast<std::size_t>(w)]) {
         const std::vector<std::size_t> chunk = take(want);
         if (chunk.empty()) {
-          send(down(kEnd), w, kDown);
+          out.send(down(kEnd), w, kDown);
           ended[static_cast<std::size_t>(w)] = 1;
         } else {
           std::string b = down(kWork);
           for (std::size_t i : chunk) put<std::uint64_t>(b, i);
-          send(b, w, kDown);
+          out.send(std::move(b), w, kDown);
         }
       }
     }
@@ -345,7 +399,7 @@ void MpiExecutor::release(int exit_code) {
 int serve(const Session& session, const SweepSource& source, const RunFunction& run, int threads) {
   IgnoreStopSignals quiet;
   const int t = threads > 0 ? threads : omp_get_max_threads();
-  Backoff backoff;
+  Backoff backoff(kIdlePollUs);
   std::string msg;
   int from = 0;
   for (;;) {
