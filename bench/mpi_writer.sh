@@ -16,4 +16,4 @@ echo "$(date -u +%FT%TZ), load $(cut -d' ' -f1 /proc/loadavg), $(nproc) cores"
 for p in 1 2 3; do
   mpirun "${root[@]}" --oversubscribe --bind-to none -n "$p" "$exe" "$runs"
 done
-mpirun "${root[@]}" --oversubscribe --bind-to none -n 2 "$exe" $((runs / 10)) --trajectories
+mpirun "${root[@]}" --oversubscribe --bind-to none -n 2 "$exe" $((runs / 50)) --trajectories

@@ -173,3 +173,29 @@ def test_bad_input_and_refusals_exit_2_on_every_rank(tmp_path):
     assert "exists" in p.stderr and p.stderr.count("slung: error") == 1, p.stderr
     got, p = every_rank_exit_code(tmp_path, "run", spec, "-o", tmp_path / "x.h5", "--resume", "--shard", "3/2")
     assert got == all_2 and "--shard" in p.stderr, p.stderr
+
+
+def test_sigterm_to_every_rank_stops_cleanly_and_resumes(tmp_path):
+    # what `sbatch --signal=TERM@120` does before the time limit: every task gets SIGTERM
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps(spec_json(10, name="py_mpi_term")))  # 40 runs
+    ref = tmp_path / "ref.h5"
+    p = slung("run", spec, "-o", ref, "-j", 2, "--quiet")
+    assert p.returncode == 0, p.stderr
+    out = tmp_path / "out.h5"
+    ckpt = str(out) + ".ckpt"
+    proc = subprocess.Popen(mpi_cmd(3, SLUNG, "run", spec, "-o", out, "-j", 1),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while time.time() - t0 < 120 and journal_rows(ckpt) < 4 and proc.poll() is None:
+        time.sleep(0.01)
+    assert proc.poll() is None, "the sweep ended before the signal: the test proved nothing"
+    for pid in process_tree(proc.pid)[1:]:  # the ranks, not mpirun
+        os.kill(pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "interrupted" in err and "--resume" in err, err
+    assert 4 <= journal_rows(ckpt) < 40
+    p = mpi_slung(3, "run", spec, "-o", out, "--resume", "-j", 1, "--quiet")
+    assert p.returncode == 0, p.stderr
+    assert contents(out) == contents(ref)
