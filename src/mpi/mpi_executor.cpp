@@ -300,7 +300,10 @@ Session::~Session() { MPI_Finalize(); }
 
 std::vector<int> Session::allgather(int value) const {
   std::vector<int> all(static_cast<std::size_t>(size_));
-  MPI_Allgather(&value, 1, MPI_INT, all.data(), 1, MPI_INT, MPI_COMM_WORLD);
+  MPI_Request req;
+  MPI_Iallgather(&value, 1, MPI_INT, all.data(), 1, MPI_INT, MPI_COMM_WORLD, &req);
+  Backoff backoff(kSweepPollUs);  // the ranks wait for the slowest to read the spec: sleep, do not spin
+  for (int done = 0; MPI_Test(&req, &done, MPI_STATUS_IGNORE), !done;) backoff.idle();
   return all;
 }
 
