@@ -42,15 +42,22 @@ if(SLUNG_HAVE_MPI)
   add_executable(test_mpi_executor mpi/test_mpi_executor.cpp)
   target_link_libraries(test_mpi_executor PRIVATE slung_mpi GTest::gtest slung_warnings)
   add_test(NAME mpi_executor
-    COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} 3 $<TARGET_FILE:test_mpi_executor>)
+    COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} 3 $<TARGET_FILE:test_mpi_executor>
+            --gtest_filter=-MpiExecutorInstant.*)
+  add_test(NAME mpi_executor_instant
+    COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} 2 $<TARGET_FILE:test_mpi_executor>
+            --instant --gtest_filter=MpiExecutorInstant.*)
   set_tests_properties(py_test_mpi PROPERTIES ENVIRONMENT
     "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE};${SLUNG_MPI_TEST_ENV}")
 else()
-  add_test(NAME mpi_executor COMMAND sh -c "echo 'skipped: slung was built without MPI (SLUNG_WITH_MPI=OFF or MPI not found)'; exit 77")
+  foreach(_t mpi_executor mpi_executor_instant)
+    add_test(NAME ${_t} COMMAND sh -c "echo 'skipped: slung was built without MPI (SLUNG_WITH_MPI=OFF or MPI not found)'; exit 77")
+  endforeach()
   set_tests_properties(py_test_mpi PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped in"
     ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endif()
-set_tests_properties(mpi_executor PROPERTIES LABELS mpi TIMEOUT 300 SKIP_RETURN_CODE 77 ENVIRONMENT "${SLUNG_MPI_TEST_ENV}")
+set_tests_properties(mpi_executor mpi_executor_instant PROPERTIES LABELS mpi TIMEOUT 300 SKIP_RETURN_CODE 77
+  ENVIRONMENT "${SLUNG_MPI_TEST_ENV}")
 set_tests_properties(py_test_mpi PROPERTIES LABELS mpi)
 
 # A one-node Slurm started by the test itself (root only; skipped otherwise).
@@ -58,3 +65,4 @@ add_test(NAME cluster_slurm_e2e
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cluster/slurm_e2e.sh $<TARGET_FILE:slung> ${CMAKE_SOURCE_DIR} ${SLUNG_PYTHON}
           $<IF:$<BOOL:${SLUNG_HAVE_MPI}>,mpi,nompi>)
 set_tests_properties(cluster_slurm_e2e PROPERTIES LABELS cluster TIMEOUT 900 SKIP_RETURN_CODE 77)
+set_tests_properties(mpi_executor_instant PROPERTIES TIMEOUT 150)  # a deadlock fails in minutes, not 5

@@ -1,4 +1,4 @@
-// The MPI executor under `mpirun -n 3` (tests/CMakeLists.txt): rank 0 runs
+// The MPI executor under `mpirun -n 3` (`-n 2 ... --instant`; tests/CMakeLists.txt): rank 0 runs
 // the GoogleTest cases, the other ranks serve() them. The file equals the
 // one-process file; a run that throws on a worker rank is recorded as
 // invalid; SIGINT on rank 0 stops the workers and the sweep resumes.
@@ -22,6 +22,9 @@ namespace fs = std::filesystem;
 using namespace slung;
 
 sweep::mpi::Session* g_mpi = nullptr;
+// --instant (every rank gets the same argv): 15,000 runs that cost nothing, so
+// chunks and result batches grow past OpenMPI's eager limit.
+bool g_instant = false;
 sweep::mpi::MpiExecutor* g_executor = nullptr;
 
 fs::path tmpdir(const std::string& name) {
@@ -37,17 +40,17 @@ sweep::SweepSource source() {
       {"base", {{"integration", {{"t_end", 2.0}}}}},
       {"grid", {{"plant.load.mass", {0.1, 0.2, 0.3}}}},
       {"random",
-       {{"samples", 20}, {"method", "monte_carlo"}, {"seed", 5},
+       {{"samples", g_instant ? 5000 : 20}, {"method", "monte_carlo"}, {"seed", 5},
         {"vary", {{"control.nngdac.k", {{"uniform", {6.0, 12.0}}}}}}}},
       {"output", {{"trajectories", {{"runs", "failed"}, {"every", 2}}}}}};
   return sweep::source_from_plan(SweepPlan::from_json(spec, "mpi_test"));
 }
 
 // A stand-in for simulate(): deterministic in the scenario, 10x cost spread
-// (2 or 20 ms), and it throws for k > 11 as a bad run would.
+// (2 or 20 ms; none with --instant), and it throws for k > 11 as a bad run would.
 RunResult fake_run(const Scenario& s, const RunOptions& o) {
   const double m = s.plant.load.mass, k = s.control.nngdac.k;
-  std::this_thread::sleep_for(std::chrono::milliseconds(k > 9.0 ? 20 : 2));
+  if (!g_instant) std::this_thread::sleep_for(std::chrono::milliseconds(k > 9.0 ? 20 : 2));
   if (k > 11.0) throw std::runtime_error("fake run failed at k = " + std::to_string(k));
   RunResult r;
   r.status = k > 10.0 ? RunStatus::diverged : RunStatus::ok;
@@ -150,9 +153,28 @@ TEST(MpiExecutor, RefusalBeforeAnyRunLeavesTheWorkersReady) {
   EXPECT_EQ(sweep::run_sweep(src, o).done, 60u);  // the workers still serve
 }
 
+// Rank 0 once deadlocked here: a blocking send of a big chunk to a worker
+// blocked sending rank 0 a big batch of results.
+TEST(MpiExecutorInstant, ManyRunsThatCostNothingFinishAndEqualOneProcess) {
+  ASSERT_TRUE(g_instant) << "run with --instant";
+  const fs::path d = tmpdir("instant");
+  const auto src = source();
+  ASSERT_EQ(src.size, 15000u);
+  sweep::run_sweep(src, options(d / "ref.h5", 2, nullptr));
+  const auto ref = io::dataset_contents((d / "ref.h5").string());
+  sweep::mpi::MpiExecutor workers_only(*g_mpi, sweep::mpi::MpiOptions{0});
+  for (int k = 0; k < 3; ++k) {  // with blocking sends, 2 ranks hung in about one sweep of three
+    auto o = options(d / "mpi.h5", 1, &workers_only);
+    o.overwrite = true;
+    EXPECT_EQ(sweep::run_sweep(src, o).done, 15000u);
+    EXPECT_EQ(ref, io::dataset_contents((d / "mpi.h5").string()));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) g_instant = g_instant || std::string(argv[i]) == "--instant";
   sweep::mpi::Session mpi;
   if (mpi.rank() != 0) return sweep::mpi::serve(mpi, source(), fake_run, 1);
   ::testing::InitGoogleTest(&argc, argv);
