@@ -5,7 +5,9 @@
 #   (a) cluster/slurm/mpi.sbatch: one MPI job, 2 ranks (srun --mpi=pmix),
 #   (b) cluster/slurm/submit_shards.sh: an array of 3 shards + a dependent merge,
 # on sweeps/ci_smoke.json and checks that both files have the datasets of
-# `slung run -j 2` on one machine. Installs nothing; stops what it started.
+# `slung run -j 2` on one machine; then (c) SIGTERMs a longer MPI job as
+# --signal does before the time limit and checks that it requeues itself and
+# resumes to the same file. Installs nothing; stops what it started.
 #   tests/cluster/slurm_e2e.sh SLUNG_BINARY SOURCE_DIR [PYTHON [mpi|nompi]]
 # (nompi: slung was built without MPI; only (b) runs.)
 # Exit 0 ok, 1 a difference, a failed job or a timeout, 77 skipped (not root,
@@ -146,3 +148,42 @@ for path, ranks in zip(sys.argv[3:], (1, 2)):  # sharded (ranks 1), then the MPI
         sys.exit(1)
 EOF
 echo "ok: the merged shards${mpi_job:+ and the MPI job} equal the single-machine file"
+
+# ---- (c) the time limit: SIGTERM to the job's steps, as --signal=TERM@120
+# does; the job must stop cleanly, requeue itself and finish with --resume.
+[ "$with_mpi" = mpi ] || exit 0
+"$python" -c 'import json, sys; s = json.load(open(sys.argv[1])); s["random"]["samples"] = 1500
+s["name"] = "ci_smoke_long"; json.dump(s, open(sys.argv[2], "w"))' "$spec" "$tmp/long.json"  # 4,500 runs
+"$slung" run "$tmp/long.json" -j 2 -o "$tmp/long_ref.h5" --quiet || fail "the long reference sweep failed"
+long_job=$(sbatch --parsable "${one[@]}" --ntasks=2 --ntasks-per-node=2 -o "$tmp/jobs/long.out" \
+  "$src/cluster/slurm/mpi.sbatch" "$tmp/long.json" -o "$tmp/long.h5" --quiet) || fail "sbatch the long job"
+t0=$SECONDS
+until [ "$(stat -c %s "$tmp/long.h5.ckpt" 2> /dev/null || echo 0)" -gt 50000 ]; do  # ~50 rows journaled
+  [ $((SECONDS - t0)) -lt 120 ] || fail "the long job wrote no checkpoint in 120 s"
+  sleep 0.1
+done
+scancel --signal=TERM "$long_job"
+t0=$SECONDS
+# Slurm holds a requeued job about 2 minutes before it may start again; the
+# test does not wait for that.
+until [ "$(squeue -h -j "$long_job" -o %T 2> /dev/null)" = PENDING ]; do
+  [ $((SECONDS - t0)) -lt 120 ] || fail "the long job did not requeue in 120 s"
+  sleep 0.5
+done
+scontrol update JobId="$long_job" StartTime=now
+while squeue -h -o %i 2> /dev/null | grep -q .; do
+  [ $((SECONDS - t0)) -lt "$timeout_s" ] || fail "the requeued job is not done after $timeout_s s: $(squeue -h)"
+  sleep 2
+done
+line=$(scontrol -o show job "$long_job")
+echo "$line" | grep -oE '^JobId=[0-9]+|JobState=[A-Z_]+|Restarts=[0-9]+|ExitCode=[0-9:]+' | paste -sd ' '
+echo "$line" | grep -qE 'JobState=COMPLETED .*Restarts=1 .*ExitCode=0:0' || fail "the long job did not requeue once and complete"
+grep -E 'interrupted|resuming' "$tmp/jobs/long.out"
+grep -q 'interrupted' "$tmp/jobs/long.out" && grep -q 'resuming' "$tmp/jobs/long.out" || fail "no interrupt + resume in long.out"
+"$python" - "$src" "$tmp/long_ref.h5" "$tmp/long.h5" << 'EOF' || fail "the requeued job's file differs"
+import sys
+sys.path.insert(0, sys.argv[1] + "/tests/python")
+from test_resume_kill import contents
+sys.exit(0 if contents(sys.argv[2]) == contents(sys.argv[3]) else 1)
+EOF
+echo "ok: stopped by SIGTERM, requeued, resumed: the same file"
