@@ -12,6 +12,7 @@ option(SLUNG_BUILD_TESTS "Build the test suite" ON)
 option(SLUNG_BUILD_BENCH "Build the Google Benchmark suite" OFF)
 option(SLUNG_SANITIZE "Build with ASan and UBSan" OFF)
 option(SLUNG_NATIVE "Tune for the build machine (-march=native)" OFF)
+option(SLUNG_WITH_MPI "Build the MPI executor (mpirun/srun slung run) when MPI is found" ON)
 option(SLUNG_FUZZ "Build only the libFuzzer target of the spec and scenario readers (clang; tests/fuzz)" OFF)
 
 if(SLUNG_FUZZ)  # a build of its own: no HDF5, OpenMP or tests, and every object instrumented
@@ -29,6 +30,15 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef)  # vectorised exp, sincos (libsleef-dev)
+set(SLUNG_HAVE_MPI OFF)
+if(SLUNG_WITH_MPI)
+  find_package(MPI COMPONENTS CXX)  # libopenmpi-dev
+  if(MPI_CXX_FOUND)
+    set(SLUNG_HAVE_MPI ON)
+  else()
+    message(STATUS "MPI not found: building without the MPI executor")
+  endif()
+endif()
 
 # Flags live on interface targets, not in global state.
 add_library(slung_options INTERFACE)
@@ -96,9 +106,15 @@ target_link_libraries(slung_io PUBLIC slung_sim slung_hdf5 PRIVATE OpenMP::OpenM
 slung_module(slung_sweep sweep)
 target_link_libraries(slung_sweep PUBLIC slung_io OpenMP::OpenMP_CXX Boost::headers Threads::Threads)
 
+if(SLUNG_HAVE_MPI)
+  slung_module(slung_mpi mpi)
+  target_link_libraries(slung_mpi PUBLIC slung_sweep MPI::MPI_CXX)
+  target_compile_definitions(slung_mpi PUBLIC SLUNG_HAVE_MPI=1)
+endif()
+
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(slung ${cli_srcs})
-target_link_libraries(slung PRIVATE slung_sweep CLI11::CLI11 slung_warnings)
+target_link_libraries(slung PRIVATE slung_sweep CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
 target_compile_definitions(slung PRIVATE SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 install(TARGETS slung RUNTIME DESTINATION bin)
