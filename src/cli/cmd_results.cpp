@@ -133,10 +133,10 @@ int report_run(const RunOpts& o, const PreparedRun& p, const sweep::SweepSummary
   if (!s.already_complete && !o.quiet) sweep::print_summary(std::cerr, s);
   // From the finished file, as `slung check` does; a shard holds only some runs.
   int verdict = 0;
-  if (shard.count > 1 && !plan.expectations().empty())
+  if (p.ro.shard.count > 1 && !p.plan.expectations().empty())
     std::fprintf(stderr, "slung: expectations are not checked on a shard: `slung check` the merged file\n");
-  else if (!plan.expectations().empty() || !o.junit.empty())
-    verdict = gate_expectations(plan.expectations(), output, plan.name(), o.junit);
+  else if (!p.plan.expectations().empty() || !o.junit.empty())
+    verdict = gate_expectations(p.plan.expectations(), p.ro.output, p.plan.name(), o.junit);
   if (s.already_complete) return verdict;
   std::size_t failed = 0;
   for (std::size_t k = 0; k < s.by_status.size(); ++k)
