@@ -281,7 +281,7 @@ def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
     from test_resume_kill import journal_rows, wait_rows
     s = copy.deepcopy(BASE_SPEC)
     s["base"]["integration"]["t_end"] = 8
-    s["random"]["samples"] = 8  # 48 runs: time to kill it
+    s["random"]["samples"] = 40  # 240 runs: rows reach the checkpoint in batches, the kill must land mid-sweep
     s["expect"] = [{"metric": "tracking_rms", "statistic": "quantile", "q": 0.5, "max": 1e9, "runs": "ok"},
                    {"metric": "failure_rate", "max": 0.1},
                    {"metric": "tension_max", "statistic": "mean", "max": 1e9, "where": {"plant.load.mass": {"max": 0.4}}}]
@@ -298,7 +298,7 @@ def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert running, "the sweep ended before it could be killed: the test proved nothing"
-    assert 6 <= journal_rows(str(out) + ".ckpt") < 48
+    assert 6 <= journal_rows(str(out) + ".ckpt") < 240
     resumed = slung("run", spec, "-o", out, "--resume", "--quiet")
     assert resumed.returncode == 3, resumed.stdout + resumed.stderr
     assert table(resumed.stdout) == table(ref.stdout) and len(table(ref.stdout)) == 3

@@ -95,7 +95,7 @@ def process_tree(root):
     return tree
 
 
-def kill_mpi_job_mid_sweep(spec, out, want_rows=6):
+def kill_mpi_job_mid_sweep(spec, out, total, want_rows=6):
     """Starts `mpirun -n 3 slung run`, SIGKILLs its whole process group once the journal holds rows."""
     ckpt = str(out) + ".ckpt"
     proc = subprocess.Popen(mpi_cmd(3, SLUNG, "run", spec, "-o", out, "-j", 1, "--quiet"),
@@ -115,25 +115,26 @@ def kill_mpi_job_mid_sweep(spec, out, want_rows=6):
     time.sleep(0.5)
     assert still_running, "the sweep ended before it could be killed: the test proved nothing"
     done = journal_rows(ckpt)
-    assert want_rows <= done < 40 and not out.exists()
+    assert want_rows <= done < total and not out.exists()
 
 
 def test_kill9_of_the_mpi_job_then_resume_with_2_ranks_or_without_mpi(tmp_path):
     spec = tmp_path / "spec.json"
-    spec.write_text(json.dumps(spec_json(10, name="py_mpi_resume")))  # 40 runs
+    # 400 runs of a few ms: rows reach the checkpoint in batches, so the kill must land well before the end
+    spec.write_text(json.dumps(spec_json(100, name="py_mpi_resume")))
     ref = tmp_path / "ref.h5"
     p = slung("run", spec, "-o", ref, "-j", 2, "--quiet")
     assert p.returncode == 0, p.stderr
 
     a = tmp_path / "a.h5"
-    kill_mpi_job_mid_sweep(spec, a)
+    kill_mpi_job_mid_sweep(spec, a, 400)
     p = mpi_slung(2, "run", spec, "-o", a, "--resume", "-j", 1)
     assert p.returncode == 0, p.stderr
     assert "resuming" in p.stderr
     assert contents(a) == contents(ref)
 
     b = tmp_path / "b.h5"
-    kill_mpi_job_mid_sweep(spec, b)
+    kill_mpi_job_mid_sweep(spec, b, 400)
     p = slung("run", spec, "-o", b, "--resume", "-j", 2, "--quiet")
     assert p.returncode == 0, p.stderr
     assert contents(b) == contents(ref)
@@ -178,7 +179,7 @@ def test_bad_input_and_refusals_exit_2_on_every_rank(tmp_path):
 def test_sigterm_to_every_rank_stops_cleanly_and_resumes(tmp_path):
     # what `sbatch --signal=TERM@120` does before the time limit: every task gets SIGTERM
     spec = tmp_path / "spec.json"
-    spec.write_text(json.dumps(spec_json(10, name="py_mpi_term")))  # 40 runs
+    spec.write_text(json.dumps(spec_json(100, name="py_mpi_term")))  # 400 runs: the signal lands mid-sweep
     ref = tmp_path / "ref.h5"
     p = slung("run", spec, "-o", ref, "-j", 2, "--quiet")
     assert p.returncode == 0, p.stderr
@@ -195,7 +196,7 @@ def test_sigterm_to_every_rank_stops_cleanly_and_resumes(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "--resume" in err, err
-    assert 4 <= journal_rows(ckpt) < 40
+    assert 4 <= journal_rows(ckpt) < 400
     p = mpi_slung(3, "run", spec, "-o", out, "--resume", "-j", 1, "--quiet")
     assert p.returncode == 0, p.stderr
     assert contents(out) == contents(ref)

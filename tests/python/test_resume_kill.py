@@ -85,7 +85,8 @@ def wait_rows(ckpt, proc, want, timeout=120):
 def test_kill9_then_resume_is_identical(tmp_path):
     assert SLUNG, "SLUNG_BINARY is not set (run through ctest)"
     spec = tmp_path / "spec.json"
-    spec.write_text(json.dumps(spec_json(10)))  # 40 runs
+    # 400 runs of a few ms: finished runs reach the checkpoint in batches, so the kill must land well before the end
+    spec.write_text(json.dumps(spec_json(100)))
     ref = tmp_path / "ref.h5"
     p = run("run", spec, "-o", ref, "-j", 1, "--quiet")
     assert p.returncode == 0, p.stderr
@@ -100,14 +101,14 @@ def test_kill9_then_resume_is_identical(tmp_path):
     assert still_running, "the sweep ended before it could be killed: the test proved nothing"
     assert proc.returncode == -signal.SIGKILL
     done = journal_rows(ckpt)
-    assert 6 <= done < 40
+    assert 6 <= done < 400
     assert not out.exists()
     info = run("info", out)  # the checkpoint is readable
     assert info.returncode == 0 and "runs done" in info.stdout, info.stdout + info.stderr
 
     # a different spec may not resume it
     other = tmp_path / "other.json"
-    other.write_text(json.dumps(spec_json(10, name="py_resume_other")))
+    other.write_text(json.dumps(spec_json(100, name="py_resume_other")))
     p = run("run", other, "-o", out, "--resume", "--quiet")
     assert p.returncode == 2 and "different spec" in p.stderr, p.stderr
     # nor may a plain run clobber the checkpoint
@@ -120,7 +121,7 @@ def test_kill9_then_resume_is_identical(tmp_path):
     assert not os.path.exists(ckpt)
     assert contents(out) == contents(ref)
     with h5py.File(out, "r") as f:
-        assert int(f.attrs["n_runs"]) == 40 and sorted(f["trajectories"].keys()) == ["0", "1", "2"]
+        assert int(f.attrs["n_runs"]) == 400 and sorted(f["trajectories"].keys()) == ["0", "1", "2"]
 
     # the finished file is never overwritten without --overwrite
     p = run("run", spec, "-o", out, "--quiet")
