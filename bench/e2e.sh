@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End-to-end sweep benchmark (issue 5): times `slung run SPEC -j THREADS` as a
+# End-to-end sweep benchmark: times `slung run SPEC -j THREADS` as a
 # whole process with /usr/bin/time -v (wall, CPU, peak RSS) and prints one
 # summary line with the machine load, for bench/README.md.
 #

@@ -1,5 +1,5 @@
-// Accuracy of the default integration settings (MODEL.md §7; issue 5
-// "accuracy is not for sale"): on the paper obstacle scenario
+// Accuracy of the default integration settings (MODEL.md §7; accuracy
+// is not traded for speed): on the paper obstacle scenario
 // (sweeps/scenarios/paper_obstacle.json) the default stepper's final UAV and
 // load positions lie within 1e-4 m of a dopri5 run at abs/rel tolerance
 // 1e-10 and every metric within 1e-3 relative, the near-zero residual ones

@@ -1,6 +1,6 @@
 #pragma once
 /// \file scenario.hpp
-/// One fully specified closed-loop run (MODEL.md §1–§9, DESIGN.md "A run").
+/// One fully specified closed-loop run (MODEL.md §1–§9).
 ///
 /// A scenario is immutable once a run starts (Pinocchio's Model/Data split):
 /// it is parsed and validated once from JSON, then read by the dynamics, the

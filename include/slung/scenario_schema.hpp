@@ -3,7 +3,7 @@
 /// The scenario parameter registry: one table (src/scenario/registry.cpp)
 /// that names every scenario key with its JSON type, default, unit, range and
 /// description. The parser, the JSON writer, the JSON Schema and the sweep's
-/// path lookup all walk this table (DESIGN.md "A run": every key documented
+/// path lookup all walk this table (every key documented
 /// with its unit; unknown keys name the nearest known one).
 #include <nlohmann/json.hpp>
 

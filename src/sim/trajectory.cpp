@@ -1,4 +1,4 @@
-// Trajectory recording (MODEL.md §8 samples; HDF5 layout in brief/FILE_FORMAT).
+// Trajectory recording (MODEL.md §8 samples; HDF5 layout in docs/FILE_FORMAT.md).
 #include <slung/sim/metrics.hpp>
 #include <slung/sim/trajectory.hpp>
 

@@ -1,7 +1,8 @@
 """Every "MODEL.md §N" / "MODEL.md §N.M" cited in the repository (code, schema,
 specs, analysis scripts, tests, README, docs) is a numbered heading of
 docs/MODEL.md, and no tracked text file points outside the repository to a
-sibling `shared` directory (the clone must stand on its own)."""
+sibling `shared` directory, to tracker issues or to a brief (the clone must
+stand on its own)."""
 import os
 import re
 import subprocess
@@ -16,6 +17,9 @@ CITATION = re.compile(r"MODEL\.md\s*§\s*(\d+(?:\.\d+)?)")
 HEADING = re.compile(r"^#{1,6}\s+(\d+(?:\.\d+)*)\.?(?:\s|$)")
 # Written in pieces so that this file does not match itself.
 OUTSIDE = ["../" + "shared", "shared" + "/docs"]
+# Words that mean nothing to a reader of a clone: the tracker's issue numbers,
+# a brief, design notes kept outside the repository.
+OUTSIDE_WORDS = re.compile(r"\b[Ii]ssues? " + r"\d|\bthe " + r"brief\b|\bteam " + r"brief\b|\bDESIGN" + r"\.md\b")
 
 
 def _read_text(path):
@@ -99,7 +103,7 @@ def test_no_tracked_file_points_outside_the_repository():
         if text is None:
             continue
         for lineno, line in enumerate(text.splitlines(), 1):
-            if any(s in line for s in OUTSIDE):
+            if any(s in line for s in OUTSIDE) or OUTSIDE_WORDS.search(line):
                 bad.append(f"{os.path.relpath(path, SOURCE)}:{lineno}: {line.strip()[:120]}")
     assert not bad, "text that points outside the repository:\n" + "\n".join(bad)
 

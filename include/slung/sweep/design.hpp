@@ -1,6 +1,6 @@
 #pragma once
 /// \file design.hpp
-/// Random designs of a sweep (DESIGN.md "A run, and a sweep", issue 3/4):
+/// Random designs of a sweep:
 /// points of the unit cube [0,1)^d from Monte Carlo, Latin hypercube, Sobol,
 /// Halton or Saltelli's A/B/AB_i scheme, and the distributions that map a
 /// unit coordinate to a parameter value by its inverse CDF. Every method goes

@@ -1,6 +1,6 @@
 #pragma once
 /// \file spec.hpp
-/// Sweep specification (DESIGN.md "A run, and a sweep") and its expansion
+/// Sweep specification and its expansion
 /// into runs. Expansion is pure and random-access: run i's scenario and
 /// seed depend only on (spec, i), never on the thread, shard or resume.
 #include <slung/scenario.hpp>
