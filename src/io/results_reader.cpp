@@ -61,6 +61,12 @@ std::vector<T> read_typed(const H5::DataSet& ds, const H5::PredType& mem) {
   return v;
 }
 
+// Before HDF5 parses it: HDF5 can crash on damaged metadata.
+void require_intact(const std::string& path) {
+  if (const std::string problem = h5::file_checksum_problem(path); !problem.empty())
+    throw InputError("", path + " is damaged: " + problem);
+}
+
 }  // namespace
 
 ResultsReader::ResultsReader(const std::string& path) {
@@ -73,8 +79,7 @@ ResultsReader::ResultsReader(const std::string& path) {
     throw InputError("", path + ": cannot open (missing or unreadable)");
   }
   if (!is_h5) throw InputError("", path + ": not an HDF5 file");
-  if (const std::string problem = h5::file_checksum_problem(path); !problem.empty())
-    throw InputError("", path + " is damaged: " + problem);
+  require_intact(path);
   try {
     impl_ = std::make_unique<Impl>(path);
     H5::Group root = impl_->file.openGroup("/");
@@ -246,8 +251,7 @@ herr_t visit_cb(hid_t, const char* name, const H5O_info_t* info, void* data) {
 
 std::map<std::string, std::string> dataset_contents(const std::string& path, bool skip_nondeterministic) {
   h5::capture_errors();
-  if (const std::string problem = h5::file_checksum_problem(path); !problem.empty())
-    throw InputError("", path + " is damaged: " + problem);
+  require_intact(path);
   return guarded(path, "its datasets", [&] {
     std::map<std::string, std::string> out;
     H5::H5File file(path, H5F_ACC_RDONLY);

@@ -127,9 +127,10 @@ H5::DataSet make_dataset(const H5::Group& g, const std::string& name, const H5::
   return g.createDataSet(name, type, space, h5::dataset_props(dims));
 }
 
-void write_rows_block(H5::DataSet& ds, const H5::PredType& mem, const void* data,
-                      std::vector<hsize_t> dims, hsize_t offset, hsize_t count) {
+// Rows [offset, offset + count) of a per-run dataset (whole inner dimensions).
+void write_rows_block(H5::DataSet& ds, const H5::DataType& mem, const void* data, hsize_t offset, hsize_t count) {
   if (count == 0) return;
+  std::vector<hsize_t> dims = h5::dims_of(ds);
   H5::DataSpace file_space = ds.getSpace();
   std::vector<hsize_t> start(dims.size(), 0);
   start[0] = offset;
@@ -170,23 +171,29 @@ class PerRun {
 using ParamsOf = std::function<nlohmann::json(std::size_t row)>;
 using Leaves = std::vector<std::pair<std::string, nlohmann::json>>;
 
-// The flattened /params of rows [first, first + count), on every OpenMP
-// thread: resolving a scenario costs ~100 us, which would make the file's
-// last step as long as the sweep on one thread.
-std::vector<Leaves> flatten_block(const ParamsOf& params, std::size_t first, std::size_t count) {
-  std::vector<Leaves> out(count);
+// body(r) for r < count on every OpenMP thread, the first exception rethrown
+// here: resolving a run's scenario for /params costs ~100 us, which would
+// make the file's last step as long as the sweep on one thread.
+template <class Body>
+void for_rows_in_parallel(std::size_t count, Body&& body) {
   std::exception_ptr error;
   const long n = static_cast<long>(count);
 #pragma omp parallel for schedule(dynamic, 16)
   for (long r = 0; r < n; ++r) {
     try {
-      out[static_cast<std::size_t>(r)] = flatten_params(params(first + static_cast<std::size_t>(r)));
+      body(static_cast<std::size_t>(r));
     } catch (...) {
 #pragma omp critical(slung_params_error)
       if (!error) error = std::current_exception();
     }
   }
   if (error) std::rethrow_exception(error);
+}
+
+// The flattened /params of rows [first, first + count).
+std::vector<Leaves> flatten_block(const ParamsOf& params, std::size_t first, std::size_t count) {
+  std::vector<Leaves> out(count);
+  for_rows_in_parallel(count, [&](std::size_t r) { out[r] = flatten_params(params(first + r)); });
   return out;
 }
 
@@ -234,30 +241,20 @@ void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, 
     for (auto& [path, c] : cols) bytes += count * 8 * std::max<std::size_t>(c.width, 1);
     // Buffers start as "missing" (NaN, ""); int64 and uint8 columns are only chosen when every row has the leaf.
     // Rows are independent, so each thread fills its own rows of every column.
-    const long nb = static_cast<long>(count);
-    std::exception_ptr error;
-#pragma omp parallel for schedule(dynamic, 16)
-    for (long r = 0; r < nb; ++r) {
-      try {
-        for (const auto& [path, value] : flatten_params(params(r0 + static_cast<std::size_t>(r)))) {
-          const auto it = index.find(path);
-          if (it != index.end() && !value.is_null()) put(*it->second, static_cast<std::size_t>(r), &value);
-        }
-      } catch (...) {
-#pragma omp critical(slung_params_error)
-        if (!error) error = std::current_exception();
+    for_rows_in_parallel(count, [&](std::size_t r) {
+      for (const auto& [path, value] : flatten_params(params(r0 + r))) {
+        const auto it = index.find(path);
+        if (it != index.end() && !value.is_null()) put(*it->second, r, &value);
       }
-    }
-    if (error) std::rethrow_exception(error);
+    });
     for (auto& [path, c] : cols)
       for (const std::string& text : c.s) bytes += text.size() + 16;
     reserve(bytes);
     for (auto& [path, c] : cols) {
-      const std::vector<hsize_t> dims = h5::dims_of(c.ds);
       switch (c.kind) {
-        case ParamColumn::f64: write_rows_block(c.ds, H5::PredType::NATIVE_DOUBLE, c.f.data(), dims, r0, count); break;
-        case ParamColumn::i64: write_rows_block(c.ds, H5::PredType::NATIVE_INT64, c.i.data(), dims, r0, count); break;
-        case ParamColumn::u8: write_rows_block(c.ds, H5::PredType::NATIVE_UINT8, c.u.data(), dims, r0, count); break;
+        case ParamColumn::f64: write_rows_block(c.ds, H5::PredType::NATIVE_DOUBLE, c.f.data(), r0, count); break;
+        case ParamColumn::i64: write_rows_block(c.ds, H5::PredType::NATIVE_INT64, c.i.data(), r0, count); break;
+        case ParamColumn::u8: write_rows_block(c.ds, H5::PredType::NATIVE_UINT8, c.u.data(), r0, count); break;
         case ParamColumn::str: h5::write_strings(c.ds, c.s, r0, &c.checksum); break;
       }
     }
@@ -361,6 +358,10 @@ struct ResultsFileWriter::Impl {
     }
   }
   void flush_block();
+  // Each write reaches the disk while its reservation covers it (see reserve).
+  void flush_to_disk() {
+    if (H5Fflush(file.getId(), H5F_SCOPE_LOCAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
+  }
 
   // HDF5 1.10 cannot recover from a failed write: a later flush or close
   // fails again ("slist already enabled?") or crashes. So HDF5 never meets a
@@ -466,14 +467,9 @@ void ResultsFileWriter::Impl::flush_block() {
     messages[r] = block[r].message;
     seeds[r] = block[r].seed;
   }
-  const std::vector<hsize_t> dims{rows};
   auto write_block = [&](H5::DataSet& ds, const H5::DataType& mem, const void* data) {
     h5::extend_rows(ds, rows);
-    H5::DataSpace file_space = ds.getSpace();
-    const hsize_t start = n, cnt = count;
-    file_space.selectHyperslab(H5S_SELECT_SET, &cnt, &start);
-    H5::DataSpace mem_space(1, &cnt);
-    ds.write(data, mem, mem_space, file_space);
+    write_rows_block(ds, mem, data, n, count);
   };
   write_block(run, H5::PredType::NATIVE_INT64, runs.data());
   write_block(status, h5::status_enum(), statuses.data());
@@ -493,7 +489,7 @@ void ResultsFileWriter::Impl::flush_block() {
   };
   columns_of(metric_ds, true);
   columns_of(uub_ds, false);
-  if (H5Fflush(file.getId(), H5F_SCOPE_LOCAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
+  flush_to_disk();
   n = rows;
   block.clear();
 }
@@ -584,7 +580,7 @@ void ResultsFileWriter::append_trajectory(std::uint64_t run, RunStatus status, c
   w.checked("writing the trajectory of run " + std::to_string(run),
           [&] {
             write_trajectory(w.trajectories, run, status, trajectory);
-            if (H5Fflush(w.file.getId(), H5F_SCOPE_LOCAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
+            w.flush_to_disk();
           });
 }
 

@@ -186,8 +186,8 @@ std::uint64_t file_size_of(const std::string& path) {
 
 namespace {
 
-// Walks the intact records of a journal: the header into `c`, then
-// on_row(run, row offset, payload reader) and on_trajectory(run, offset).
+// Walks the intact records of a journal: the header into `header`, then
+// on_row(row, row offset, its trajectory's offset or kNone) per row record.
 template <class OnRow>
 void walk_checkpoint(const std::string& path, CheckpointHeader& header, std::uint64_t& valid_end, bool& torn_tail,
                      OnRow&& on_row) {
@@ -320,10 +320,6 @@ Trajectory CheckpointReader::trajectory(std::uint64_t offset) {
   in.u8();
   in.u64();  // run
   return decode_trajectory(in);
-}
-
-Trajectory read_checkpoint_trajectory(const std::string& path, std::uint64_t offset) {
-  return CheckpointReader(path).trajectory(offset);
 }
 
 CheckpointWriter::CheckpointWriter(int fd, std::uint64_t end, std::string path)

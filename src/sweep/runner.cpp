@@ -138,9 +138,7 @@ class ReorderWindow {
     if (w.row) --in_memory_;
     return w;
   }
-  std::size_t in_memory() const { return in_memory_; }
   std::size_t peak_in_memory() const { return peak_; }
-  std::size_t size() const { return waiting_.size(); }
 
  private:
   std::map<std::uint64_t, Waiting> waiting_;

@@ -73,9 +73,6 @@ class CheckpointReader {
   std::ifstream f_;
 };
 
-/// Reads the trajectory record at `offset` (from trajectory_offsets).
-Trajectory read_checkpoint_trajectory(const std::string& path, std::uint64_t offset);
-
 /// The pid of the process holding the journal's lock (-1 if it cannot be
 /// told), or nothing when it is not locked or does not exist.
 std::optional<long> checkpoint_lock_holder(const std::string& path);
