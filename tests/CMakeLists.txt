@@ -25,7 +25,8 @@ endforeach()
 add_test(NAME fuzz_readers
   COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_SOURCE_DIR} -DBUILD=${CMAKE_BINARY_DIR}/fuzz -DSECONDS=60
           -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER} -P ${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz_run.cmake)
-set_tests_properties(fuzz_readers PROPERTIES LABELS fuzz TIMEOUT 900 SKIP_REGULAR_EXPRESSION "SKIP:")
+# Alone: libFuzzer's 2 s per input is wall time, which other tests on 2 cores can eat.
+set_tests_properties(fuzz_readers PROPERTIES LABELS fuzz TIMEOUT 900 SKIP_REGULAR_EXPRESSION "SKIP:" RUN_SERIAL TRUE)
 
 # Python tests need the interpreter that has numpy, h5py, matplotlib.
 find_program(SLUNG_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -71,5 +72,6 @@ set_tests_properties(py_test_mpi PROPERTIES LABELS mpi)
 add_test(NAME cluster_slurm_e2e
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cluster/slurm_e2e.sh $<TARGET_FILE:slung> ${CMAKE_SOURCE_DIR} ${SLUNG_PYTHON}
           $<IF:$<BOOL:${SLUNG_HAVE_MPI}>,mpi,nompi>)
-set_tests_properties(cluster_slurm_e2e PROPERTIES LABELS cluster TIMEOUT 900 SKIP_RETURN_CODE 77)
+# Alone: its daemons and MPI job share the 2 cores with nothing else (it once failed beside the fuzzer).
+set_tests_properties(cluster_slurm_e2e PROPERTIES LABELS cluster TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 set_tests_properties(mpi_executor_instant PROPERTIES TIMEOUT 150)  # a deadlock fails in minutes, not 5
