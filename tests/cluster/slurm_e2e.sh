@@ -164,13 +164,15 @@ until [ "$(stat -c %s "$tmp/long.h5.ckpt" 2> /dev/null || echo 0)" -gt 50000 ]; 
 done
 scancel --signal=TERM "$long_job"
 t0=$SECONDS
-# Slurm holds a requeued job about 2 minutes before it may start again; the
-# test does not wait for that.
+# Slurm holds a requeued job about 2 minutes (its credential lifetime) before
+# it may start again; the test shortens that to 5 s, not to 0: slurmd refuses
+# a relaunch whose credential dates from the same second as the revocation
+# ("Job credential revoked", the job then FAILS; seen once in CI).
 until [ "$(squeue -h -j "$long_job" -o %T 2> /dev/null)" = PENDING ]; do
   [ $((SECONDS - t0)) -lt 120 ] || fail "the long job did not requeue in 120 s"
   sleep 0.5
 done
-scontrol update JobId="$long_job" StartTime=now
+scontrol update JobId="$long_job" StartTime=now+5
 while squeue -h -o %i 2> /dev/null | grep -q .; do
   [ $((SECONDS - t0)) -lt "$timeout_s" ] || fail "the requeued job is not done after $timeout_s s: $(squeue -h)"
   sleep 2
