@@ -68,7 +68,9 @@ BENCHMARK(BM_RunnerCiSmoke)->ArgName("threads")->Arg(1)->Arg(2)
 // simulation), so what is timed is the writer thread alone -- checkpoint
 // record, reorder window, HDF5 rows -- as on the writing rank of an MPI job.
 // rows/s counts the streaming phase; finish_s (the /params pass, resolved
-// per row, then close and rename) is reported apart.
+// per row, then close and rename) is reported apart; the CPU time per row of
+// the runner's journal thread and of the file's HDF5 thread, each of which
+// one core carries, bound the rate on an unloaded writing node.
 class FloodExecutor final : public slung::sweep::Executor {
  public:
   explicit FloodExecutor(slung::sweep::OneRun row) : row_(std::move(row)) {}
@@ -101,16 +103,22 @@ void BM_WriterRowsPerSecond(benchmark::State& st) {
   opt.progress = slung::sweep::ProgressMode::none;
   opt.log = &log;
   opt.executor = &flood;
-  double stream_s = 0.0, finish_s = 0.0;
+  double stream_s = 0.0, finish_s = 0.0, journal_cpu = 0.0, hdf5_cpu = 0.0;
   for (auto _ : st) {
     const auto s = slung::sweep::run_sweep(src, opt);
     stream_s += s.wall_seconds - s.write_seconds;
     finish_s += s.write_seconds;
+    journal_cpu += s.journal_cpu_seconds;
+    hdf5_cpu += s.hdf5_cpu_seconds;
   }
   std::remove(out.c_str());
   const double n = static_cast<double>(st.iterations());
   st.counters["rows_per_s"] = runs * n / stream_s;
   st.counters["finish_s"] = finish_s / n;
+  // CPU per row of each writing thread: what one core per thread sustains,
+  // whatever else loads this machine.
+  st.counters["journal_us_per_row"] = 1e6 * journal_cpu / (runs * n);
+  st.counters["hdf5_us_per_row"] = 1e6 * hdf5_cpu / (runs * n);
 }
 BENCHMARK(BM_WriterRowsPerSecond)->ArgName("runs")->Arg(20000)->Arg(100000)->Iterations(1)
     ->Unit(benchmark::kSecond)->UseRealTime();

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <fcntl.h>
 #include <unistd.h>
+#include <zlib.h>
 #include <cstdio>
 #include <stdexcept>
 
@@ -101,12 +102,12 @@ void reset_error_cause() { g_cause.clear(); }
 std::string error_cause() { return g_cause.empty() ? "unknown HDF5 error" : g_cause; }
 
 void StringChecksum::add(const std::string& s) {
-  crc_.process_bytes(s.c_str(), s.size() + 1);
+  crc_ = static_cast<std::uint32_t>(crc32_z(crc_, reinterpret_cast<const Bytef*>(s.c_str()), s.size() + 1));
 }
 
 std::string StringChecksum::text() const {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "crc32:%08x", static_cast<unsigned>(crc_.checksum()));
+  std::snprintf(buf, sizeof buf, "crc32:%08x", static_cast<unsigned>(crc_));
   return buf;
 }
 
@@ -181,17 +182,18 @@ std::vector<std::string> read_strings(const H5::DataSet& ds) {
   return out;
 }
 
-void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, hsize_t offset,
+void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, std::size_t count, hsize_t offset,
                    StringChecksum* checksum) {
-  if (values.empty()) return;
+  count = std::min(count, values.size());
+  if (count == 0) return;
   if (checksum)
-    for (const std::string& v : values) checksum->add(v);
-  std::vector<const char*> ptr(values.size());
-  for (std::size_t i = 0; i < values.size(); ++i) ptr[i] = values[i].c_str();
+    for (std::size_t i = 0; i < count; ++i) checksum->add(values[i]);
+  std::vector<const char*> ptr(count);
+  for (std::size_t i = 0; i < count; ++i) ptr[i] = values[i].c_str();
   H5::DataSpace file_space = ds.getSpace();
-  const hsize_t count = values.size();
-  file_space.selectHyperslab(H5S_SELECT_SET, &count, &offset);
-  H5::DataSpace mem_space(1, &count);
+  const hsize_t n = count;
+  file_space.selectHyperslab(H5S_SELECT_SET, &n, &offset);
+  H5::DataSpace mem_space(1, &n);
   ds.write(ptr.data(), vlen_str(), mem_space, file_space);
 }
 
@@ -205,7 +207,7 @@ constexpr char kChecksumMagic[] = "SLUNG-CHECKSUM 1\n";
 
 // CRC-32 of bytes [from, end) of fd; false on a read error.
 bool crc_from(int fd, std::uint64_t from, std::uint32_t& crc, std::uint64_t& bytes) {
-  boost::crc_32_type sum;
+  uLong sum = crc32_z(0, Z_NULL, 0);
   std::vector<char> buf(1 << 20);
   off_t at = static_cast<off_t>(from);
   bytes = 0;
@@ -216,11 +218,11 @@ bool crc_from(int fd, std::uint64_t from, std::uint32_t& crc, std::uint64_t& byt
       return false;
     }
     if (n == 0) break;
-    sum.process_bytes(buf.data(), static_cast<std::size_t>(n));
+    sum = crc32_z(sum, reinterpret_cast<const Bytef*>(buf.data()), static_cast<std::size_t>(n));
     at += n;
     bytes += static_cast<std::uint64_t>(n);
   }
-  crc = sum.checksum();
+  crc = static_cast<std::uint32_t>(sum);
   return true;
 }
 

@@ -4,7 +4,6 @@
 #include <H5Cpp.h>
 #include <hdf5_hl.h>
 
-#include <boost/crc.hpp>
 
 #include <cstdint>
 #include <stdexcept>
@@ -58,7 +57,7 @@ class StringChecksum {
   void add(const std::string& s);
   std::string text() const;  ///< "crc32:xxxxxxxx"
  private:
-  boost::crc_32_type crc_;
+  std::uint32_t crc_ = 0;  // zlib crc32 (the CRC-32 of zip and PNG)
 };
 
 void attr_str(const H5::H5Object& obj, const std::string& name, const std::string& value);
@@ -89,9 +88,9 @@ struct DamagedData : std::runtime_error {
 /// Reads a 1-D or N-D vlen string dataset, verifying its `checksum`
 /// attribute when it has one (throws DamagedData).
 std::vector<std::string> read_strings(const H5::DataSet& ds);
-/// Writes vlen strings into a (rows) dataset at rows [offset, offset+n),
-/// adding them to `checksum` when given.
-void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, hsize_t offset = 0,
+/// Writes the first `count` of `values` into a (rows) dataset at rows
+/// [offset, offset+count), adding them to `checksum` when given.
+void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, std::size_t count, hsize_t offset,
                    StringChecksum* checksum = nullptr);
 /// Grows dimension 0 of an extendible dataset to `rows`.
 void extend_rows(H5::DataSet& ds, hsize_t rows);

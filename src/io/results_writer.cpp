@@ -6,7 +6,12 @@
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <condition_variable>
 #include <cstring>
+#include <deque>
+#include <mutex>
+#include <thread>
+#include <time.h>
 #include <fcntl.h>
 #include <filesystem>
 #include <optional>
@@ -255,7 +260,7 @@ void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, 
         case ParamColumn::f64: write_rows_block(c.ds, H5::PredType::NATIVE_DOUBLE, c.f.data(), r0, count); break;
         case ParamColumn::i64: write_rows_block(c.ds, H5::PredType::NATIVE_INT64, c.i.data(), r0, count); break;
         case ParamColumn::u8: write_rows_block(c.ds, H5::PredType::NATIVE_UINT8, c.u.data(), r0, count); break;
-        case ParamColumn::str: h5::write_strings(c.ds, c.s, r0, &c.checksum); break;
+        case ParamColumn::str: h5::write_strings(c.ds, c.s, c.s.size(), r0, &c.checksum); break;
       }
     }
   }
@@ -331,6 +336,139 @@ std::atomic<int> g_abandoned_files{0};
 
 bool hdf5_file_abandoned() { return g_abandoned_files.load() > 0; }
 
+// Up to kRowBlock rows, column by column, as the datasets take them: append
+// copies a row's values in (no allocation once the block exists), and the
+// HDF5 thread writes each column from one buffer. Blocks are reused.
+struct ColumnBlock {
+  std::size_t count = 0;
+  std::vector<std::int64_t> runs;
+  std::vector<std::int8_t> statuses;
+  std::vector<std::string> messages;
+  std::vector<double> t_fail;
+  std::vector<std::uint64_t> seeds;
+  std::vector<double> metrics, uub;  // column k of row r at [k * kRowBlock + r]
+  std::uint64_t bytes = 0;           // what the rows take in the file, roughly (for reserve)
+
+  ColumnBlock(std::size_t n_metrics, std::size_t n_uub)
+      : runs(kRowBlock), statuses(kRowBlock), messages(kRowBlock), t_fail(kRowBlock), seeds(kRowBlock),
+        metrics(n_metrics * kRowBlock), uub(n_uub * kRowBlock) {}
+  std::size_t n_metrics() const { return metrics.size() / kRowBlock; }
+  std::size_t n_uub() const { return uub.size() / kRowBlock; }
+  void add(const ResultRow& row) {
+    const std::size_t r = count++;
+    runs[r] = static_cast<std::int64_t>(row.run);
+    statuses[r] = static_cast<std::int8_t>(row.status);
+    messages[r] = row.message;
+    t_fail[r] = row.t_fail;
+    seeds[r] = row.seed;
+    auto put = [r](std::vector<double>& cols, std::size_t n_cols, const std::vector<double>& values) {
+      for (std::size_t k = 0; k < n_cols; ++k) cols[k * kRowBlock + r] = k < values.size() ? values[k] : kNaN;
+    };
+    put(metrics, n_metrics(), row.metrics);
+    put(uub, n_uub(), row.uub);
+    bytes += 8 * (5 + n_metrics() + n_uub()) + row.message.size() + 32;
+  }
+  void clear() {
+    count = 0;
+    bytes = 0;
+  }
+};
+
+// The HDF5 half of the writer on a thread of its own: deflate and HDF5's
+// calls per column per block (~15 us a row) overlap the caller's half (the
+// runner's journal and reorder window, an MPI root's receiving), so the
+// writing process's rate is that of the slower half, not of their sum.
+// Tasks run one at a time in submission order, so the file is the one a
+// single thread would write; at most kMaxPendingBytes of them wait. The
+// first failure stops the rest and is rethrown to the caller.
+class WriteBehind {
+ public:
+  static constexpr std::uint64_t kMaxPendingBytes = 16u << 20;
+
+  ~WriteBehind() { stop(true); }
+
+  void submit(std::function<void()> task, std::uint64_t bytes) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!thread_.joinable()) thread_ = std::thread([this] { work(); });
+    space_.wait(lock, [&] { return error_ || tasks_.empty() || pending_bytes_ + bytes <= kMaxPendingBytes; });
+    if (error_) std::rethrow_exception(error_);
+    tasks_.push_back({std::move(task), bytes});
+    pending_bytes_ += bytes;
+    ready_.notify_one();
+  }
+  // Waits until every task ran; rethrows the first failure.
+  void drain() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    space_.wait(lock, [&] { return error_ || (tasks_.empty() && !busy_); });
+    if (error_) std::rethrow_exception(error_);
+  }
+  // Runs what is queued, then ends the thread; with `drop_pending`, drops it
+  // instead (the file is being thrown away).
+  void stop(bool drop_pending = false) noexcept {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stopping_ = true;
+      if (drop_pending) {
+        tasks_.clear();
+        pending_bytes_ = 0;
+      }
+    }
+    ready_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  double cpu_seconds() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return cpu_seconds_;
+  }
+
+ private:
+  void work() {
+    h5::capture_errors();  // HDF5's error handler is per thread (a thread-safe build)
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      ready_.wait(lock, [&] { return stopping_ || !tasks_.empty(); });
+      if (tasks_.empty() || error_) return;
+      Task t = std::move(tasks_.front());
+      tasks_.pop_front();
+      busy_ = true;
+      lock.unlock();
+      std::exception_ptr failed;
+      const double t0 = thread_cpu_seconds();
+      try {
+        t.run();
+      } catch (...) {
+        failed = std::current_exception();
+      }
+      const double used = thread_cpu_seconds() - t0;
+      lock.lock();
+      busy_ = false;
+      cpu_seconds_ += used;
+      pending_bytes_ -= std::min(pending_bytes_, t.bytes);  // 0 after a drop
+      if (failed && !error_) error_ = failed;
+      space_.notify_all();
+      if (error_) return;
+    }
+  }
+  static double thread_cpu_seconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+
+  struct Task {
+    std::function<void()> run;
+    std::uint64_t bytes = 0;
+  };
+  mutable std::mutex mutex_;
+  std::condition_variable ready_, space_;
+  std::deque<Task> tasks_;
+  std::uint64_t pending_bytes_ = 0;
+  bool busy_ = false, stopping_ = false;
+  std::exception_ptr error_;
+  double cpu_seconds_ = 0.0;
+  std::thread thread_;
+};
+
 struct ResultsFileWriter::Impl {
   std::string path, tmp;
   Columns columns;
@@ -339,9 +477,14 @@ struct ResultsFileWriter::Impl {
   std::vector<H5::DataSet> metric_ds, uub_ds;
   H5::Group trajectories;
   h5::StringChecksum message_checksum;
-  std::vector<ResultRow> block;
-  std::uint64_t n = 0, n_ok = 0, n_failed = 0, last_run = 0;
+  std::unique_ptr<ColumnBlock> collecting;  // rows not yet handed to the HDF5 thread
+  std::uint64_t submitted = 0;              // rows handed to it
+  std::mutex spare_mutex;
+  std::vector<std::unique_ptr<ColumnBlock>> spare;  // written blocks, for reuse
+  std::uint64_t n = 0;                // rows in the file (the HDF5 thread's count)
+  std::uint64_t n_ok = 0, n_failed = 0, last_run = 0;
   bool finished = false;
+  WriteBehind behind;
 
   [[noreturn]] void fail(const std::string& what) const {
     throw std::runtime_error("cannot write " + path + ": " + what);
@@ -357,7 +500,34 @@ struct ResultsFileWriter::Impl {
       fail(doing + ": " + h5::error_cause());
     }
   }
-  void flush_block();
+  void write_block(const ColumnBlock& block);
+  std::unique_ptr<ColumnBlock> fresh_block() {
+    {
+      std::lock_guard<std::mutex> lock(spare_mutex);
+      if (!spare.empty()) {
+        std::unique_ptr<ColumnBlock> b = std::move(spare.back());
+        spare.pop_back();
+        b->clear();
+        return b;
+      }
+    }
+    return std::make_unique<ColumnBlock>(columns.metrics.size(), columns.uub.size());
+  }
+  // Hands the rows collected so far to the HDF5 thread.
+  void submit_block() {
+    if (!collecting || collecting->count == 0) return;
+    submitted += collecting->count;
+    const std::uint64_t bytes = collecting->bytes;
+    std::shared_ptr<ColumnBlock> block(collecting.release());
+    collecting = fresh_block();
+    behind.submit(
+        [this, block] {
+          checked("writing rows", [&] { write_block(*block); });
+          std::lock_guard<std::mutex> lock(spare_mutex);
+          if (block.use_count() == 1) spare.push_back(std::make_unique<ColumnBlock>(std::move(*block)));
+        },
+        bytes);
+  }
   // Each write reaches the disk while its reservation covers it (see reserve).
   void flush_to_disk() {
     if (H5Fflush(file.getId(), H5F_SCOPE_LOCAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
@@ -449,49 +619,27 @@ struct ResultsFileWriter::Impl {
   bool broken = false;
 };
 
-void ResultsFileWriter::Impl::flush_block() {
-  const std::size_t count = block.size();
+void ResultsFileWriter::Impl::write_block(const ColumnBlock& block) {
+  const std::size_t count = block.count;
   if (count == 0) return;
-  std::uint64_t bytes = 0;
-  for (const ResultRow& r : block) bytes += 8 * (5 + r.metrics.size() + r.uub.size()) + r.message.size() + 32;
-  reserve(bytes);
+  reserve(block.bytes);
   const hsize_t rows = n + count;
-  std::vector<std::int64_t> runs(count);
-  std::vector<std::int8_t> statuses(count);
-  std::vector<std::string> messages(count);
-  std::vector<double> doubles(count);
-  std::vector<std::uint64_t> seeds(count);
-  for (std::size_t r = 0; r < count; ++r) {
-    runs[r] = static_cast<std::int64_t>(block[r].run);
-    statuses[r] = static_cast<std::int8_t>(block[r].status);
-    messages[r] = block[r].message;
-    seeds[r] = block[r].seed;
-  }
-  auto write_block = [&](H5::DataSet& ds, const H5::DataType& mem, const void* data) {
+  auto write_column = [&](H5::DataSet& ds, const H5::DataType& mem, const void* data) {
     h5::extend_rows(ds, rows);
     write_rows_block(ds, mem, data, n, count);
   };
-  write_block(run, H5::PredType::NATIVE_INT64, runs.data());
-  write_block(status, h5::status_enum(), statuses.data());
+  write_column(run, H5::PredType::NATIVE_INT64, block.runs.data());
+  write_column(status, h5::status_enum(), block.statuses.data());
   h5::extend_rows(message, rows);
-  h5::write_strings(message, messages, n, &message_checksum);
-  for (std::size_t r = 0; r < count; ++r) doubles[r] = block[r].t_fail;
-  write_block(t_fail, H5::PredType::NATIVE_DOUBLE, doubles.data());
-  write_block(seed, H5::PredType::NATIVE_UINT64, seeds.data());
-  auto columns_of = [&](std::vector<H5::DataSet>& sets, bool metrics) {
-    for (std::size_t k = 0; k < sets.size(); ++k) {
-      for (std::size_t r = 0; r < count; ++r) {
-        const std::vector<double>& src = metrics ? block[r].metrics : block[r].uub;
-        doubles[r] = k < src.size() ? src[k] : kNaN;
-      }
-      write_block(sets[k], H5::PredType::NATIVE_DOUBLE, doubles.data());
-    }
-  };
-  columns_of(metric_ds, true);
-  columns_of(uub_ds, false);
+  h5::write_strings(message, block.messages, count, n, &message_checksum);
+  write_column(t_fail, H5::PredType::NATIVE_DOUBLE, block.t_fail.data());
+  write_column(seed, H5::PredType::NATIVE_UINT64, block.seeds.data());
+  for (std::size_t k = 0; k < metric_ds.size(); ++k)
+    write_column(metric_ds[k], H5::PredType::NATIVE_DOUBLE, &block.metrics[k * kRowBlock]);
+  for (std::size_t k = 0; k < uub_ds.size(); ++k)
+    write_column(uub_ds[k], H5::PredType::NATIVE_DOUBLE, &block.uub[k * kRowBlock]);
   flush_to_disk();
   n = rows;
-  block.clear();
 }
 
 ResultsFileWriter::ResultsFileWriter(const std::string& path, Columns columns) : impl_(std::make_unique<Impl>()) {
@@ -499,7 +647,7 @@ ResultsFileWriter::ResultsFileWriter(const std::string& path, Columns columns) :
   w.path = path;
   w.tmp = path + ".tmp";
   w.columns = std::move(columns);
-  w.block.reserve(kRowBlock);
+  w.collecting = w.fresh_block();
   std::remove(w.tmp.c_str());
   h5::capture_errors();
   try {
@@ -556,37 +704,47 @@ void ResultsFileWriter::create() {
 }
 
 ResultsFileWriter::~ResultsFileWriter() {
-  if (impl_ && !impl_->finished) impl_->discard();
+  if (!impl_) return;
+  impl_->behind.stop(!impl_->finished);
+  if (!impl_->finished) impl_->discard();
 }
 
-std::uint64_t ResultsFileWriter::rows() const { return impl_->n + impl_->block.size(); }
+std::uint64_t ResultsFileWriter::rows() const { return impl_->submitted + impl_->collecting->count; }
+
+double ResultsFileWriter::hdf5_cpu_seconds() const { return impl_->behind.cpu_seconds(); }
 
 void ResultsFileWriter::append(const ResultRow& row) {
   Impl& w = *impl_;
   if (rows() > 0 && row.run <= w.last_run)
     throw std::logic_error("ResultsFileWriter: rows not in ascending run order");
   w.last_run = row.run;
-  w.block.push_back(row);
   w.n_ok += row.status == RunStatus::ok;
   w.n_failed += row.status != RunStatus::ok && row.status != RunStatus::not_run;
-  if (w.block.size() >= kRowBlock) w.checked("writing rows", [&] { w.flush_block(); });
+  w.collecting->add(row);
+  if (w.collecting->count >= kRowBlock) w.submit_block();
 }
 
-void ResultsFileWriter::append_trajectory(std::uint64_t run, RunStatus status, const Trajectory& trajectory) {
+void ResultsFileWriter::append_trajectory(std::uint64_t run, RunStatus status, Trajectory trajectory) {
   Impl& w = *impl_;
   std::uint64_t bytes = 8 * trajectory.t.size() + (64u << 10);
   for (const Series& sr : trajectory.series) bytes += 8 * sr.data.size();
-  w.reserve(bytes);
-  w.checked("writing the trajectory of run " + std::to_string(run),
-          [&] {
-            write_trajectory(w.trajectories, run, status, trajectory);
-            w.flush_to_disk();
-          });
+  auto tr = std::make_shared<Trajectory>(std::move(trajectory));
+  w.behind.submit(
+      [&w, run, status, tr, bytes] {
+        w.reserve(bytes);
+        w.checked("writing the trajectory of run " + std::to_string(run), [&] {
+          write_trajectory(w.trajectories, run, status, *tr);
+          w.flush_to_disk();
+        });
+      },
+      bytes);
 }
 
 void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const ParamDocs& param_docs) {
   Impl& w = *impl_;
-  w.checked("writing rows", [&] { w.flush_block(); });
+  w.submit_block();
+  w.behind.drain();
+  w.behind.stop();  // HDF5 from this thread only, from here on
   w.checked("writing /params and the attributes", [&] {
     H5::Group root = w.file.openGroup("/");
     FileInfo info = in;

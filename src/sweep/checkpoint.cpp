@@ -4,7 +4,7 @@
 
 #include <slung/scenario.hpp>
 
-#include <boost/crc.hpp>
+#include <zlib.h>
 
 #include <cerrno>
 #include <cstring>
@@ -26,9 +26,7 @@ constexpr std::uint64_t kNone = std::numeric_limits<std::uint64_t>::max();
 constexpr std::uint32_t kMaxRecord = 1u << 30;
 
 std::uint32_t crc32(const char* data, std::size_t n) {
-  boost::crc_32_type crc;
-  crc.process_bytes(data, n);
-  return crc.checksum();
+  return static_cast<std::uint32_t>(crc32_z(0, reinterpret_cast<const Bytef*>(data), n));
 }
 
 // Little-endian encoding (x86 and ARM are little endian; memcpy keeps bits).
@@ -377,17 +375,19 @@ CheckpointWriter CheckpointWriter::append(const std::string& path, std::uint64_t
 }
 
 void CheckpointWriter::write_record(const std::string& payload) {
-  std::string rec(8, '\0');
+  char head[8];
   const std::uint32_t len = static_cast<std::uint32_t>(payload.size());
   const std::uint32_t crc = crc32(payload.data(), payload.size());
-  std::memcpy(&rec[0], &len, 4);
-  std::memcpy(&rec[4], &crc, 4);
-  rec += payload;
-  end_ += rec.size();
+  std::memcpy(&head[0], &len, 4);
+  std::memcpy(&head[4], &crc, 4);
+  end_ += 8 + payload.size();
   if (batching_) {
-    batch_ += rec;
+    batch_.append(head, 8);
+    batch_ += payload;
     return;
   }
+  std::string rec(head, 8);
+  rec += payload;
   write_all(fd_, rec.data(), rec.size(), path_);  // one write: a kill leaves a whole or a torn record
 }
 
@@ -408,9 +408,11 @@ void CheckpointWriter::begin_batch() { batching_ = true; }
 void CheckpointWriter::flush() {
   batching_ = false;
   if (batch_.empty()) return;
-  std::string out;
-  out.swap(batch_);
-  write_all(fd_, out.data(), out.size(), path_);
+  write_all(fd_, batch_.data(), batch_.size(), path_);
+  // The buffer is kept for the next batch (no reallocation per batch), unless
+  // trajectories made it large.
+  if (batch_.capacity() > (16u << 20)) std::string().swap(batch_);
+  else batch_.clear();
 }
 
 void CheckpointWriter::sync() {

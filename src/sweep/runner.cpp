@@ -9,6 +9,7 @@
 #include "progress.hpp"
 
 #include <omp.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -440,9 +441,10 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
       } else {
         break;
       }
-      ++sum.by_status[static_cast<std::size_t>(row.status)];
+      const RunStatus status = row.status;
+      ++sum.by_status[static_cast<std::size_t>(status)];
       file.append(row);
-      if (traj != kNoRecord) file.append_trajectory(run, row.status, journal_reader.trajectory(traj));
+      if (traj != kNoRecord) file.append_trajectory(run, status, journal_reader.trajectory(traj));
       ++written;
     }
   };
@@ -474,6 +476,9 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
         progress.update(done, n_failed);
       }
       journal.sync();
+      timespec cpu{};
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu);
+      sum.journal_cpu_seconds = static_cast<double>(cpu.tv_sec) + 1e-9 * static_cast<double>(cpu.tv_nsec);
     } catch (...) {
       writer_error = std::current_exception();
       writer_failed = true;
@@ -536,6 +541,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(e.what() + kept_hint());
   }
+  sum.hdf5_cpu_seconds = file.hdf5_cpu_seconds();  // every row block is written now
   if (std::remove(ckpt.c_str()) != 0)
     log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';
   journal.release();

@@ -99,11 +99,16 @@ class ResultsFileWriter {
   ResultsFileWriter(const ResultsFileWriter&) = delete;
   ResultsFileWriter& operator=(const ResultsFileWriter&) = delete;
 
-  /// The next row; its run must exceed every earlier row's.
+  /// The next row; its run must exceed every earlier row's. Rows and
+  /// trajectories are written by a thread of the writer's own, in the order
+  /// given; a failure is thrown by the next call (append, append_trajectory
+  /// or finish).
   void append(const ResultRow& row);
-  /// A kept trajectory, written at once (any order).
-  void append_trajectory(std::uint64_t run, RunStatus status, const Trajectory& trajectory);
+  /// A kept trajectory (any order of runs).
+  void append_trajectory(std::uint64_t run, RunStatus status, Trajectory trajectory);
   std::uint64_t rows() const;
+  /// CPU time of the writer's HDF5 thread so far (a benchmark's figure).
+  double hdf5_cpu_seconds() const;
 
   /// Writes /params (`params(i)` is the resolved scenario JSON of row i,
   /// called twice per row: once for the union of leaves, once to write; from

@@ -91,6 +91,10 @@ struct SweepSummary {
   double wall_seconds = 0.0;
   double write_seconds = 0.0;  ///< of wall_seconds: finishing the HDF5 file (/params, close)
   std::size_t peak_window_rows = 0;  ///< most rows held waiting for an earlier run
+  /// CPU time of the two writing threads while runs came in: the runner's
+  /// (journal, reorder window) and the file's (HDF5); a benchmark's figures.
+  double journal_cpu_seconds = 0.0;
+  double hdf5_cpu_seconds = 0.0;
   int threads = 1;           ///< per process
   int ranks = 1;             ///< processes (MPI ranks) that ran it
   bool interrupted = false;   ///< SIGINT/SIGTERM: journal kept, exit 130
