@@ -7,6 +7,8 @@
 #
 #   bench/memory.sh [THREADS] [COUNTS...]   SLUNG=path/to/slung (default build/release/slung)
 #   e.g. bench/memory.sh 2 10000 100000 1000000
+# With SHARDS=N, each count is also run as N shards and the peak RSS of
+# `slung merge` of them is printed.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 threads="${1:-2}"
@@ -37,4 +39,16 @@ JSON
   fi
   echo "$line"
   prev_n=$n; prev_rss=$rss
+  if [ "${SHARDS:-0}" -gt 1 ]; then
+    parts=()
+    for k in $(seq 1 "$SHARDS"); do
+      "$slung" run "$tmp/spec.json" -o "$tmp/part$k.h5" -j "$threads" --shard "$k/$SHARDS" --overwrite --quiet --force
+      parts+=("$tmp/part$k.h5")
+    done
+    /usr/bin/time -v "$slung" merge "${parts[@]}" -o "$tmp/merged.h5" --overwrite > /dev/null 2> "$tmp/time"
+    rss=$(sed -n 's/.*Maximum resident set size (kbytes): //p' "$tmp/time")
+    wall=$(sed -n 's/.*Elapsed (wall clock) time (h:mm:ss or m:ss): //p' "$tmp/time")
+    echo "  merge of $SHARDS shards: peak RSS $((rss / 1024)) MiB, wall $wall"
+    rm -f "${parts[@]}" "$tmp/merged.h5"
+  fi
 done

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -127,6 +128,38 @@ TEST(SweepRunner, ShardsMergedEqualOneMachine) {
   o.shard = sweep::Shard{0, 3};
   sweep::run_sweep(source(11.0), o);
   EXPECT_THROW(sweep::merge_files({o.output, parts[1], parts[2]}, (d / "m2.h5").string(), false), InputError);
+}
+
+// Merge reads its shards through RowStream: block by block it must give
+// exactly the rows of a whole read, across block edges and with texts.
+TEST(SweepRunner, RowStreamGivesTheRowsOfAWholeReadInAnyBlockSize) {
+  const fs::path d = tmpdir("rowstream");
+  sweep::run_sweep(source(), options(d / "all.h5", 1));
+  const io::ResultsReader reader((d / "all.h5").string());
+  const std::vector<io::ResultRow> whole = reader.rows();
+  ASSERT_EQ(whole.size(), 15u);
+  const bool has_text = std::any_of(whole.begin(), whole.end(), [](const io::ResultRow& r) { return !r.message.empty(); });
+  EXPECT_TRUE(has_text);  // the fake runs fail some: status texts are streamed too
+  auto bits = [](const std::vector<double>& v) {
+    return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+  };
+  for (std::size_t block : {1, 4, 7, 15, 1024}) {
+    io::ResultsReader::RowStream stream(reader, block);
+    io::ResultRow row;
+    std::size_t k = 0;
+    while (stream.next(row)) {
+      ASSERT_LT(k, whole.size());
+      const io::ResultRow& want = whole[k++];
+      EXPECT_EQ(row.run, want.run);
+      EXPECT_EQ(row.seed, want.seed);
+      EXPECT_EQ(row.status, want.status);
+      EXPECT_EQ(row.message, want.message);
+      EXPECT_EQ(bits({row.t_fail}), bits({want.t_fail}));
+      EXPECT_EQ(bits(row.metrics), bits(want.metrics));
+      EXPECT_EQ(bits(row.uub), bits(want.uub));
+    }
+    EXPECT_EQ(k, whole.size()) << "block " << block;
+  }
 }
 
 TEST(SweepRunner, InterruptKeepsJournalAndResumeCompletesIdentically) {

@@ -54,7 +54,10 @@ std::string error_cause();
 /// the text has no checksum of its own).
 class StringChecksum {
  public:
+  StringChecksum() = default;
+  explicit StringChecksum(std::uint32_t so_far) : crc_(so_far) {}  ///< continues a running value
   void add(const std::string& s);
+  std::uint32_t value() const { return crc_; }
   std::string text() const;  ///< "crc32:xxxxxxxx"
  private:
   std::uint32_t crc_ = 0;  // zlib crc32 (the CRC-32 of zip and PNG)

@@ -143,35 +143,97 @@ const FileInfo& ResultsReader::info() const { return impl_->info; }
 const Columns& ResultsReader::columns() const { return impl_->columns; }
 
 std::vector<ResultRow> ResultsReader::rows() const {
-  return guarded(impl_->path, "its rows", [&] {
-    const H5::H5File& f = impl_->file;
-    const auto run = read_typed<std::int64_t>(f.openDataSet("run"), H5::PredType::NATIVE_INT64);
-    const auto seed = read_typed<std::uint64_t>(f.openDataSet("seed"), H5::PredType::NATIVE_UINT64);
+  std::vector<ResultRow> out;
+  RowStream stream(*this, std::size_t{1} << 16);
+  for (ResultRow row; stream.next(row);) out.push_back(std::move(row));
+  return out;
+}
+
+std::vector<std::uint64_t> ResultsReader::runs() const {
+  return guarded(impl_->path, "/run", [&] {
+    const auto run = read_typed<std::int64_t>(impl_->file.openDataSet("run"), H5::PredType::NATIVE_INT64);
+    return std::vector<std::uint64_t>(run.begin(), run.end());
+  });
+}
+
+namespace {
+
+// Elements [first, first + count) of a 1-D dataset.
+void read_slice(const H5::DataSet& ds, const H5::DataType& mem, void* out, hsize_t first, hsize_t count) {
+  H5::DataSpace file_space = ds.getSpace();
+  file_space.selectHyperslab(H5S_SELECT_SET, &count, &first);
+  const H5::DataSpace mem_space(1, &count);
+  ds.read(out, mem, mem_space, file_space);
+}
+
+}  // namespace
+
+ResultsReader::RowStream::RowStream(const ResultsReader& reader, std::size_t block_rows)
+    : reader_(&reader), block_rows_(std::max<std::size_t>(block_rows, 1)) {
+  n_rows_ = guarded(reader.path(), "/run", [&] { return static_cast<std::size_t>(h5::dims_of(reader.impl_->file.openDataSet("run")).at(0)); });
+}
+
+bool ResultsReader::RowStream::next(ResultRow& row) {
+  if (in_block_ == block_.size()) {
+    if (next_row_ >= n_rows_) return false;
+    read_block();
+  }
+  row = std::move(block_[in_block_++]);
+  return true;
+}
+
+void ResultsReader::RowStream::read_block() {
+  const Impl& impl = *reader_->impl_;
+  const hsize_t first = next_row_, count = std::min(block_rows_, n_rows_ - next_row_);
+  guarded(impl.path, "its rows", [&] {
+    const H5::H5File& f = impl.file;
+    std::vector<std::int64_t> run(count);
+    std::vector<std::uint64_t> seed(count);
+    std::vector<std::int8_t> status(count);
+    std::vector<double> t_fail(count), column(count);
+    read_slice(f.openDataSet("run"), H5::PredType::NATIVE_INT64, run.data(), first, count);
+    read_slice(f.openDataSet("seed"), H5::PredType::NATIVE_UINT64, seed.data(), first, count);
     const H5::DataSet st = f.openDataSet("status");
-    std::vector<std::int8_t> status(run.size());
-    if (!status.empty()) st.read(status.data(), st.getEnumType());
-    const auto msg = h5::read_strings(f.openDataSet("status_message"));
-    const auto t_fail = read_doubles(f.openDataSet("t_fail"));
-    std::vector<ResultRow> rows(run.size());
-    for (std::size_t r = 0; r < rows.size(); ++r) {
-      rows[r].run = static_cast<std::uint64_t>(run[r]);
-      rows[r].seed = seed.at(r);
-      rows[r].status = static_cast<RunStatus>(status[r]);
-      rows[r].message = msg.at(r);
-      rows[r].t_fail = t_fail.at(r);
-      rows[r].metrics.resize(impl_->columns.metrics.size());
-      rows[r].uub.resize(impl_->columns.uub.size());
+    read_slice(st, st.getEnumType(), status.data(), first, count);
+    read_slice(f.openDataSet("t_fail"), H5::PredType::NATIVE_DOUBLE, t_fail.data(), first, count);
+    block_.assign(count, ResultRow{});
+    {
+      const H5::DataSet ds = f.openDataSet("status_message");
+      const H5::StrType t = h5::vlen_str();
+      std::vector<char*> text(count, nullptr);
+      read_slice(ds, t, text.data(), first, count);
+      for (hsize_t r = 0; r < count; ++r) block_[r].message = text[r] ? text[r] : "";
+      const H5::DataSpace mem_space(1, &count);
+      H5::DataSet::vlenReclaim(text.data(), t, mem_space);
+      h5::StringChecksum sum(message_crc_);
+      for (const ResultRow& r : block_) sum.add(r.message);
+      message_crc_ = sum.value();
+      if (first + count == n_rows_) {
+        const std::string stored = h5::read_attr_str(ds, "checksum", "");
+        if (!stored.empty() && sum.text() != stored)
+          throw h5::DamagedData("/status_message: the text does not match its checksum (" + stored + ")");
+      }
+    }
+    for (hsize_t r = 0; r < count; ++r) {
+      ResultRow& row = block_[r];
+      row.run = static_cast<std::uint64_t>(run[r]);
+      row.seed = seed[r];
+      row.status = static_cast<RunStatus>(status[r]);
+      row.t_fail = t_fail[r];
+      row.metrics.resize(impl.columns.metrics.size());
+      row.uub.resize(impl.columns.uub.size());
     }
     auto fill = [&](const std::string& group, const std::vector<ColumnInfo>& cols, bool metrics) {
       for (std::size_t k = 0; k < cols.size(); ++k) {
-        const auto v = read_doubles(f.openDataSet(group + "/" + cols[k].name));
-        for (std::size_t r = 0; r < rows.size(); ++r) (metrics ? rows[r].metrics : rows[r].uub)[k] = v.at(r);
+        read_slice(f.openDataSet(group + "/" + cols[k].name), H5::PredType::NATIVE_DOUBLE, column.data(), first, count);
+        for (hsize_t r = 0; r < count; ++r) (metrics ? block_[r].metrics : block_[r].uub)[k] = column[r];
       }
     };
-    fill("metrics", impl_->columns.metrics, true);
-    fill("uub", impl_->columns.uub, false);
-    return rows;
+    fill("metrics", impl.columns.metrics, true);
+    fill("uub", impl.columns.uub, false);
   });
+  next_row_ += count;
+  in_block_ = 0;
 }
 
 std::vector<std::string> ResultsReader::param_names() const {

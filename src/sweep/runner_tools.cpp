@@ -68,20 +68,20 @@ MergeSummary merge_files(const std::vector<std::string>& shards, const std::stri
       throw InputError("--output", "the output " + output + " is one of the shards");
   }
   const SweepSource src = source_from_file(readers.front());
-  std::vector<io::ResultRow> rows;
-  std::vector<int> owner(src.size, -1);
+  // Which shard holds each run, from the /run columns alone (4 bytes a run):
+  // every conflict is found before a row is written.
+  std::vector<std::int32_t> owner(src.size, -1);
   std::map<std::uint64_t, std::size_t> traj_owner;
   for (std::size_t k = 0; k < readers.size(); ++k) {
-    for (io::ResultRow& row : readers[k].rows()) {
-      if (row.run >= src.size)
-        throw InputError("", "cannot merge: " + readers[k].path() + " has run " + std::to_string(row.run) +
+    for (std::uint64_t run : readers[k].runs()) {
+      if (run >= src.size)
+        throw InputError("", "cannot merge: " + readers[k].path() + " has run " + std::to_string(run) +
                                  " but the spec has " + std::to_string(src.size) + " runs");
-      if (owner[row.run] >= 0)
-        throw InputError("", "cannot merge: run " + std::to_string(row.run) + " is in both " +
-                                 readers[static_cast<std::size_t>(owner[row.run])].path() + " and " +
+      if (owner[run] >= 0)
+        throw InputError("", "cannot merge: run " + std::to_string(run) + " is in both " +
+                                 readers[static_cast<std::size_t>(owner[run])].path() + " and " +
                                  readers[k].path() + " (overlapping shards)");
-      owner[row.run] = static_cast<int>(k);
-      rows.push_back(std::move(row));
+      owner[run] = static_cast<std::int32_t>(k);
     }
     for (std::uint64_t t : readers[k].trajectory_runs()) traj_owner[t] = k;
   }
@@ -95,16 +95,31 @@ MergeSummary merge_files(const std::vector<std::string>& shards, const std::stri
     throw InputError("", "cannot merge: " + std::to_string(missing.size()) + " of " + std::to_string(src.size) +
                              " runs are in no shard (" + list + "); is a shard missing or unfinished?");
   }
-  std::sort(rows.begin(), rows.end(), [](const io::ResultRow& a, const io::ResultRow& b) { return a.run < b.run; });
-  io::WriteInput in = write_input(src, rows);
+  // Rows stream from the shards in run order (each shard's rows ascend), a
+  // block per shard at a time, so memory does not grow with the sweep.
+  const std::size_t block_rows = std::clamp<std::size_t>((std::size_t{16} << 10) / readers.size(), 64, 1024);
+  std::vector<io::ResultsReader::RowStream> streams;
+  for (const io::ResultsReader& r : readers) streams.emplace_back(r, block_rows);
+  io::FileInfo info = base_file_info(src);
   std::int64_t threads = 1;
   for (const io::ResultsReader& r : readers) threads = std::max(threads, r.info().threads);
-  in.info.threads = threads;
-  in.info.shard = "1/1";
-  for (const auto& [run, k] : traj_owner) in.trajectory_runs.push_back(run);
-  in.load_trajectory = [&](std::uint64_t run) { return readers[traj_owner.at(run)].trajectory(run); };
-  io::write_results_file(output, in);
-  return MergeSummary{rows.size(), traj_owner.size()};
+  info.threads = threads;
+  info.shard = "1/1";
+  io::ResultsFileWriter writer(output, columns_for(src.n_uav));
+  std::vector<RunStatus> status(src.size);  // for the trajectories' attribute
+  io::ResultRow row;
+  for (std::size_t run = 0; run < src.size; ++run) {
+    io::ResultsReader::RowStream& from = streams[static_cast<std::size_t>(owner[run])];
+    if (!from.next(row) || row.run != run)  // the /run column promised this row
+      throw InputError("", "cannot merge: " + readers[static_cast<std::size_t>(owner[run])].path() +
+                               " lost its row of run " + std::to_string(run) + " (is the file damaged?)");
+    status[run] = row.status;
+    writer.append(row);
+  }
+  for (const auto& [run, k] : traj_owner)
+    writer.append_trajectory(run, run < src.size ? status[run] : RunStatus::not_run, readers[k].trajectory(run));
+  writer.finish(info, [&src](std::size_t r) { return run_params(src, r); }, param_docs);
+  return MergeSummary{src.size, traj_owner.size()};
 }
 
 ReplayResult replay_run(const std::string& file, std::size_t run, int every, const RunFunction& fn) {

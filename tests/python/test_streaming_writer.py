@@ -49,7 +49,9 @@ def two_shards(tmp_path):
 
 
 def test_killed_at_several_moments_resumes_identically(tmp_path):
-    spec = write_spec(tmp_path, short_spec(500))  # 1500 runs: two row blocks
+    # 1500 runs: two row blocks; 0.2 s runs, so that the sweep outlasts the
+    # polling below even when the writer keeps up at once.
+    spec = write_spec(tmp_path, short_spec(500, t_end=0.2))
     ref = tmp_path / "ref.h5"
     p = run("run", spec, "-o", ref, "-j", 2, "--quiet")
     assert p.returncode == 0, p.stderr

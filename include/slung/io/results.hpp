@@ -154,6 +154,24 @@ class ResultsReader {
   const FileInfo& info() const;
   const Columns& columns() const;  ///< names, units, descriptions in file order
   std::vector<ResultRow> rows() const;
+  std::vector<std::uint64_t> runs() const;  ///< the /run column, in file order
+
+  /// The rows in file order, `block_rows` at a time, so memory is bounded by
+  /// the block, not the file (merge). The status texts' checksum is checked
+  /// when the last row has been read. Throws InputError on a damaged file.
+  class RowStream {
+   public:
+    explicit RowStream(const ResultsReader& reader, std::size_t block_rows = 1024);
+    /// The next row into `row`; false after the last one.
+    bool next(ResultRow& row);
+
+   private:
+    void read_block();
+    const ResultsReader* reader_;
+    std::size_t block_rows_, n_rows_, next_row_ = 0, in_block_ = 0;
+    std::vector<ResultRow> block_;
+    std::uint32_t message_crc_ = 0;
+  };
   /// Dataset paths under /params (e.g. "plant.load.mass"), sorted.
   std::vector<std::string> param_names() const;
   /// A 1-D numeric dataset (any integer, float or enum type) as doubles;
