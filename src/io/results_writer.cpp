@@ -529,8 +529,10 @@ struct ResultsFileWriter::Impl {
         bytes);
   }
   // Each write reaches the disk while its reservation covers it (see reserve).
+  int trajectories_unflushed = 0;
   void flush_to_disk() {
     if (H5Fflush(file.getId(), H5F_SCOPE_LOCAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
+    trajectories_unflushed = 0;
   }
 
   // HDF5 1.10 cannot recover from a failed write: a later flush or close
@@ -734,7 +736,11 @@ void ResultsFileWriter::append_trajectory(std::uint64_t run, RunStatus status, T
         w.reserve(bytes);
         w.checked("writing the trajectory of run " + std::to_string(run), [&] {
           write_trajectory(w.trajectories, run, status, *tr);
-          w.flush_to_disk();
+          // An HDF5 flush costs time in proportion to the metadata cache
+          // (H5C_set_slist_enabled walks it), so kept trajectories are
+          // flushed in eights: their unflushed metadata (a few KiB each)
+          // stays well inside the reservation's margin.
+          if (++w.trajectories_unflushed >= 8) w.flush_to_disk();
         });
       },
       bytes);
