@@ -90,6 +90,7 @@ TEST(SweepRunner, OneAndTwoThreadsGiveIdenticalDatasets) {
   const auto a = io::dataset_contents((d / "j1.h5").string());
   const auto b = io::dataset_contents((d / "j2.h5").string());
   EXPECT_EQ(a, b);
+  EXPECT_EQ(io::attribute_contents((d / "j1.h5").string()), io::attribute_contents((d / "j2.h5").string()));
   EXPECT_EQ(a.count("/metrics/wall_seconds"), 0u);  // nondeterministic: not compared
   EXPECT_GT(a.count("/params/control.nngdac.k"), 0u);
   const io::ResultsReader rd((d / "j2.h5").string());
@@ -121,6 +122,7 @@ TEST(SweepRunner, ShardsMergedEqualOneMachine) {
                InputError);  // overlap
   sweep::merge_files(parts, (d / "merged.h5").string(), false);
   EXPECT_EQ(io::dataset_contents((d / "all.h5").string()), io::dataset_contents((d / "merged.h5").string()));
+  EXPECT_EQ(io::attribute_contents((d / "all.h5").string()), io::attribute_contents((d / "merged.h5").string()));
   EXPECT_THROW(sweep::merge_files(parts, (d / "merged.h5").string(), false), InputError);  // exists
 
   // a shard of another spec is refused
@@ -128,6 +130,33 @@ TEST(SweepRunner, ShardsMergedEqualOneMachine) {
   o.shard = sweep::Shard{0, 3};
   sweep::run_sweep(source(11.0), o);
   EXPECT_THROW(sweep::merge_files({o.output, parts[1], parts[2]}, (d / "m2.h5").string(), false), InputError);
+}
+
+// Units and descriptions too: run and merge once described the Saltelli
+// bookkeeping columns differently, unseen by comparisons of datasets alone.
+TEST(SweepRunner, MergedSaltelliShardsHaveTheAttributesOfOneMachine) {
+  const fs::path d = tmpdir("saltelli_attrs");
+  nlohmann::json spec = small_spec();
+  spec.erase("grid");
+  spec["random"] = {{"samples", 2}, {"method", "saltelli"}, {"seed", 5},
+                    {"vary", {{"control.nngdac.k", {{"uniform", {6.0, 10.0}}}},
+                              {"plant.load.mass", {{"uniform", {0.1, 0.3}}}}}}};
+  const auto src = sweep::source_from_plan(SweepPlan::from_json(spec, "test"));
+  sweep::run_sweep(src, options(d / "all.h5", 2));
+  std::vector<std::string> parts;
+  for (std::size_t k = 0; k < 2; ++k) {
+    auto o = options(d / ("part" + std::to_string(k) + ".h5"), 1);
+    o.shard = sweep::Shard{k, 2};
+    sweep::run_sweep(src, o);
+    parts.push_back(o.output);
+  }
+  sweep::merge_files(parts, (d / "merged.h5").string(), false);
+  const auto a = io::attribute_contents((d / "all.h5").string());
+  EXPECT_GT(a.count("/params/_saltelli.sample@description"), 0u);
+  EXPECT_EQ(a.count("/@created"), 0u);  // listed as nondeterministic
+  EXPECT_GT(a.count("/@spec_hash"), 0u);
+  EXPECT_EQ(a, io::attribute_contents((d / "merged.h5").string()));
+  EXPECT_EQ(io::dataset_contents((d / "all.h5").string()), io::dataset_contents((d / "merged.h5").string()));
 }
 
 // Merge reads its shards through RowStream: block by block it must give

@@ -302,11 +302,39 @@ namespace {
 
 struct VisitState {
   std::vector<std::string> datasets;
+  std::vector<std::pair<std::string, bool>> objects;  // groups and datasets ("/" first), is a dataset
 };
 
 herr_t visit_cb(hid_t, const char* name, const H5O_info_t* info, void* data) {
-  if (info->type == H5O_TYPE_DATASET) static_cast<VisitState*>(data)->datasets.push_back(std::string("/") + name);
+  auto* st = static_cast<VisitState*>(data);
+  const std::string path = std::string(name) == "." ? "/" : std::string("/") + name;
+  if (info->type == H5O_TYPE_DATASET) st->datasets.push_back(path);
+  if (info->type == H5O_TYPE_DATASET || info->type == H5O_TYPE_GROUP)
+    st->objects.emplace_back(path, info->type == H5O_TYPE_DATASET);
   return 0;
+}
+
+// Does a type hold object references anywhere (the dimension-scale lists)?
+bool holds_references(hid_t type) {
+  switch (H5Tget_class(type)) {
+    case H5T_REFERENCE: return true;
+    case H5T_VLEN:
+    case H5T_ARRAY: {
+      const hid_t base = H5Tget_super(type);
+      const bool r = holds_references(base);
+      H5Tclose(base);
+      return r;
+    }
+    case H5T_COMPOUND:
+      for (int k = 0; k < H5Tget_nmembers(type); ++k) {
+        const hid_t m = H5Tget_member_type(type, static_cast<unsigned>(k));
+        const bool r = holds_references(m);
+        H5Tclose(m);
+        if (r) return true;
+      }
+      return false;
+    default: return false;
+  }
 }
 
 }  // namespace
@@ -338,6 +366,45 @@ std::map<std::string, std::string> dataset_contents(const std::string& path, boo
         blob += raw;
       }
       out.emplace(name, std::move(blob));
+    }
+    return out;
+  });
+}
+
+std::map<std::string, std::string> attribute_contents(const std::string& path) {
+  h5::capture_errors();
+  require_intact(path);
+  return guarded(path, "its attributes", [&] {
+    std::map<std::string, std::string> out;
+    H5::H5File file(path, H5F_ACC_RDONLY);
+    VisitState st;
+    if (H5Ovisit(file.getId(), H5_INDEX_NAME, H5_ITER_INC, visit_cb, &st) < 0)
+      throw std::runtime_error(path + ": cannot list objects");
+    const std::string listed = h5::read_attr_str(file.openGroup("/"), "nondeterministic_attributes", "[]");
+    const auto skip = nlohmann::json::parse(listed.empty() ? "[]" : listed).get<std::vector<std::string>>();
+    auto add_attributes = [&](const std::string& name, const H5::H5Object& obj) {
+      for (int k = 0; k < obj.getNumAttrs(); ++k) {
+        const H5::Attribute a = obj.openAttribute(static_cast<unsigned>(k));
+        const std::string attr = a.getName();
+        if (name == "/" && std::find(skip.begin(), skip.end(), attr) != skip.end()) continue;
+        const H5::DataType t = a.getDataType();
+        if (holds_references(t.getId())) continue;  // file addresses, not content
+        std::string blob = "class " + std::to_string(static_cast<int>(t.getClass())) + "\n";
+        if (t.getClass() == H5T_STRING) {
+          H5std_string text;
+          a.read(a.getStrType(), text);
+          blob += text;
+        } else {
+          std::string raw(a.getInMemDataSize(), '\0');
+          a.read(t, raw.data());
+          blob += raw;
+        }
+        out.emplace(name + "@" + attr, std::move(blob));
+      }
+    };
+    for (const auto& [name, is_dataset] : st.objects) {
+      if (is_dataset) add_attributes(name, file.openDataSet(name));
+      else add_attributes(name, file.openGroup(name));
     }
     return out;
   });

@@ -146,15 +146,15 @@ class ReorderWindow {
   std::size_t in_memory_ = 0, peak_ = 0;
 };
 
-std::pair<std::string, std::string> default_param_docs(const std::string& path) {
+bool failed(RunStatus s) { return s != RunStatus::ok && s != RunStatus::not_run; }
+
+}  // namespace
+
+std::pair<std::string, std::string> param_doc(const std::string& path) {
   if (const ParamInfo* p = find_parameter(path)) return {p->unit, p->description};
   if (path.rfind("_saltelli.", 0) == 0) return {"", "Saltelli design bookkeeping (see FILE_FORMAT.md)"};
   return {"", ""};
 }
-
-bool failed(RunStatus s) { return s != RunStatus::ok && s != RunStatus::not_run; }
-
-}  // namespace
 
 std::string Shard::text() const { return std::to_string(index + 1) + "/" + std::to_string(count); }
 
@@ -537,7 +537,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   try {
     journal.sync();
     file.finish(info, [&](std::size_t row) { return run_params(src, run_at(row)); },
-                opt.param_docs ? opt.param_docs : io::ParamDocs(default_param_docs));
+                opt.param_docs ? opt.param_docs : io::ParamDocs(param_doc));
   } catch (const std::runtime_error& e) {
     throw std::runtime_error(e.what() + kept_hint());
   }

@@ -15,11 +15,6 @@ namespace slung::sweep {
 
 namespace {
 
-std::pair<std::string, std::string> param_docs(const std::string& path) {
-  if (const ParamInfo* p = find_parameter(path)) return {p->unit, p->description};
-  return {"", ""};
-}
-
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultRow>& rows) {
@@ -28,7 +23,7 @@ io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultR
   in.columns = columns_for(src.n_uav);
   in.rows = &rows;
   in.params = [&src, &rows](std::size_t row) { return run_params(src, rows[row].run); };
-  in.param_docs = param_docs;
+  in.param_docs = param_doc;
   return in;
 }
 
@@ -118,7 +113,7 @@ MergeSummary merge_files(const std::vector<std::string>& shards, const std::stri
   }
   for (const auto& [run, k] : traj_owner)
     writer.append_trajectory(run, run < src.size ? status[run] : RunStatus::not_run, readers[k].trajectory(run));
-  writer.finish(info, [&src](std::size_t r) { return run_params(src, r); }, param_docs);
+  writer.finish(info, [&src](std::size_t r) { return run_params(src, r); }, param_doc);
   return MergeSummary{src.size, traj_owner.size()};
 }
 

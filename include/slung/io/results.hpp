@@ -190,9 +190,14 @@ class ResultsReader {
 /// Every dataset of a file (full path → its values as bytes, vlen strings as
 /// their text), for comparing files. Datasets whose attribute
 /// nondeterministic=1 are skipped when `skip_nondeterministic`. Attributes are
-/// not compared (created and threads differ by design).
+/// compared by attribute_contents.
 std::map<std::string, std::string> dataset_contents(const std::string& path,
                                                     bool skip_nondeterministic = true);
+/// Every attribute of every group and dataset ("/metrics/x@units" → its value
+/// as bytes, strings as text), for comparing files; the root attributes the
+/// file lists in `nondeterministic_attributes` and the dimension scales'
+/// lists of object references (file addresses) are left out.
+std::map<std::string, std::string> attribute_contents(const std::string& path);
 
 /// True once a ResultsFileWriter had to leave a file open: HDF5 met a write
 /// error it cannot recover from (on a filesystem without fallocate, where

@@ -108,6 +108,10 @@ struct SweepSummary {
 /// output path that cannot be written.
 SweepSummary run_sweep(const SweepSource& source, const RunnerOptions& options);
 
+/// Units and description of a /params column: the scenario registry's, or
+/// the design's bookkeeping (`_saltelli.*`). Run, merge and replay all use it.
+std::pair<std::string, std::string> param_doc(const std::string& path);
+
 /// The file-level metadata common to sweep, sim, replay and merge.
 io::FileInfo base_file_info(const SweepSource& source);
 io::Columns columns_for(int n_uav);
