@@ -1,5 +1,5 @@
 // Reference trajectories of MODEL.md §2 with analytic v and a.
-#include <slung/dynamics/closed_loop.hpp>
+#include <slung/dynamics/reference.hpp>
 
 #include <algorithm>
 #include <cmath>

@@ -214,7 +214,6 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
   if (n_ > 1) effort_ += 0.5 * (u2 + u2_prev_) * (t - t_prev_);
   u2_prev_ = u2;
   t_prev_ = t;
-  h_z_ = std::max(h_z_, d.ref.a.norm());
   t_last_ = t;
 
   ev.collision = ev.min_clearance < 0.0 || ev.min_pair_distance < 2.0 * r_uav;

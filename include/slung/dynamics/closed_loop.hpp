@@ -8,8 +8,11 @@
 /// parameters are fixed at construction, and the scratch workspace holds no
 /// value from one evaluation to the next. After construction, evaluation
 /// allocates no memory. Copying is cheap enough for odeint but pass it with
-/// std::ref in hot loops. The scratch workspace is per object: one ClosedLoop
-/// per thread (copies are independent).
+/// std::ref in hot loops. The scratch workspace is per object and `mutable`
+/// (the const call operator writes it): one ClosedLoop per thread, never one
+/// shared (copies are independent).
+#include <slung/dynamics/diagnostics.hpp>
+#include <slung/dynamics/reference.hpp>
 #include <slung/dynamics/state_layout.hpp>
 #include <slung/scenario.hpp>
 
@@ -21,31 +24,6 @@
 namespace slung {
 
 class Plant;
-
-/// Reference sample (MODEL.md §2): p_r, v_r, a_r at time t.
-struct ReferenceSample {
-  Vec3 p = Vec3::Zero(), v = Vec3::Zero(), a = Vec3::Zero();
-};
-ReferenceSample evaluate_reference(const ReferenceParams& ref, double t);
-
-/// Everything the metrics and trajectories need that is not in x itself,
-/// computed by the same code path as the derivative (per UAV unless noted).
-struct Diagnostics {
-  ReferenceSample ref;
-  std::vector<Vec3> u_cmd;        ///< commanded acceleration u_i incl. APF (m/s^2)
-  std::vector<Vec3> a_obs;        ///< APF term alone (m/s^2)
-  std::vector<Vec3> euler_des;    ///< raw ξ_d from §4.2 before the filter (rad)
-  std::vector<Eigen::Vector4d> u_applied;  ///< (u1 N, u2..u4) after the mixer
-  std::vector<Eigen::Vector4d> rotor_w;    ///< w_k = ω_k^2 after clamping
-  std::vector<bool> rotor_saturated;       ///< any rotor clamped
-  std::vector<double> tension;    ///< T_i (N)
-  std::vector<Vec3> cable_force;  ///< F_cable,i on UAV i (N)
-  std::vector<Vec3> e1, e2, r;    ///< MODEL.md §3 errors
-  Vec3 p_load = Vec3::Zero();     ///< load position (integrated or quasi-static)
-  Vec3 v_load = Vec3::Zero();
-  bool load_on_ground = false;
-  bool cable_overstretched = false;  ///< quasi-static spheres do not meet
-};
 
 class ClosedLoop {
  public:

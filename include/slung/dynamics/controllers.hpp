@@ -4,7 +4,7 @@
 /// (MODEL.md §4.2, paper eqs. 6, 12), the command filter and the AFBL
 /// attitude law with projected χ̂ (§4.3, paper eqs. 40–45), and the APF with
 /// the tangential virtual force (§5, paper eq. 46).
-#include <slung/dynamics/plant.hpp>
+#include <slung/dynamics/plant.hpp>  // RotationalModel, kGravity
 #include <slung/scenario.hpp>
 
 #include <Eigen/Core>
@@ -46,7 +46,6 @@ class ThrustMapping {
     euler_des = {phi, theta, yaw_};
     return m_ff_ * az / (c_phi * c_theta);  // keeps the commanded vertical acceleration
   }
-  double feedforward_mass() const { return m_ff_; }
 
  private:
   double m_ff_ = 0.0, tilt_max_ = 0.0, cos_tilt_max_ = 1.0, min_az_ = 0.0;

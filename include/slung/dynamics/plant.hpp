@@ -5,7 +5,8 @@
 /// contact and air (§1.3). Inputs are the *applied* rotor quantities (after
 /// the mixer), so the plant can be driven on its own (energy and pendulum
 /// tests) or by the controllers (ClosedLoop).
-#include <slung/dynamics/closed_loop.hpp>
+#include <slung/dynamics/constants.hpp>
+#include <slung/dynamics/diagnostics.hpp>
 #include <slung/dynamics/state_layout.hpp>
 #include <slung/scenario.hpp>
 
@@ -15,8 +16,6 @@
 #include <vector>
 
 namespace slung {
-
-constexpr double kGravity = 9.81;  ///< g (m/s²), MODEL.md preamble
 
 /// Applied inputs of one UAV: u = (u1 N, u2 N, u3 N, u4 N m) and the residual
 /// rotor speed Ω (rad/s) of the gyroscopic term.
