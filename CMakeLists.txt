@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.20)
-project(slung VERSION 0.1.0 LANGUAGES C CXX)
+project(slung VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -14,6 +14,7 @@ option(SLUNG_SANITIZE "Build with ASan and UBSan" OFF)
 option(SLUNG_NATIVE "Tune for the build machine (-march=native)" OFF)
 option(SLUNG_WITH_MPI "Build the MPI executor (mpirun/srun slung run) when MPI is found" ON)
 option(SLUNG_FUZZ "Build only the libFuzzer target of the spec and scenario readers (clang; tests/fuzz)" OFF)
+option(SLUNG_BUILD_PYTHON "Build the Python module (python/) when pybind11 is found" ON)
 
 if(SLUNG_FUZZ)  # a build of its own: no HDF5, OpenMP or tests, and every object instrumented
   enable_testing()
@@ -21,6 +22,7 @@ if(SLUNG_FUZZ)  # a build of its own: no HDF5, OpenMP or tests, and every object
   return()
 endif()
 
+include(GNUInstallDirs)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Boost 1.71 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -56,11 +58,10 @@ if(SLUNG_NATIVE)
   target_compile_options(slung_options INTERFACE -march=native -ffp-contract=off)
 endif()
 
-# HDF5's CMake find module gives variables; wrap them in one imported target.
-add_library(slung_hdf5 INTERFACE)
-target_include_directories(slung_hdf5 SYSTEM INTERFACE ${HDF5_INCLUDE_DIRS})
-target_link_libraries(slung_hdf5 INTERFACE ${HDF5_CXX_LIBRARIES} ${HDF5_HL_LIBRARIES} ${HDF5_LIBRARIES})
-target_compile_definitions(slung_hdf5 INTERFACE ${HDF5_DEFINITIONS})
+# HDF5's CMake find module gives variables; wrap them in one target
+# (slungConfig.cmake builds the same one from the consumer's HDF5).
+include(cmake/SlungHdf5.cmake)
+slung_hdf5_target(slung_hdf5)
 
 # Version and git sha, written into every output file.
 include(cmake/GitSha.cmake)
@@ -77,8 +78,8 @@ function(slung_module name dir)
   target_include_directories(${name} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
     $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated>
-    $<INSTALL_INTERFACE:include>)
-  target_link_libraries(${name} PUBLIC slung_options PRIVATE slung_warnings)
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(${name} PUBLIC slung_options PRIVATE $<BUILD_INTERFACE:slung_warnings>)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
@@ -101,7 +102,8 @@ slung_module(slung_sim sim)
 target_link_libraries(slung_sim PUBLIC slung_dynamics Boost::headers)
 
 slung_module(slung_io io)
-target_link_libraries(slung_io PUBLIC slung_sim slung_hdf5 PRIVATE OpenMP::OpenMP_CXX)
+target_link_libraries(slung_io PUBLIC slung_sim $<BUILD_INTERFACE:slung_hdf5> $<INSTALL_INTERFACE:slung::hdf5>
+                              PRIVATE OpenMP::OpenMP_CXX)
 
 slung_module(slung_sweep sweep)
 target_link_libraries(slung_sweep PUBLIC slung_io OpenMP::OpenMP_CXX Boost::headers Threads::Threads)
@@ -115,11 +117,16 @@ endif()
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(slung ${cli_srcs})
 target_link_libraries(slung PRIVATE slung_sweep CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
-target_compile_definitions(slung PRIVATE SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# analysis/ of an installed slung, relative to its bin/; in the build tree a
+# file next to the binary names the source tree's (neither is compiled in).
+file(RELATIVE_PATH SLUNG_ANALYSIS_FROM_BIN ${CMAKE_INSTALL_FULL_BINDIR}
+     ${CMAKE_INSTALL_FULL_DATADIR}/slung/analysis)
+target_compile_definitions(slung PRIVATE SLUNG_ANALYSIS_FROM_BIN="${SLUNG_ANALYSIS_FROM_BIN}")
+file(GENERATE OUTPUT $<TARGET_FILE_DIR:slung>/slung-analysis-dir CONTENT "${CMAKE_SOURCE_DIR}/analysis\n")
 
-install(TARGETS slung RUNTIME DESTINATION bin)
-install(DIRECTORY include/slung DESTINATION include)
-install(DIRECTORY analysis/ DESTINATION share/slung/analysis)
+include(cmake/SlungPython.cmake)
+
+include(cmake/SlungInstall.cmake)
 
 if(SLUNG_BUILD_TESTS)
   enable_testing()

@@ -28,11 +28,7 @@ add_test(NAME fuzz_readers
 # Alone: libFuzzer's 2 s per input is wall time, which other tests on 2 cores can eat.
 set_tests_properties(fuzz_readers PROPERTIES LABELS fuzz TIMEOUT 900 SKIP_REGULAR_EXPRESSION "SKIP:" RUN_SERIAL TRUE)
 
-# Python tests need the interpreter that has numpy, h5py, matplotlib.
-find_program(SLUNG_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
-if(NOT SLUNG_PYTHON)
-  find_program(SLUNG_PYTHON NAMES python3)
-endif()
+# Python tests run under SLUNG_PYTHON (cmake/SlungPython.cmake).
 file(GLOB py_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
 foreach(py ${py_tests})
   get_filename_component(name ${py} NAME_WE)

@@ -1,7 +1,7 @@
 // slung check / compare, and the expectations table of slung run: a finished
 // results file as a CI gate (exit 3 when an expectation or tolerance is not
 // met), with JUnit XML and Markdown reports.
-#include <slung/cli.hpp>
+#include "cli.hpp"
 #include <slung/io/results.hpp>
 #include <slung/sweep/gate.hpp>
 #include <slung/sweep/spec.hpp>

@@ -1,6 +1,6 @@
 // slung report / slung plot: run the Python in analysis/ (report.py,
 // plot_run.py) with an interpreter that has numpy, h5py and matplotlib.
-#include <slung/cli.hpp>
+#include "cli.hpp"
 #include <slung/scenario.hpp>
 
 #include <fcntl.h>
@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -47,41 +48,34 @@ int spawn_wait(const std::vector<std::string>& args, bool quiet) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-bool has_scientific_python(const std::string& python) {
-  return spawn_wait({python, "-c", "import numpy, h5py, matplotlib"}, true) == 0;
+bool imports(const std::string& python, const std::string& modules) {
+  return spawn_wait({python, "-c", "import " + modules}, true) == 0;
 }
 
-/// $SLUNG_PYTHON, then /usr/bin/python3 (Debian's, which has the packages),
-/// then python3 on PATH (may be pyenv's without them).
-std::string find_python() {
-  std::vector<std::string> tried;
+/// $SLUNG_PYTHON, python3 on PATH, then /usr/bin/python3 (the system's, when
+/// PATH has another first).
+std::vector<std::string> python_candidates() {
   std::vector<std::string> candidates;
   if (const char* env = std::getenv("SLUNG_PYTHON"); env && *env) candidates.emplace_back(env);
-  candidates.emplace_back("/usr/bin/python3");
   candidates.emplace_back("python3");
-  for (const auto& c : candidates) {
-    if (has_scientific_python(c)) return c;
-    tried.push_back(c);
-  }
-  std::string list;
-  for (const auto& t : tried) list += (list.empty() ? "" : ", ") + t;
-  throw std::runtime_error(
-      "no Python interpreter with numpy, h5py and matplotlib (tried " + list +
-      "); install them (Debian: apt-get install python3-numpy python3-h5py python3-matplotlib) "
-      "or set SLUNG_PYTHON to an interpreter that has them");
+  candidates.emplace_back("/usr/bin/python3");
+  return candidates;
 }
 
-/// analysis/ with `script` in it: $SLUNG_ANALYSIS_DIR, the source tree, then
-/// <exe dir>/../share/slung/analysis (the install layout).
+/// analysis/ with `script` in it: $SLUNG_ANALYSIS_DIR, the directory named in
+/// slung-analysis-dir next to the binary (the build tree's), then
+/// <exe dir>/SLUNG_ANALYSIS_FROM_BIN (the install layout, share/slung/analysis).
 fs::path find_analysis_dir(const std::string& script) {
   std::vector<fs::path> candidates;
   if (const char* env = std::getenv("SLUNG_ANALYSIS_DIR"); env && *env) candidates.emplace_back(env);
-#ifdef SLUNG_SOURCE_DIR
-  candidates.push_back(fs::path(SLUNG_SOURCE_DIR) / "analysis");
-#endif
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) candidates.push_back(exe.parent_path().parent_path() / "share" / "slung" / "analysis");
+  if (!ec) {
+    std::ifstream marker(exe.parent_path() / "slung-analysis-dir");
+    std::string dir;
+    if (std::getline(marker, dir) && !dir.empty()) candidates.emplace_back(dir);
+    candidates.push_back((exe.parent_path() / SLUNG_ANALYSIS_FROM_BIN).lexically_normal());
+  }
   std::string list;
   for (const auto& c : candidates) {
     if (fs::is_regular_file(c / script, ec)) return c;
@@ -93,7 +87,15 @@ fs::path find_analysis_dir(const std::string& script) {
 
 int run_script(const std::string& script, std::vector<std::string> args) {
   const fs::path dir = find_analysis_dir(script);
-  const std::string python = find_python();
+  const std::string python = find_python("numpy, h5py, matplotlib");
+  if (python.empty()) {
+    std::string tried;
+    for (const auto& c : python_candidates()) tried += (tried.empty() ? "" : ", ") + c;
+    throw std::runtime_error(
+        "no Python interpreter with numpy, h5py and matplotlib (tried " + tried +
+        "); install them (Debian: apt-get install python3-numpy python3-h5py python3-matplotlib) "
+        "or set SLUNG_PYTHON to an interpreter that has them");
+  }
   args.insert(args.begin(), {python, (dir / script).string()});
   const int rc = spawn_wait(args, false);
   if (rc < 0) throw std::runtime_error("could not run " + python + " " + (dir / script).string());
@@ -107,6 +109,12 @@ void require_file(const std::string& file) {
 
 }  // namespace
 
+std::string find_python(const std::string& modules) {
+  for (const auto& c : python_candidates())
+    if (imports(c, modules)) return c;
+  return "";
+}
+
 void register_report(CLI::App& app, Action& action) {
   struct ReportOpts {
     std::string file, out, metric, axes;
@@ -119,7 +127,7 @@ void register_report(CLI::App& app, Action& action) {
       "UUB bound vs measurement, best runs, and (when they apply) obstacle clearance, Spearman "
       "correlations and Sobol indices. Writes DIR/report.html (self-contained), report.md, "
       "*.png and summary.json. Runs analysis/report.py with a Python that has numpy, h5py and "
-      "matplotlib ($SLUNG_PYTHON, /usr/bin/python3, python3).");
+      "matplotlib (the first of $SLUNG_PYTHON, python3, /usr/bin/python3 that has them).");
   rep->add_option("FILE", r->file, "results file (.h5) from `slung run`")->required();
   rep->add_option("-o,--out", r->out, "output directory")->required();
   rep->add_option("--metric", r->metric,

@@ -1,5 +1,5 @@
 // slung sim SCENARIO.json -o run.h5: one run, the sweep file layout with n_runs = 1.
-#include <slung/cli.hpp>
+#include "cli.hpp"
 #include <slung/scenario.hpp>
 #include <slung/sim/run.hpp>
 #include <slung/sweep/runner.hpp>

@@ -1,5 +1,5 @@
 // slung validate / expand / schema: look at a sweep spec without running it.
-#include <slung/cli.hpp>
+#include "cli.hpp"
 #include <slung/sweep/spec.hpp>
 
 #include <algorithm>

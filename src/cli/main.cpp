@@ -1,5 +1,5 @@
 // slung: batch parameter sweeps of multi-UAV slung-load teams (README.md).
-#include <slung/cli.hpp>
+#include "cli.hpp"
 #include <slung/io/results.hpp>
 #include <slung/scenario.hpp>
 #include <slung/version.hpp>

@@ -554,7 +554,7 @@ void LocalExecutor::execute(const std::vector<std::size_t>& todo, const Executio
   }
 }
 
-void print_summary(std::ostream& os, const SweepSummary& s) {
+void print_summary(std::ostream& os, const SweepSummary& s, const std::string& python) {
   const std::size_t ran = s.done - s.resumed;
   std::ostringstream line;
   line << "slung: " << s.done << " runs";
@@ -577,9 +577,10 @@ void print_summary(std::ostream& os, const SweepSummary& s) {
   os << "  output: " << s.output << '\n'
      << "  look at it:\n"
      << "    slung info " << s.output << '\n'
-     << "    slung report " << s.output << " -o report/\n"
-     << "    /usr/bin/python3 -c \"import h5py, pandas; f = h5py.File('" << s.output
-     << "'); print(pandas.DataFrame({k: f['metrics'][k][:] for k in f['metrics']}).describe().T)\"\n";
+     << "    slung report " << s.output << " -o report/\n";
+  if (!python.empty())
+    os << "    " << python << " -c \"import h5py, pandas; f = h5py.File('" << s.output
+       << "'); print(pandas.DataFrame({k: f['metrics'][k][:] for k in f['metrics']}).describe().T)\"\n";
 }
 
 }  // namespace slung::sweep

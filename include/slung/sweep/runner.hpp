@@ -122,8 +122,9 @@ OneRun run_one(const SweepSource& source, std::size_t run, const RunFunction& fn
                int every_override = 0);
 
 /// Prints the final summary (counts by status, wall time, runs/s, how to look
-/// at the file).
-void print_summary(std::ostream& os, const SweepSummary& s);
+/// at the file; with `python`, an interpreter that has h5py and pandas, also
+/// a one-line recipe that reads the metrics).
+void print_summary(std::ostream& os, const SweepSummary& s, const std::string& python = "");
 
 }  // namespace slung::sweep
 

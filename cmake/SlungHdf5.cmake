@@ -1,0 +1,8 @@
+# One interface target for HDF5 (C, C++, high-level), whose find module gives
+# variables, not targets. Used by the build and by slungConfig.cmake.
+function(slung_hdf5_target name)
+  add_library(${name} INTERFACE ${ARGN})
+  target_include_directories(${name} SYSTEM INTERFACE ${HDF5_INCLUDE_DIRS})
+  target_link_libraries(${name} INTERFACE ${HDF5_CXX_LIBRARIES} ${HDF5_HL_LIBRARIES} ${HDF5_LIBRARIES})
+  target_compile_definitions(${name} INTERFACE ${HDF5_DEFINITIONS})
+endfunction()
