@@ -127,6 +127,9 @@ file(GENERATE OUTPUT $<TARGET_FILE_DIR:slung>/slung-analysis-dir CONTENT "${CMAK
 include(cmake/SlungPython.cmake)
 
 include(cmake/SlungInstall.cmake)
+if(SLUNG_HAVE_PYTHON_MODULE)
+  add_subdirectory(python)
+endif()
 
 if(SLUNG_BUILD_TESTS)
   enable_testing()

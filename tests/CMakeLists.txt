@@ -28,7 +28,12 @@ add_test(NAME fuzz_readers
 # Alone: libFuzzer's 2 s per input is wall time, which other tests on 2 cores can eat.
 set_tests_properties(fuzz_readers PROPERTIES LABELS fuzz TIMEOUT 900 SKIP_REGULAR_EXPRESSION "SKIP:" RUN_SERIAL TRUE)
 
-# Python tests run under SLUNG_PYTHON (cmake/SlungPython.cmake).
+# Python tests run under SLUNG_PYTHON (cmake/SlungPython.cmake), with the
+# build tree's package slung importable when it is built.
+set(slung_module_env "")
+if(SLUNG_HAVE_PYTHON_MODULE)
+  set(slung_module_env "PYTHONPATH=${CMAKE_BINARY_DIR}/python;SLUNG_PYTHON_MODULE=1")
+endif()
 file(GLOB py_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
 foreach(py ${py_tests})
   get_filename_component(name ${py} NAME_WE)
@@ -36,8 +41,10 @@ foreach(py ${py_tests})
     COMMAND ${SLUNG_PYTHON} -m pytest -q -p no:cacheprovider ${py}
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
   set_tests_properties(py_${name} PROPERTIES TIMEOUT 900
-    ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_PYTHON=${SLUNG_PYTHON}")
+    ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_PYTHON=${SLUNG_PYTHON};${slung_module_env}")
 endforeach()
+# Without the module every test of it is skipped: a line that starts "N skipped".
+set_tests_properties(py_test_module PROPERTIES SKIP_REGULAR_EXPRESSION "\n[0-9]+ skipped in")
 
 # MPI tests (label mpi) run under mpirun; OpenMPI refuses root unless told,
 # and CI runs as root, so the tests (not the user's shell) allow it.

@@ -1,0 +1,157 @@
+"""slung from Python: one closed-loop run, sweeps, and their results files.
+
+    import slung
+    r = slung.simulate({})                    # the paper's scenario; or a scenario file
+    r.status, r.metrics["tracking_settled_max"], r.trajectory["p_load"].shape
+    path = slung.run("sweeps/ci_smoke.json", output="ci.h5", threads=2)
+    runs = slung.load(path)                   # pandas: one row per run
+    ds = slung.load(path, xarray=True)        # xarray: the same over `run`
+
+Bad input raises ValueError (slung.InputError) with the message `slung`
+prints. Runs integrate with the GIL released, so threads can run them side
+by side. The file layout is docs/FILE_FORMAT.md.
+"""
+import json
+import os
+from dataclasses import dataclass
+
+from . import _slung
+
+__version__ = _slung.__version__
+InputError = _slung.InputError  # a ValueError
+
+
+@dataclass(frozen=True)
+class Result:
+    """One run. metrics and uub: {column: float} (MODEL.md §8, §9);
+    trajectory: {name: numpy array} as /trajectories/<run>/ (t is (T,)),
+    empty when not asked for; t_fail is NaN unless the run failed."""
+    status: str
+    message: str
+    t_fail: float
+    metrics: dict
+    uub: dict
+    trajectory: dict
+
+    @property
+    def ok(self):
+        return self.status == "ok"
+
+
+def _json_default(x):
+    """numpy scalars and arrays in a scenario or spec dict."""
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    raise TypeError("%r is not JSON: use numbers, strings, lists and dicts" % (x,))
+
+
+def _to_json(obj, what):
+    try:
+        return json.dumps(obj, allow_nan=False, default=_json_default)
+    except (TypeError, ValueError) as e:  # NaN, Inf, objects JSON has no word for
+        raise InputError("%s is not JSON: %s" % (what, e)) from None
+
+
+def simulate(scenario, trajectory=True, every=1):
+    """Run one scenario: a dict (any subset of keys; {} is the paper's
+    scenario) or the path of a scenario file. Keeps every `every`-th sample
+    of the trajectory unless trajectory=False."""
+    if isinstance(scenario, (str, os.PathLike)):
+        fields = _slung.simulate_file(os.fspath(scenario), trajectory, every)
+    elif isinstance(scenario, dict):
+        fields = _slung.simulate_json(_to_json(scenario, "the scenario"), trajectory, every)
+    else:
+        raise TypeError("scenario: a dict or the path of a scenario file, not %s" % type(scenario).__name__)
+    return Result(**fields)
+
+
+def run(spec, output=None, threads=None, overwrite=False, resume=False):
+    """Run a sweep spec (a dict, or the path of a spec file) as `slung run`
+    does, and return the path of the results file: `output`, else the
+    spec's output.file, else <name>.h5. threads: None for OpenMP's default.
+    A dict's base_file is relative to the current directory."""
+    output = os.fspath(output) if output is not None else ""
+    threads = 0 if threads is None else int(threads)
+    if threads < 0:  # 0 would mean the default
+        raise InputError("`threads`: must be >= 1")
+    if isinstance(spec, (str, os.PathLike)):
+        return _slung.run_file(os.fspath(spec), output, threads, overwrite, resume)
+    if isinstance(spec, dict):
+        return _slung.run_json(_to_json(spec, "the spec"), os.getcwd(), output, threads, overwrite, resume)
+    raise TypeError("spec: a dict or the path of a spec file, not %s" % type(spec).__name__)
+
+
+def _read_columns(f):
+    """{column: (1-D array, units)} in the order run, status, ..., params, metrics, uub."""
+    import h5py
+    import numpy as np
+
+    def units(ds):
+        u = ds.attrs.get("units", "")
+        return u.decode() if isinstance(u, bytes) else str(u)
+
+    def strings(ds):
+        return np.asarray(ds.asstr()[()], dtype=object)
+
+    cols = {}
+    enum = h5py.check_enum_dtype(f["status"].dtype)
+    names = sorted(enum, key=enum.get)
+    codes = f["status"][()]
+    cols["status"] = ([names[c] for c in codes], names)
+    cols["status_message"] = (strings(f["status_message"]), "")
+    cols["t_fail"] = (f["t_fail"][()], units(f["t_fail"]))
+    cols["seed"] = (f["seed"][()], "")
+    for path, ds in f["params"].items():
+        if h5py.check_string_dtype(ds.dtype):
+            cols[path] = (strings(ds), "")
+        elif ds.ndim == 2:  # a vector: one column per element, named as a spec names it
+            for k in range(ds.shape[1]):
+                cols["%s.%d" % (path, k)] = (ds[:, k], units(ds))
+        elif ds.dtype == np.uint8:  # booleans (FILE_FORMAT.md)
+            cols[path] = (ds[()].astype(bool), units(ds))
+        else:
+            cols[path] = (ds[()], units(ds))
+    for group in ("metrics", "uub"):
+        order = json.loads(f[group].attrs["columns"])
+        for name in order:
+            if name in cols:
+                raise ValueError("%s: column %s/%s repeats another column's name" % (f.filename, group, name))
+            cols[name] = (f[group][name][()], units(f[group][name]))
+    return cols
+
+
+def load(path, xarray=False):
+    """The runs of a results file: a pandas DataFrame indexed by `run`, one
+    row per run, with status (categorical), status_message, t_fail, seed,
+    every /params column (dotted path; vectors as path.0, path.1, ...),
+    then the metric and UUB columns. attrs: units, the file's attributes.
+    xarray=True: an xarray Dataset over `run` with the same variables."""
+    import h5py
+    import pandas as pd
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise InputError("no such results file: %s" % path)
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise InputError("cannot open %s as HDF5: %s" % (path, e)) from None
+    with f:
+        if "status" not in f or "metrics" not in f:
+            raise InputError("%s: not a slung results file (no /status or /metrics)" % path)
+        run_index = pd.Index(f["run"][()], name="run")
+        cols = _read_columns(f)
+        file_attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    status_values, status_names = cols.pop("status")
+    frame = pd.DataFrame({"status": pd.Categorical(status_values, categories=status_names)}, index=run_index)
+    frame = pd.concat([frame, pd.DataFrame({k: v for k, (v, _) in cols.items()}, index=run_index)], axis=1)
+    units = {k: u for k, (_, u) in cols.items() if u}
+    if not xarray:
+        frame.attrs.update(file_attrs)
+        frame.attrs["units"] = units
+        return frame
+    ds = frame.to_xarray()
+    ds.attrs.update({k: v for k, v in file_attrs.items() if not isinstance(v, dict)})
+    for name, u in units.items():
+        ds[name].attrs["units"] = u
+    return ds

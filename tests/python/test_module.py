@@ -1,0 +1,191 @@
+"""The Python package slung (python/): simulate reproduces `slung sim` bit for
+bit, a Python loop of simulate calls reproduces the C++ sweep, load returns
+the rows of a sweep with their dtypes, and bad input raises ValueError with
+the CLI's message. ctest sets SLUNG_PYTHON_MODULE=1 and PYTHONPATH when the
+module is built; otherwise every test is skipped."""
+import json
+import os
+import subprocess
+import threading
+
+import h5py
+import numpy as np
+import pytest
+
+if not os.environ.get("SLUNG_PYTHON_MODULE"):
+    pytest.skip("the Python module is not built (pybind11 not found or SLUNG_BUILD_PYTHON=OFF)",
+                allow_module_level=True)
+import slung  # noqa: E402  (after the skip: without the module there is nothing to import)
+
+SLUNG = os.environ.get("SLUNG_BINARY")
+SHORT = {"integration": {"t_end": 3}}
+MASSES = [0.1, 0.25]
+
+
+def cli(*args, cwd=None):
+    assert SLUNG, "SLUNG_BINARY is not set (run through ctest)"
+    return subprocess.run([SLUNG, *map(str, args)], capture_output=True, text=True, timeout=300, cwd=cwd)
+
+
+def same_bits(a, b):
+    """Equal doubles, NaN where NaN (nothing tolerated)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    return a.shape == b.shape and np.array_equal(a.view(np.uint64), b.view(np.uint64))
+
+
+def nondeterministic(group):
+    return {k for k in group if group[k].attrs.get("nondeterministic", 0)}
+
+
+@pytest.fixture(scope="module")
+def paper(tmp_path_factory):
+    """`slung sim {}` (the paper's scenario) and slung.simulate({})."""
+    d = tmp_path_factory.mktemp("paper")
+    (d / "paper.json").write_text("{}\n")
+    p = cli("sim", d / "paper.json", "-o", d / "paper.h5")
+    assert p.returncode == 0, p.stdout + p.stderr
+    return h5py.File(d / "paper.h5", "r"), slung.simulate({})
+
+
+def test_simulate_reproduces_the_cli_bit_for_bit(paper):
+    f, r = paper
+    assert r.status == "ok" and r.ok
+    for group, values in (("metrics", r.metrics), ("uub", r.uub)):
+        names = json.loads(f[group].attrs["columns"])
+        assert list(values) == names
+        for name in set(names) - nondeterministic(f[group]):
+            assert same_bits(values[name], f[group][name][0]), (group, name, values[name], f[group][name][0])
+        assert all(isinstance(v, float) for v in values.values())
+
+
+def test_trajectory_has_the_file_names_shapes_and_values(paper):
+    f, r = paper
+    group = f["trajectories/0"]
+    assert sorted(r.trajectory) == sorted(group)
+    for name, array in r.trajectory.items():
+        assert isinstance(array, np.ndarray) and array.dtype == np.float64, name
+        assert same_bits(array, group[name][()]), name
+
+
+def test_a_python_loop_of_simulate_matches_the_cpp_sweep(tmp_path):
+    spec = {"name": "loop", "base": SHORT, "grid": {"plant.load.mass": MASSES}}
+    (tmp_path / "loop.json").write_text(json.dumps(spec))
+    p = cli("run", tmp_path / "loop.json", "-o", tmp_path / "loop.h5", "--quiet")
+    assert p.returncode == 0, p.stdout + p.stderr
+    with h5py.File(tmp_path / "loop.h5", "r") as f:
+        skip = nondeterministic(f["metrics"])
+        for i, mass in enumerate(MASSES):
+            r = slung.simulate({**SHORT, "plant": {"load": {"mass": mass}}}, trajectory=False)
+            assert r.trajectory == {}
+            for name in set(r.metrics) - skip:
+                assert same_bits(r.metrics[name], f["metrics"][name][i]), (mass, name)
+            for name in r.uub:
+                assert same_bits(r.uub[name], f["uub"][name][i]), (mass, name)
+
+
+def test_threads_running_simulate_get_the_serial_results():
+    scenarios = [{**SHORT, "plant": {"load": {"mass": m}}} for m in MASSES]
+    serial = [slung.simulate(s, trajectory=False).metrics for s in scenarios]
+    threaded = [None] * len(scenarios)
+
+    def work(k):
+        threaded[k] = slung.simulate(scenarios[k], trajectory=False).metrics
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(len(scenarios))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(serial, threaded):
+        assert [k for k in a if k != "wall_seconds" and not same_bits(a[k], b[k])] == []
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sweep")
+    spec = {"name": "small", "seed": 3,
+            "base": {**SHORT, "obstacles": [{"center": [8.2, 7.4, 9], "radius": 0.5}]},
+            "grid": {"plant.load.mass": MASSES, "control.nngdac.k": [4, 8]}}
+    path = slung.run(spec, output=d / "small.h5", threads=2)
+    assert path == str(d / "small.h5")
+    return path
+
+
+def test_load_returns_one_row_per_run_with_its_dtypes(sweep):
+    runs = slung.load(sweep)
+    with h5py.File(sweep, "r") as f:
+        n = f["run"].shape[0]
+        assert n == 4 and list(runs.index) == list(f["run"][()]) and runs.index.name == "run"
+        assert str(runs["status"].dtype) == "category"
+        assert list(runs["status"].cat.categories)[:2] == ["ok", "diverged"]
+        assert list(runs["status"]) == ["ok"] * n
+        assert runs["seed"].dtype == np.uint64 and list(runs["seed"]) == list(f["seed"][()])
+        assert runs["status_message"].dtype == object
+        for name in json.loads(f["metrics"].attrs["columns"]) + json.loads(f["uub"].attrs["columns"]):
+            assert runs[name].dtype == np.float64, name
+        assert same_bits(runs["tracking_rms"], f["metrics/tracking_rms"][()])
+        assert sorted(set(runs["plant.load.mass"])) == MASSES
+        assert runs["control.nngdac.k"].dtype == f["params/control.nngdac.k"].dtype
+        center = f["params/obstacles.0.center"][()]
+        assert center.shape == (n, 3)
+        for k in range(3):
+            assert same_bits(runs["obstacles.0.center.%d" % k], center[:, k])
+        kinds = {f["params"][p].dtype.kind for p in f["params"]}
+        assert "u" in kinds and any(runs[c].dtype == bool for c in runs.columns)  # uint8 -> bool
+    assert runs.attrs["units"]["tracking_rms"] == "m"
+    assert runs.attrs["spec_name"] == "small"
+
+
+def test_load_xarray_is_a_dataset_over_run(sweep):
+    ds = slung.load(sweep, xarray=True)
+    assert dict(ds.sizes) == {"run": 4}
+    assert ds["tracking_rms"].dims == ("run",)
+    assert ds["tracking_rms"].attrs["units"] == "m"
+    assert same_bits(ds["tracking_rms"].values, slung.load(sweep)["tracking_rms"].values)
+
+
+def cli_error(*args):
+    p = cli(*args)
+    assert p.returncode == 2, p.stdout + p.stderr
+    prefix = "slung: error: "
+    assert p.stderr.startswith(prefix), p.stderr
+    return p.stderr[len(prefix):].rstrip("\n")
+
+
+@pytest.mark.parametrize("scenario", [
+    {"plant": {"load": {"mas": 0.2}}},            # unknown key: the nearest known one is named
+    {"plant": {"load": {"mass": -1}}},            # out of range
+    {"integration": {"t_end": "long"}},           # wrong type
+])
+def test_bad_scenarios_raise_the_clis_message(tmp_path, scenario):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(scenario))
+    message = cli_error("sim", path, "-o", tmp_path / "bad.h5")
+    with pytest.raises(ValueError) as e:
+        slung.simulate(str(path))
+    assert str(e.value) == message
+    with pytest.raises(ValueError) as e:  # a dict: the same words, no file name
+        slung.simulate(scenario)
+    assert str(e.value) in message
+
+
+def test_a_bad_spec_raises_the_clis_message(tmp_path):
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps({"name": "bad", "base": SHORT, "grid": {"plant.load.mass": []}}))
+    message = cli_error("run", path, "-o", tmp_path / "bad.h5")
+    with pytest.raises(ValueError) as e:
+        slung.run(str(path), output=tmp_path / "bad.h5")
+    assert str(e.value) == message
+    assert not (tmp_path / "bad.h5").exists()
+
+
+def test_other_bad_input_raises_value_error(tmp_path):
+    with pytest.raises(ValueError, match="no such results file"):
+        slung.load(tmp_path / "missing.h5")
+    (tmp_path / "text.h5").write_text("not HDF5")
+    with pytest.raises(ValueError, match="cannot open"):
+        slung.load(tmp_path / "text.h5")
+    with pytest.raises(ValueError):
+        slung.simulate({"integration": {"t_end": float("nan")}})
+    with pytest.raises(TypeError):
+        slung.simulate(42)
