@@ -82,42 +82,41 @@ def run(spec, output=None, threads=None, overwrite=False, resume=False):
 
 
 def _read_columns(f):
-    """{column: (1-D array, units)} in the order run, status, ..., params, metrics, uub."""
+    """{column: (1-D array, units)}: status, ..., the params, metrics, uub."""
     import h5py
     import numpy as np
 
-    def units(ds):
-        u = ds.attrs.get("units", "")
-        return u.decode() if isinstance(u, bytes) else str(u)
+    cols = {}
+
+    def add(name, values, ds=None):
+        if name in cols:
+            raise ValueError("%s: two columns are named %s" % (f.filename, name))
+        units = ds.attrs.get("units", "") if ds is not None else ""
+        cols[name] = (values, units.decode() if isinstance(units, bytes) else str(units))
 
     def strings(ds):
         return np.asarray(ds.asstr()[()], dtype=object)
 
-    cols = {}
     enum = h5py.check_enum_dtype(f["status"].dtype)
     names = sorted(enum, key=enum.get)
-    codes = f["status"][()]
-    cols["status"] = ([names[c] for c in codes], names)
-    cols["status_message"] = (strings(f["status_message"]), "")
-    cols["t_fail"] = (f["t_fail"][()], units(f["t_fail"]))
-    cols["seed"] = (f["seed"][()], "")
+    add("status", [names[c] for c in f["status"][()]])
+    add("status_message", strings(f["status_message"]))
+    add("t_fail", f["t_fail"][()], f["t_fail"])
+    add("seed", f["seed"][()])
     for path, ds in f["params"].items():
         if h5py.check_string_dtype(ds.dtype):
-            cols[path] = (strings(ds), "")
+            add(path, strings(ds))
         elif ds.ndim == 2:  # a vector: one column per element, named as a spec names it
             for k in range(ds.shape[1]):
-                cols["%s.%d" % (path, k)] = (ds[:, k], units(ds))
+                add("%s.%d" % (path, k), ds[:, k], ds)
         elif ds.dtype == np.uint8:  # booleans (FILE_FORMAT.md)
-            cols[path] = (ds[()].astype(bool), units(ds))
+            add(path, ds[()].astype(bool), ds)
         else:
-            cols[path] = (ds[()], units(ds))
+            add(path, ds[()], ds)
     for group in ("metrics", "uub"):
-        order = json.loads(f[group].attrs["columns"])
-        for name in order:
-            if name in cols:
-                raise ValueError("%s: column %s/%s repeats another column's name" % (f.filename, group, name))
-            cols[name] = (f[group][name][()], units(f[group][name]))
-    return cols
+        for name in json.loads(f[group].attrs["columns"]):
+            add(name, f[group][name][()], f[group][name])
+    return cols, names
 
 
 def load(path, xarray=False):
@@ -140,11 +139,11 @@ def load(path, xarray=False):
         if "status" not in f or "metrics" not in f:
             raise InputError("%s: not a slung results file (no /status or /metrics)" % path)
         run_index = pd.Index(f["run"][()], name="run")
-        cols = _read_columns(f)
+        cols, status_names = _read_columns(f)
         file_attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-    status_values, status_names = cols.pop("status")
-    frame = pd.DataFrame({"status": pd.Categorical(status_values, categories=status_names)}, index=run_index)
-    frame = pd.concat([frame, pd.DataFrame({k: v for k, (v, _) in cols.items()}, index=run_index)], axis=1)
+    data = {k: v for k, (v, _) in cols.items()}
+    data["status"] = pd.Categorical(data["status"], categories=status_names)
+    frame = pd.DataFrame(data, index=run_index)
     units = {k: u for k, (_, u) in cols.items() if u}
     if not xarray:
         frame.attrs.update(file_attrs)

@@ -24,9 +24,9 @@ void register_spec(CLI::App& app, Action& action);      ///< validate, expand, s
 void register_report(CLI::App& app, Action& action);    ///< report (cmd_report.cpp)
 void register_gate(CLI::App& app, Action& action);      ///< check, compare (cmd_gate.cpp)
 
-/// The first of $SLUNG_PYTHON, python3 on PATH, /usr/bin/python3 that can
-/// `import modules` (e.g. "numpy, h5py"), or "" (cmd_report.cpp).
-std::string find_python(const std::string& modules);
+/// The first of $SLUNG_PYTHON, python3 on PATH, /usr/bin/python3 that has
+/// all of `modules` (e.g. {"numpy", "h5py"}), or "" (cmd_report.cpp).
+std::string find_python(const std::vector<std::string>& modules);
 
 /// Evaluates `expectations` on the finished `file`, prints their table and
 /// writes `junit` (when not empty). Returns 0 when all are met, else 3.

@@ -48,8 +48,12 @@ int spawn_wait(const std::vector<std::string>& args, bool quiet) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-bool imports(const std::string& python, const std::string& modules) {
-  return spawn_wait({python, "-c", "import " + modules}, true) == 0;
+// Locates the modules without importing them (pandas alone takes seconds to import).
+bool has_modules(const std::string& python, const std::vector<std::string>& modules) {
+  std::vector<std::string> args{
+      python, "-c", "import importlib.util, sys; sys.exit(any(importlib.util.find_spec(m) is None for m in sys.argv[1:]))"};
+  args.insert(args.end(), modules.begin(), modules.end());
+  return spawn_wait(args, true) == 0;
 }
 
 /// $SLUNG_PYTHON, python3 on PATH, then /usr/bin/python3 (the system's, when
@@ -87,7 +91,7 @@ fs::path find_analysis_dir(const std::string& script) {
 
 int run_script(const std::string& script, std::vector<std::string> args) {
   const fs::path dir = find_analysis_dir(script);
-  const std::string python = find_python("numpy, h5py, matplotlib");
+  const std::string python = find_python({"numpy", "h5py", "matplotlib"});
   if (python.empty()) {
     std::string tried;
     for (const auto& c : python_candidates()) tried += (tried.empty() ? "" : ", ") + c;
@@ -109,9 +113,9 @@ void require_file(const std::string& file) {
 
 }  // namespace
 
-std::string find_python(const std::string& modules) {
+std::string find_python(const std::vector<std::string>& modules) {
   for (const auto& c : python_candidates())
-    if (imports(c, modules)) return c;
+    if (has_modules(c, modules)) return c;
   return "";
 }
 

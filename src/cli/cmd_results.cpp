@@ -130,7 +130,7 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
 // The summary and the exit code of a finished run_sweep.
 int report_run(const RunOpts& o, const PreparedRun& p, const sweep::SweepSummary& s) {
   if (s.interrupted) return 130;
-  if (!s.already_complete && !o.quiet) sweep::print_summary(std::cerr, s, find_python("h5py, pandas"));
+  if (!s.already_complete && !o.quiet) sweep::print_summary(std::cerr, s, find_python({"h5py", "pandas"}));
   // From the finished file, as `slung check` does; a shard holds only some runs.
   int verdict = 0;
   if (p.ro.shard.count > 1 && !p.plan.expectations().empty())

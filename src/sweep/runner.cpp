@@ -247,10 +247,6 @@ io::FileInfo base_file_info(const SweepSource& src) {
   return fi;
 }
 
-bool keeps_trajectory(const TrajectorySelection& sel, std::size_t run, RunStatus status) {
-  return sel.keeps(run, failed(status));
-}
-
 // A run whose scenario or simulation threw: a row of status invalid, NaN metrics.
 OneRun invalid_run(const SweepSource& src, std::size_t run, std::uint64_t seed, const std::string& message) {
   const io::Columns cols = columns_for(src.n_uav);

@@ -108,9 +108,6 @@ SweepSummary run_sweep(const SweepSource& source, const RunnerOptions& options);
 io::FileInfo base_file_info(const SweepSource& source);
 io::Columns columns_for(int n_uav);
 
-/// Which runs (global indices) of a source keep a trajectory, given a row.
-bool keeps_trajectory(const TrajectorySelection& sel, std::size_t run, RunStatus status);
-
 /// Runs one run as the runner does (with a rerun for trajectory "failed"
 /// selections); never throws: a scenario that cannot be built is `invalid`.
 struct OneRun {
