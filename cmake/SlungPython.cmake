@@ -14,7 +14,9 @@ if(NOT SLUNG_PYTHON)
 endif()
 
 set(SLUNG_HAVE_PYTHON_MODULE OFF)
-if(SLUNG_BUILD_PYTHON AND SLUNG_PYTHON)
+if(SLUNG_BUILD_PYTHON AND SLUNG_SANITIZE)  # an ASan extension cannot load into an uninstrumented python
+  message(STATUS "SLUNG_SANITIZE: building without the Python module")
+elseif(SLUNG_BUILD_PYTHON AND SLUNG_PYTHON)
   set(Python3_EXECUTABLE ${SLUNG_PYTHON})
   find_package(Python3 COMPONENTS Interpreter Development.Module)
   if(Python3_FOUND)

@@ -80,7 +80,6 @@ py::dict simulate_json(const std::string& text, bool keep_trajectory, int every)
 // As `slung run` runs a spec, without progress output; returns the file written.
 std::string run_plan(const slung::SweepPlan& plan, const std::string& output, int threads, bool overwrite,
                      bool resume) {
-  if (threads < 0) throw slung::InputError("threads", "must be >= 1");
   plan.validate_all(false);
   const slung::sweep::SweepSource source = slung::sweep::source_from_plan(plan);
   slung::sweep::RunnerOptions options;

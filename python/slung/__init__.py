@@ -71,9 +71,9 @@ def run(spec, output=None, threads=None, overwrite=False, resume=False):
     spec's output.file, else <name>.h5. threads: None for OpenMP's default.
     A dict's base_file is relative to the current directory."""
     output = os.fspath(output) if output is not None else ""
-    threads = 0 if threads is None else int(threads)
-    if threads < 0:  # 0 would mean the default
+    if threads is not None and int(threads) < 1:
         raise InputError("`threads`: must be >= 1")
+    threads = 0 if threads is None else int(threads)  # 0: OpenMP's default (RunnerOptions)
     if isinstance(spec, (str, os.PathLike)):
         return _slung.run_file(os.fspath(spec), output, threads, overwrite, resume)
     if isinstance(spec, dict):

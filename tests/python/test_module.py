@@ -189,3 +189,6 @@ def test_other_bad_input_raises_value_error(tmp_path):
         slung.simulate({"integration": {"t_end": float("nan")}})
     with pytest.raises(TypeError):
         slung.simulate(42)
+    with pytest.raises(ValueError, match="threads"):
+        slung.run({"name": "x", "base": SHORT}, output=tmp_path / "x.h5", threads=0)
+    assert not (tmp_path / "x.h5").exists()
