@@ -30,6 +30,7 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX HL)
 find_package(nlohmann_json 3.9 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # crc32 of checkpoint records and files (zlib1g-dev, also HDF5's deflate)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef)  # vectorised exp, sincos (libsleef-dev)
 set(SLUNG_HAVE_MPI OFF)
@@ -103,10 +104,10 @@ target_link_libraries(slung_sim PUBLIC slung_dynamics Boost::headers)
 
 slung_module(slung_io io)
 target_link_libraries(slung_io PUBLIC slung_sim $<BUILD_INTERFACE:slung_hdf5> $<INSTALL_INTERFACE:slung::hdf5>
-                              PRIVATE OpenMP::OpenMP_CXX)
+                              PRIVATE OpenMP::OpenMP_CXX ZLIB::ZLIB)
 
 slung_module(slung_sweep sweep)
-target_link_libraries(slung_sweep PUBLIC slung_io OpenMP::OpenMP_CXX Boost::headers Threads::Threads)
+target_link_libraries(slung_sweep PUBLIC slung_io OpenMP::OpenMP_CXX Boost::headers Threads::Threads PRIVATE ZLIB::ZLIB)
 
 if(SLUNG_HAVE_MPI)
   slung_module(slung_mpi mpi)

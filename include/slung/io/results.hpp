@@ -99,11 +99,16 @@ class ResultsFileWriter {
   ResultsFileWriter(const ResultsFileWriter&) = delete;
   ResultsFileWriter& operator=(const ResultsFileWriter&) = delete;
 
-  /// The next row; its run must exceed every earlier row's.
+  /// The next row; its run must exceed every earlier row's. Rows and
+  /// trajectories are written by a thread of the writer's own, in the order
+  /// given; a failure is thrown by the next call (append, append_trajectory
+  /// or finish).
   void append(const ResultRow& row);
-  /// A kept trajectory, written at once (any order).
-  void append_trajectory(std::uint64_t run, RunStatus status, const Trajectory& trajectory);
+  /// A kept trajectory (any order of runs).
+  void append_trajectory(std::uint64_t run, RunStatus status, Trajectory trajectory);
   std::uint64_t rows() const;
+  /// CPU time of the writer's HDF5 thread so far (a benchmark's figure).
+  double hdf5_cpu_seconds() const;
 
   /// Writes /params (`params(i)` is the resolved scenario JSON of row i,
   /// called twice per row: once for the union of leaves, once to write; from
@@ -149,6 +154,24 @@ class ResultsReader {
   const FileInfo& info() const;
   const Columns& columns() const;  ///< names, units, descriptions in file order
   std::vector<ResultRow> rows() const;
+  std::vector<std::uint64_t> runs() const;  ///< the /run column, in file order
+
+  /// The rows in file order, `block_rows` at a time, so memory is bounded by
+  /// the block, not the file (merge). The status texts' checksum is checked
+  /// when the last row has been read. Throws InputError on a damaged file.
+  class RowStream {
+   public:
+    explicit RowStream(const ResultsReader& reader, std::size_t block_rows = 1024);
+    /// The next row into `row`; false after the last one.
+    bool next(ResultRow& row);
+
+   private:
+    void read_block();
+    const ResultsReader* reader_;
+    std::size_t block_rows_, n_rows_, next_row_ = 0, in_block_ = 0;
+    std::vector<ResultRow> block_;
+    std::uint32_t message_crc_ = 0;
+  };
   /// Dataset paths under /params (e.g. "plant.load.mass"), sorted.
   std::vector<std::string> param_names() const;
   /// A 1-D numeric dataset (any integer, float or enum type) as doubles;
