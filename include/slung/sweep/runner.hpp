@@ -116,9 +116,6 @@ std::pair<std::string, std::string> param_doc(const std::string& path);
 io::FileInfo base_file_info(const SweepSource& source);
 io::Columns columns_for(int n_uav);
 
-/// Which runs (global indices) of a source keep a trajectory, given a row.
-bool keeps_trajectory(const TrajectorySelection& sel, std::size_t run, RunStatus status);
-
 /// Runs one run as the runner does (with a rerun for trajectory "failed"
 /// selections); never throws: a scenario that cannot be built is `invalid`.
 struct OneRun {
@@ -130,8 +127,9 @@ OneRun run_one(const SweepSource& source, std::size_t run, const RunFunction& fn
                int every_override = 0);
 
 /// Prints the final summary (counts by status, wall time, runs/s, how to look
-/// at the file).
-void print_summary(std::ostream& os, const SweepSummary& s);
+/// at the file; with `python`, an interpreter that has h5py and pandas, also
+/// a one-line recipe that reads the metrics).
+void print_summary(std::ostream& os, const SweepSummary& s, const std::string& python = "");
 
 }  // namespace slung::sweep
 
