@@ -46,9 +46,23 @@ def journal_rows(path):
     return rows
 
 
+# Attributes that hold file addresses (dimension scales), not content.
+ADDRESS_ATTRIBUTES = {"DIMENSION_LIST", "REFERENCE_LIST"}
+
+
 def contents(path):
-    """Every dataset's bytes (vlen strings as text), skipping nondeterministic=1."""
+    """Every dataset's bytes (vlen strings as text), skipping nondeterministic=1,
+    and every attribute ("name@attr"), skipping the root's listed
+    nondeterministic_attributes and the dimension scales' reference lists."""
     out = {}
+
+    def attributes(name, obj, skip=()):
+        for key, value in obj.attrs.items():
+            if key in ADDRESS_ATTRIBUTES or key in skip:
+                continue
+            if isinstance(value, bytes):
+                value = value.decode()
+            out[f"{name}@{key}"] = value if isinstance(value, str) else np.asarray(value).tobytes()
 
     def visit(name, obj):
         if isinstance(obj, h5py.Dataset):
@@ -59,9 +73,12 @@ def contents(path):
                 out[name] = [x.decode() if isinstance(x, bytes) else x for x in np.ravel(v)]
             else:
                 out[name] = (np.asarray(v).dtype.str, np.asarray(v).shape, np.asarray(v).tobytes())
+        attributes(name, obj)
 
     with h5py.File(path, "r") as f:
         f.visititems(visit)
+        listed = f.attrs.get("nondeterministic_attributes", "[]")
+        attributes("/", f, skip=set(json.loads(listed.decode() if isinstance(listed, bytes) else listed)))
     return out
 
 
