@@ -21,6 +21,8 @@
 ///       "integration": {...}, "metrics": {...}, "uub": {...} }
 ///
 /// Vectors are JSON arrays; 3-vectors are `[x, y, z]`.
+#include <slung/input_error.hpp>
+
 #include <Eigen/Core>
 
 #include <nlohmann/json_fwd.hpp>
@@ -33,23 +35,6 @@
 namespace slung {
 
 using Vec3 = Eigen::Vector3d;
-
-/// Bad input: `path` is the JSON path (dotted, e.g. `plant.load.mass`), the
-/// message says what was expected. The CLI maps it to exit code 2.
-class InputError : public std::runtime_error {
- public:
-  InputError(std::string path, const std::string& message)
-      : std::runtime_error(path.empty() ? message : "`" + path + "`: " + message),
-        path_(std::move(path)) {}
-  /// The message is used as is (it already names the path in its own words).
-  struct Verbatim {};
-  InputError(std::string path, const std::string& message, Verbatim)
-      : std::runtime_error(message), path_(std::move(path)) {}
-  const std::string& path() const { return path_; }
-
- private:
-  std::string path_;
-};
 
 /// One quadrotor's physical parameters (MODEL.md §1.1, defaults §1.4: Parrot
 /// AR.Drone 2.0 indoor hull).
