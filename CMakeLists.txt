@@ -28,6 +28,16 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX HL)
 find_package(nlohmann_json 3.9 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+# slung tune: NLopt's C library through its C++ header nlopt.hpp (libnlopt-cxx-dev, which pulls in
+# libnlopt-dev). Debian ships two configs named NLopt (nlopt, nlopt_cxx): whichever is found, link
+# its library, one only (each is a whole NLopt).
+find_package(NLopt 2.6 REQUIRED CONFIG)
+find_path(SLUNG_NLOPT_HPP nlopt.hpp REQUIRED HINTS ${NLOPT_INCLUDE_DIRS})
+if(TARGET NLopt::nlopt_cxx)
+  set(SLUNG_NLOPT NLopt::nlopt_cxx)
+else()
+  set(SLUNG_NLOPT NLopt::nlopt)
+endif()
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef)  # vectorised exp, sincos (libsleef-dev)
 set(SLUNG_HAVE_MPI OFF)
@@ -106,6 +116,9 @@ target_link_libraries(slung_io PUBLIC slung_sim slung_hdf5 PRIVATE OpenMP::OpenM
 slung_module(slung_sweep sweep)
 target_link_libraries(slung_sweep PUBLIC slung_io OpenMP::OpenMP_CXX Boost::headers Threads::Threads)
 
+slung_module(slung_tune tune)
+target_link_libraries(slung_tune PUBLIC slung_sweep PRIVATE ${SLUNG_NLOPT})
+
 if(SLUNG_HAVE_MPI)
   slung_module(slung_mpi mpi)
   target_link_libraries(slung_mpi PUBLIC slung_sweep MPI::MPI_CXX)
@@ -114,7 +127,7 @@ endif()
 
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(slung ${cli_srcs})
-target_link_libraries(slung PRIVATE slung_sweep CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
+target_link_libraries(slung PRIVATE slung_sweep slung_tune CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
 target_compile_definitions(slung PRIVATE SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 install(TARGETS slung RUNTIME DESTINATION bin)
