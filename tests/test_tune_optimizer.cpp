@@ -13,7 +13,7 @@ namespace {
 
 Variable var(const std::string& name, double lo, double hi, double start, bool log = false, bool integer = false) {
   Variable v;
-  v.name = name;
+  v.path = name;
   v.lower = lo;
   v.upper = hi;
   v.start = start;

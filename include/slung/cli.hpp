@@ -23,6 +23,7 @@ void register_results(CLI::App& app, Action& action);   ///< run, replay, info, 
 void register_spec(CLI::App& app, Action& action);      ///< validate, expand, schema (cmd_spec.cpp)
 void register_report(CLI::App& app, Action& action);    ///< report (cmd_report.cpp)
 void register_gate(CLI::App& app, Action& action);      ///< check, compare (cmd_gate.cpp)
+void register_tune(CLI::App& app, Action& action);      ///< tune (cmd_tune.cpp)
 
 /// Evaluates `expectations` on the finished `file`, prints their table and
 /// writes `junit` (when not empty). Returns 0 when all are met, else 3.

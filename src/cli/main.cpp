@@ -12,13 +12,14 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string(slung::kVersion) + " (" + slung::kGitSha + ")");
   app.require_subcommand(1);
   app.footer("Exit codes: 0 success, 1 error, 2 bad input (nothing ran), 3 expectations or tolerances not met\n"
-             "(run, check, compare), 130 interrupted.");
+             "(run, check, compare), or no feasible candidate (tune), 130 interrupted.");
   slung::cli::Action action;
   slung::cli::register_sim(app, action);
   slung::cli::register_results(app, action);
   slung::cli::register_spec(app, action);
   slung::cli::register_report(app, action);
   slung::cli::register_gate(app, action);
+  slung::cli::register_tune(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

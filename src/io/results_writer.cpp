@@ -290,6 +290,34 @@ void write_trajectory(const H5::Group& parent, std::uint64_t run, RunStatus stat
   }
 }
 
+void write_extra(H5::Group& root, const ExtraGroup& x) {
+  H5::Group g = root;
+  for (std::size_t start = 0; start <= x.path.size();) {
+    const std::size_t slash = std::min(x.path.find('/', start), x.path.size());
+    const std::string name = x.path.substr(start, slash - start);
+    g = H5Lexists(g.getId(), name.c_str(), H5P_DEFAULT) > 0 ? g.openGroup(name) : h5::make_group(g, name);
+    start = slash + 1;
+  }
+  for (const ExtraDataset& d : x.datasets) {
+    const hsize_t n = d.values.size();
+    if (d.integer) {
+      std::vector<std::int64_t> v(d.values.begin(), d.values.end());
+      H5::DataSet ds = make_dataset(g, d.name, H5::PredType::STD_I64LE, {n});
+      if (n) ds.write(v.data(), H5::PredType::NATIVE_INT64);
+      describe(ds, d.units, d.description);
+    } else {
+      H5::DataSet ds = make_dataset(g, d.name, H5::PredType::IEEE_F64LE, {n});
+      if (n) ds.write(d.values.data(), H5::PredType::NATIVE_DOUBLE);
+      describe(ds, d.units, d.description);
+    }
+  }
+  for (const auto& [name, value] : x.text) h5::attr_str(g, name, value);
+  for (const auto& [name, value] : x.numbers) {
+    H5::Attribute a = g.createAttribute(name, H5::PredType::IEEE_F64LE, H5::DataSpace(H5S_SCALAR));
+    a.write(H5::PredType::NATIVE_DOUBLE, &value);
+  }
+}
+
 }  // namespace
 
 bool is_nondeterministic_column(const std::string& name) { return name.find("wall") != std::string::npos; }
@@ -584,7 +612,8 @@ void ResultsFileWriter::append_trajectory(std::uint64_t run, RunStatus status, c
           });
 }
 
-void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const ParamDocs& param_docs) {
+void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const ParamDocs& param_docs,
+                               const std::vector<ExtraGroup>& extra) {
   Impl& w = *impl_;
   w.checked("writing rows", [&] { w.flush_block(); });
   w.checked("writing /params and the attributes", [&] {
@@ -623,6 +652,7 @@ void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const
         h5::attr_str(group, "scenario", scenario.dump(2) + "\n");
       }
     }
+    for (const ExtraGroup& x : extra) write_extra(root, x);
   });
   w.checked("closing the file", [&] {
     if (H5Fflush(w.file.getId(), H5F_SCOPE_GLOBAL) < 0) throw H5::FileIException("H5Fflush", "flush failed");
@@ -683,7 +713,7 @@ void write_results_file(const std::string& path, const WriteInput& in) {
     const RunStatus st = (it != rows.end() && it->run == tr) ? it->status : RunStatus::not_run;
     writer.append_trajectory(tr, st, in.load_trajectory(tr));
   }
-  writer.finish(in.info, in.params, in.param_docs);
+  writer.finish(in.info, in.params, in.param_docs, in.extra);
 }
 
 }  // namespace slung::io

@@ -48,25 +48,6 @@ extern "C" void on_signal(int sig) {
   }
 }
 
-class SignalGuard {
- public:
-  SignalGuard() {
-    g_signal = 0;
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int_);
-    sigaction(SIGTERM, &sa, &old_term_);
-  }
-  ~SignalGuard() {
-    sigaction(SIGINT, &old_int_, nullptr);
-    sigaction(SIGTERM, &old_term_, nullptr);
-  }
-
- private:
-  struct sigaction old_int_ {}, old_term_ {};
-};
-
 // Finished runs on their way from the workers to the writer thread. Bounded:
 // a worker waits while the writer is kQueueRuns behind (memory stays flat
 // even when runs finish faster than rows can be written).
@@ -154,6 +135,22 @@ std::pair<std::string, std::string> default_param_docs(const std::string& path) 
 bool failed(RunStatus s) { return s != RunStatus::ok && s != RunStatus::not_run; }
 
 }  // namespace
+
+InterruptGuard::InterruptGuard() {
+  g_signal = 0;
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, &old_int_);
+  sigaction(SIGTERM, &sa, &old_term_);
+}
+
+InterruptGuard::~InterruptGuard() {
+  sigaction(SIGINT, &old_int_, nullptr);
+  sigaction(SIGTERM, &old_term_, nullptr);
+}
+
+bool InterruptGuard::requested() { return g_signal.load() != 0; }
 
 std::string Shard::text() const { return std::to_string(index + 1) + "/" + std::to_string(count); }
 
@@ -416,7 +413,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
     case ProgressMode::none: style = Progress::Style::none; break;
   }
   Progress progress(log, style, sum.total, sum.resumed);
-  SignalGuard signals;
+  InterruptGuard signals;
   Queue queue;
   std::exception_ptr writer_error;
   std::atomic<bool> writer_failed{false};

@@ -155,6 +155,9 @@ struct SweepPlan::Impl {
   OutputOptions output;
   bool fail_on_failed = false;
   std::vector<Expectation> expect;
+  std::optional<TuneSpec> tune;
+  std::vector<Param> tune_params;  ///< aligned with tune->vary
+  nlohmann::json canonical_json;
   int n_uav = 0;  ///< of the base scenario (metric columns depend on it)
   std::size_t grid_size = 1;
   std::size_t size = 1;
@@ -167,6 +170,8 @@ struct SweepPlan::Impl {
   void set(nlohmann::json& scenario, const Param& p, const nlohmann::json& value) const;
   void check_value(const Param& p, const nlohmann::json& v, const std::string& spec_path) const;
   Expectation parse_expectation(const nlohmann::json& e, const std::string& spec_path) const;
+  std::string parse_metric(const nlohmann::json& e, const std::string& spec_path) const;
+  void parse_tune(const nlohmann::json& t, const std::set<std::string>& varied);
   void check_list_indices(const nlohmann::json& spec) const;
   std::size_t design_rows() const { return design ? design->rows() : 1; }
 };
@@ -218,7 +223,8 @@ std::string stem_of(const std::string& path) {
 }
 
 const char* kSpecKeys[] = {"$schema", "name",   "description", "base",   "base_file", "seed", "grid",
-                           "zip",     "random", "replicates",  "output", "fail_on_failed_runs", "expect"};
+                           "zip",     "random", "replicates",  "output", "fail_on_failed_runs", "expect",
+                           "tune"};
 
 void check_keys(const nlohmann::json& j, const std::string& prefix, const std::vector<std::string>& keys,
                 const std::string& source) {
@@ -312,23 +318,28 @@ void SweepPlan::Impl::check_value(const Param& p, const nlohmann::json& v, const
   }
 }
 
+std::string SweepPlan::Impl::parse_metric(const nlohmann::json& e, const std::string& sp) const {
+  if (!e.contains("metric")) fail(sp + ".metric", "missing: a metric column, `uub.<column>` or `failure_rate`");
+  if (!e["metric"].is_string()) fail(sp + ".metric", "expected a string, got " + json_short(e["metric"]));
+  const std::string metric = e["metric"].get<std::string>();
+  std::vector<std::string> names{"failure_rate"};
+  for (const ColumnInfo& c : metric_columns(n_uav)) names.push_back(c.name);
+  for (const ColumnInfo& c : uub_columns()) names.push_back("uub." + c.name);
+  if (std::find(names.begin(), names.end(), metric) == names.end()) {
+    const std::string near = nearest_key(metric, names);
+    fail(sp + ".metric", "unknown metric " + quote(metric) + " (a /metrics column, `uub.<column>` or `failure_rate`)" +
+                             (near.empty() ? std::string() : "; did you mean " + quote(near) + "?"));
+  }
+  return metric;
+}
+
 Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const std::string& sp) const {
   if (!e.is_object())
     fail(sp, std::string("expected an object {metric, statistic, max/min}, got ") + e.type_name());
   check_keys(e, sp, {"name", "note", "metric", "statistic", "q", "alpha", "min", "max", "where", "runs"}, source);
   Expectation x;
   x.spec_path = sp;
-  if (!e.contains("metric")) fail(sp + ".metric", "missing: a metric column, `uub.<column>` or `failure_rate`");
-  if (!e["metric"].is_string()) fail(sp + ".metric", "expected a string, got " + json_short(e["metric"]));
-  x.metric = e["metric"].get<std::string>();
-  std::vector<std::string> names{"failure_rate"};
-  for (const ColumnInfo& c : metric_columns(n_uav)) names.push_back(c.name);
-  for (const ColumnInfo& c : uub_columns()) names.push_back("uub." + c.name);
-  if (std::find(names.begin(), names.end(), x.metric) == names.end()) {
-    const std::string near = nearest_key(x.metric, names);
-    fail(sp + ".metric", "unknown metric " + quote(x.metric) + " (a /metrics column, `uub.<column>` or `failure_rate`)" +
-                             (near.empty() ? std::string() : "; did you mean " + quote(near) + "?"));
-  }
+  x.metric = parse_metric(e, sp);
   if (x.is_failure_rate()) {
     for (const char* k : {"statistic", "q", "alpha"})
       if (e.contains(k)) fail(sp + "." + k, "`failure_rate` is a share of runs already: it takes no statistic");
@@ -375,6 +386,187 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
     x.name = (x.is_failure_rate() ? x.metric : x.statistic.text() + " of " + x.metric) +
              (x.ok_runs_only ? " (ok runs)" : "") + where_text;
   return x;
+}
+
+const std::vector<std::string>& tune_algorithm_names() {
+  static const std::vector<std::string> names{"cobyla", "bobyqa", "sbplx", "isres", "crs2"};
+  return names;
+}
+
+void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::string>& varied) {
+  if (!t.is_object()) fail("tune", std::string("expected an object {vary, objective, ...}, got ") + t.type_name());
+  check_keys(t, "tune",
+             {"vary", "objective", "constraints", "algorithm", "max_evaluations", "max_seconds", "seed", "xtol",
+              "initial_step", "penalty", "refine", "global_share", "population", "out_of_sample"},
+             source);
+  TuneSpec ts;
+  const auto number = [&](const nlohmann::json& obj, const char* key, const std::string& path) {
+    return stats::number_at(obj, key, path, source);
+  };
+  if (!t.contains("vary")) fail("tune.vary", "missing: {scenario path: {bounds: [low, high]}}");
+  const auto& v = t["vary"];
+  if (!v.is_object() || v.empty()) fail("tune.vary", "expected a non-empty object {scenario path: {bounds: [low, high]}}");
+  for (auto it = v.begin(); it != v.end(); ++it) {
+    const std::string sp = "tune.vary." + it.key();
+    const Param p = lookup(it.key(), sp);
+    for (const auto& u : varied) {
+      const auto& a = u.size() < it.key().size() ? u : it.key();
+      const auto& b = u.size() < it.key().size() ? it.key() : u;
+      if (a == b || (b.compare(0, a.size(), a) == 0 && b[a.size()] == '.'))
+        fail(sp, quote(it.key()) + " is also varied by the inner design (as " + quote(u) +
+                     "): a decision variable takes one value for all of a candidate's runs");
+    }
+    const ParamInfo& info = *p.info;
+    if (info.type != ParamType::number && info.type != ParamType::integer)
+      fail(sp, quote(it.key()) + " is " + info.type_text() + ": a decision variable is a number");
+    const auto& d = it.value();
+    if (!d.is_object()) fail(sp, "expected an object {bounds, scale, integer, start}, got " + json_short(d));
+    check_keys(d, sp, {"bounds", "scale", "integer", "start"}, source);
+    TuneVariable tv;
+    tv.path = it.key();
+    if (!d.contains("bounds")) fail(sp + ".bounds", "missing: [low, high]");
+    const auto& b = d["bounds"];
+    if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() ||
+        !std::isfinite(b[0].get<double>()) || !std::isfinite(b[1].get<double>()))
+      fail(sp + ".bounds", "expected [low, high], two finite numbers, got " + json_short(b));
+    tv.lower = b[0].get<double>();
+    tv.upper = b[1].get<double>();
+    if (!(tv.lower < tv.upper))
+      fail(sp + ".bounds", "low must be below high, got " + json_short(b) + (tv.lower > tv.upper ? " (reversed?)" : ""));
+    if (d.contains("scale")) {
+      if (d["scale"] != "linear" && d["scale"] != "log")
+        fail(sp + ".scale", "expected \"linear\" or \"log\", got " + json_short(d["scale"]));
+      tv.log_scale = d["scale"] == "log";
+      if (tv.log_scale && !(tv.lower > 0)) fail(sp + ".bounds", "a log scale needs low > 0, got " + json_short(b));
+    }
+    tv.integer = info.type == ParamType::integer;
+    if (d.contains("integer")) {
+      if (!d["integer"].is_boolean()) fail(sp + ".integer", "expected true or false, got " + json_short(d["integer"]));
+      if (tv.integer && !d["integer"].get<bool>())
+        fail(sp + ".integer", quote(it.key()) + " is an integer scenario key: it cannot take fractions");
+      tv.integer = d["integer"].get<bool>();
+    }
+    if (tv.integer && (std::floor(tv.lower) != tv.lower || std::floor(tv.upper) != tv.upper))
+      fail(sp + ".bounds", "an integer variable's bounds are whole numbers, got " + json_short(b));
+    const auto toks = split_path(it.key());
+    if (d.contains("start")) {
+      tv.start = number(d, "start", sp);
+    } else {
+      const nlohmann::json* base_value = walk(resolved_base, toks, toks.size());
+      if (!base_value || !base_value->is_number())
+        fail(sp, "the base scenario has no number at " + quote(it.key()) + "; give `start`");
+      tv.start = base_value->get<double>();
+    }
+    if (!(tv.start >= tv.lower && tv.start <= tv.upper))
+      fail(sp + (d.contains("start") ? ".start" : ".bounds"),
+           "the start " + json_short(tv.start) + (d.contains("start") ? "" : " (the base scenario's value)") +
+               " is outside the bounds " + json_short(b) + (d.contains("start") ? "" : "; give `start` or widen them"));
+    if (tv.integer && std::floor(tv.start) != tv.start) fail(sp + ".start", "an integer variable starts at a whole number");
+    // Both ends must make valid scenarios, so no candidate is refused at run time.
+    for (const double end : {tv.lower, tv.upper}) {
+      nlohmann::json trial = base;
+      set(trial, p, tv.integer ? nlohmann::json(static_cast<std::int64_t>(end)) : nlohmann::json(end));
+      try {
+        (void)scenario_from_json(trial);
+      } catch (const InputError& e) {
+        fail(sp + ".bounds", "the scenario with " + it.key() + " = " + json_short(end) + " is invalid: " + e.what());
+      }
+    }
+    ts.vary.push_back(tv);
+    tune_params.push_back(p);
+  }
+
+  if (!t.contains("objective")) fail("tune.objective", "missing: {metric, statistic, sense}");
+  const auto& o = t["objective"];
+  if (!o.is_object()) fail("tune.objective", "expected an object {metric, statistic, sense}, got " + json_short(o));
+  check_keys(o, "tune.objective", {"metric", "statistic", "q", "alpha", "sense", "runs"}, source);
+  TuneObjective& obj = ts.objective;
+  obj.metric = parse_metric(o, "tune.objective");
+  if (obj.is_failure_rate()) {
+    for (const char* k : {"statistic", "q", "alpha"})
+      if (o.contains(k)) fail("tune.objective." + std::string(k), "`failure_rate` is a share of runs already: it takes no statistic");
+  } else {
+    obj.statistic = stats::parse_statistic(o, "tune.objective", source);
+  }
+  if (o.contains("sense")) {
+    if (o["sense"] != "minimize" && o["sense"] != "maximize")
+      fail("tune.objective.sense", "expected \"minimize\" (default) or \"maximize\", got " + json_short(o["sense"]));
+    obj.maximize = o["sense"] == "maximize";
+  }
+  if (o.contains("runs")) {
+    if (o["runs"] != "all" && o["runs"] != "ok")
+      fail("tune.objective.runs", "expected \"all\" (default) or \"ok\", got " + json_short(o["runs"]));
+    obj.ok_runs_only = o["runs"] == "ok";
+  }
+  obj.name = (obj.is_failure_rate() ? obj.metric : obj.statistic.text() + " of " + obj.metric) +
+             (obj.ok_runs_only ? " (ok runs)" : "");
+
+  if (t.contains("constraints")) {
+    const auto& c = t["constraints"];
+    if (!c.is_array()) fail("tune.constraints", std::string("expected a list of constraints, got ") + c.type_name());
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      const std::string sp = "tune.constraints." + std::to_string(k);
+      if (c[k].is_object() && c[k].contains("where"))
+        fail(sp + ".where", "a constraint bounds a statistic over all of a candidate's inner runs: no `where`");
+      ts.constraints.push_back(parse_expectation(c[k], sp));
+    }
+  }
+
+  if (t.contains("algorithm")) {
+    const auto& names = tune_algorithm_names();
+    const auto& a = t["algorithm"];
+    if (!a.is_string() || std::find(names.begin(), names.end(), a.get<std::string>()) == names.end()) {
+      const std::string near = a.is_string() ? nearest_key(a.get<std::string>(), names) : "";
+      fail("tune.algorithm", "expected one of cobyla, bobyqa, sbplx, isres, crs2, got " + json_short(a) +
+                                 (near.empty() ? std::string() : "; did you mean " + quote(near) + "?"));
+    }
+    ts.algorithm = a.get<std::string>();
+  }
+  if (ts.algorithm == "bobyqa" && ts.vary.size() < 2)
+    fail("tune.algorithm", "bobyqa needs at least 2 decision variables; use cobyla or sbplx for one");
+  if (t.contains("max_evaluations")) {
+    ts.settings.max_evaluations = get_uint(t["max_evaluations"], "tune.max_evaluations", source, 1);
+    if (ts.settings.max_evaluations > 1000000) fail("tune.max_evaluations", "at most 1000000, got " + t["max_evaluations"].dump());
+  }
+  if (t.contains("max_seconds")) {
+    ts.settings.max_seconds = number(t, "max_seconds", "tune");
+    if (!(ts.settings.max_seconds > 0)) fail("tune.max_seconds", "must be > 0, got " + t["max_seconds"].dump());
+  }
+  if (t.contains("seed")) ts.settings.seed = get_uint(t["seed"], "tune.seed", source, 0);
+  const auto positive = [&](const char* key, double& out, bool zero_ok) {
+    if (!t.contains(key)) return;
+    out = number(t, key, "tune");
+    if (zero_ok ? out < 0 : !(out > 0))
+      fail("tune." + std::string(key), std::string("must be ") + (zero_ok ? "≥ 0" : "> 0") + ", got " + t[key].dump());
+  };
+  positive("xtol", ts.settings.xtol, false);
+  positive("initial_step", ts.settings.initial_step, false);
+  positive("penalty", ts.settings.penalty, true);
+  if (ts.settings.initial_step > 1) fail("tune.initial_step", "a step in unit coordinates is at most 1, got " + t["initial_step"].dump());
+  if (t.contains("refine")) {
+    if (!t["refine"].is_boolean()) fail("tune.refine", "expected true or false");
+    ts.settings.refine = t["refine"].get<bool>();
+  }
+  if (t.contains("global_share")) {
+    ts.settings.global_share = number(t, "global_share", "tune");
+    if (!(ts.settings.global_share > 0 && ts.settings.global_share <= 1))
+      fail("tune.global_share", "must be in (0, 1], got " + t["global_share"].dump());
+  }
+  if (t.contains("population")) ts.settings.population = get_uint(t["population"], "tune.population", source, 1);
+  if (t.contains("out_of_sample")) {
+    const auto& s = t["out_of_sample"];
+    if (!s.is_object()) fail("tune.out_of_sample", "expected an object {samples, seed}, got " + json_short(s));
+    check_keys(s, "tune.out_of_sample", {"samples", "seed"}, source);
+    if (!design) fail("tune.out_of_sample", "needs a `random` design to draw fresh inner runs from");
+    if (!s.contains("samples")) fail("tune.out_of_sample.samples", "missing: how many fresh design rows");
+    if (!s.contains("seed")) fail("tune.out_of_sample.seed", "missing: the fresh sample's seed (not the spec's)");
+    ts.out_of_sample_samples = get_uint(s["samples"], "tune.out_of_sample.samples", source, 1);
+    if (ts.out_of_sample_samples > 1000000) fail("tune.out_of_sample.samples", "at most 1000000");
+    ts.out_of_sample_seed = get_uint(s["seed"], "tune.out_of_sample.seed", source, 0);
+    if (ts.out_of_sample_seed == seed)
+      fail("tune.out_of_sample.seed", "is the spec's seed: the check needs runs the search has not seen");
+  }
+  tune = std::move(ts);
 }
 
 // One spelling per path, and new entries of an object list (obstacles) take
@@ -689,6 +881,8 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
     for (std::size_t k = 0; k < e.size(); ++k) m.expect.push_back(m.parse_expectation(e[k], "expect." + std::to_string(k)));
   }
 
+  if (spec.contains("tune")) m.parse_tune(spec["tune"], used);
+
   // ---- canonical text: every default filled in, base inlined, keys sorted.
   nlohmann::json c;
   c["name"] = m.name;
@@ -715,6 +909,8 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   c["output"] = {{"file", m.output.file}, {"trajectories", traj}};
   c["fail_on_failed_runs"] = m.fail_on_failed;
   if (spec.contains("expect")) c["expect"] = spec["expect"];  // absent: the text (and hash) of older specs
+  if (spec.contains("tune")) c["tune"] = spec["tune"];
+  m.canonical_json = c;
   m.canonical = c.dump(2);
   m.hash = hex_fnv1a64(m.canonical);
 
@@ -815,6 +1011,29 @@ const std::string& SweepPlan::source() const { return impl_->source; }
 const std::string& SweepPlan::description() const { return impl_->description; }
 bool SweepPlan::fail_on_failed_runs() const { return impl_->fail_on_failed; }
 const std::vector<Expectation>& SweepPlan::expectations() const { return impl_->expect; }
+const TuneSpec* SweepPlan::tune() const { return impl_->tune ? &*impl_->tune : nullptr; }
+
+PlannedRun SweepPlan::run_with(std::size_t index, const std::vector<double>& values) const {
+  const Impl& m = *impl_;
+  if (!m.tune || values.size() != m.tune->vary.size()) throw std::logic_error("run_with: not one value per decision variable");
+  PlannedRun r = run(index);
+  for (std::size_t k = 0; k < values.size(); ++k)
+    m.set(r.scenario, m.tune_params[k],
+          m.tune->vary[k].integer ? nlohmann::json(std::llround(values[k])) : nlohmann::json(values[k]));
+  return r;
+}
+
+nlohmann::json SweepPlan::out_of_sample_spec() const {
+  const Impl& m = *impl_;
+  if (!m.tune || m.tune->out_of_sample_samples == 0) throw std::logic_error("out_of_sample_spec: no out_of_sample");
+  nlohmann::json c = m.canonical_json;
+  c["tune"].erase("out_of_sample");  // the rest decides how the best candidate's runs are set up
+  c.erase("expect");
+  c["seed"] = m.tune->out_of_sample_seed;
+  c["random"]["samples"] = m.tune->out_of_sample_samples;
+  c["name"] = m.name + "_out_of_sample";
+  return c;
+}
 std::size_t SweepPlan::grid_size() const { return impl_->grid_size; }
 std::size_t SweepPlan::zip_size() const { return impl_->zip_rows; }
 std::size_t SweepPlan::design_rows() const { return impl_->design_rows(); }

@@ -30,15 +30,14 @@ std::string number_text(double x) {
   return os.str();
 }
 
-// A finite number at obj[key], or a failure naming path.key.
+}  // namespace
+
 double number_at(const nlohmann::json& obj, const char* key, const std::string& path, const std::string& source) {
   const auto& v = obj[key];
   if (!v.is_number() || !std::isfinite(v.get<double>()))
     fail(source, path + "." + key, "expected a finite number, got " + v.dump());
   return v.get<double>();
 }
-
-}  // namespace
 
 double mean(const std::vector<double>& v) {
   if (v.empty() || has_nan(v)) return kNaN;

@@ -182,9 +182,9 @@ struct Search {
 void check(const std::vector<Variable>& vars, const Options& o) {
   if (vars.empty()) throw std::invalid_argument("no decision variables");
   for (const Variable& v : vars) {
-    if (!(v.lower < v.upper)) throw std::invalid_argument(v.name + ": lower bound not below upper bound");
-    if (v.log_scale && !(v.lower > 0)) throw std::invalid_argument(v.name + ": log scale needs a positive lower bound");
-    if (!(v.start >= v.lower && v.start <= v.upper)) throw std::invalid_argument(v.name + ": start outside the bounds");
+    if (!(v.lower < v.upper)) throw std::invalid_argument(v.path + ": lower bound not below upper bound");
+    if (v.log_scale && !(v.lower > 0)) throw std::invalid_argument(v.path + ": log scale needs a positive lower bound");
+    if (!(v.start >= v.lower && v.start <= v.upper)) throw std::invalid_argument(v.path + ": start outside the bounds");
   }
   if (o.max_evaluations < 1) throw std::invalid_argument("max_evaluations must be at least 1");
   if (o.algorithm == Algorithm::bobyqa && vars.size() < 2)

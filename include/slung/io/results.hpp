@@ -82,6 +82,22 @@ using ParamDocs = std::function<std::pair<std::string, std::string>(const std::s
 /// empty arrays give no leaf.
 std::vector<std::pair<std::string, nlohmann::json>> flatten_params(const nlohmann::json& resolved);
 
+/// A 1-D dataset of a group beside the sweep layout (ExtraGroup).
+struct ExtraDataset {
+  std::string name;
+  std::vector<double> values;
+  bool integer = false;  ///< stored as int64 (values are whole numbers)
+  std::string units, description;
+};
+/// A group beside the sweep layout, e.g. `slung tune`'s /tune and /tune/x
+/// (docs/FILE_FORMAT.md): datasets and attributes (text or numbers).
+struct ExtraGroup {
+  std::string path;  ///< "tune", "tune/x": a parent before its children
+  std::vector<ExtraDataset> datasets;
+  std::vector<std::pair<std::string, std::string>> text;
+  std::vector<std::pair<std::string, double>> numbers;
+};
+
 /// Writes a results file row by row, in ascending run order: rows wait in
 /// one block of kRowBlock, then go to extendible chunked datasets, so memory
 /// does not grow with the file. The file is `path + ".tmp"` until finish()
@@ -111,7 +127,7 @@ class ResultsFileWriter {
   /// root attributes (n_runs, n_ok, n_failed counted here), then closes,
   /// syncs and renames. `params` may be empty (an empty /params group).
   void finish(const FileInfo& info, const std::function<nlohmann::json(std::size_t row)>& params,
-              const ParamDocs& param_docs = {});
+              const ParamDocs& param_docs = {}, const std::vector<ExtraGroup>& extra = {});
 
  private:
   void create();
@@ -130,6 +146,7 @@ struct WriteInput {
   /// Runs that have a trajectory (ascending), and how to get each one.
   std::vector<std::uint64_t> trajectory_runs;
   std::function<Trajectory(std::uint64_t run)> load_trajectory;
+  std::vector<ExtraGroup> extra;  ///< optional groups beside the layout
 };
 
 /// ResultsFileWriter over `input`: `path` is either absent, the old file, or

@@ -14,6 +14,7 @@
 #include <slung/sim/run.hpp>
 #include <slung/sweep/spec.hpp>
 
+#include <csignal>
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
@@ -63,6 +64,21 @@ nlohmann::json run_params(const SweepSource& source, std::size_t run);
 SweepSource source_from_plan(const SweepPlan& plan);
 
 enum class ProgressMode { automatic, bar, plain, none };
+
+/// While one lives, SIGINT/SIGTERM ask the work to stop (requested() turns
+/// true; runs in flight finish, the journal is kept); a second signal kills
+/// at once (the journal survives that too).
+class InterruptGuard {
+ public:
+  InterruptGuard();
+  ~InterruptGuard();
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+  static bool requested();
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
 
 class Executor;  // executor.hpp
 

@@ -56,6 +56,60 @@ struct Expectation {
   bool is_failure_rate() const { return metric == "failure_rate"; }
 };
 
+/// One decision variable of a spec's `tune.vary`: a numeric scenario path
+/// that takes one value per candidate (docs/DECISIONS.md "Tuning").
+struct TuneVariable {
+  std::string path;                 ///< dotted scenario path (the variable's name)
+  double lower = 0.0, upper = 0.0;  ///< `bounds`, lower < upper
+  bool log_scale = false;           ///< `scale`: "linear" (default) or "log"
+  bool integer = false;             ///< `integer`, or an integer scenario key
+  double start = 0.0;               ///< `start`; default: the base scenario's value
+};
+
+/// The search's budget and knobs (`tune.max_evaluations`, ...); what the
+/// NLopt wrapper takes (tune/optimizer.hpp), in unit-cube coordinates.
+struct TuneSettings {
+  std::size_t max_evaluations = 100;  ///< NLopt's calls (≥ 1), repeated points included
+  double max_seconds = 0.0;           ///< wall-time budget; 0 = none (a budget in time is nondeterministic)
+  std::uint64_t seed = 1;             ///< NLopt's random seed (the optimiser's, not the inner runs')
+  double xtol = 1e-4;                 ///< stop when a step moves every unit coordinate less than this
+  double initial_step = 0.2;          ///< local methods' first step
+  double penalty = 1e3;               ///< weight of the violation for methods without constraints
+  bool refine = true;                 ///< global methods: COBYLA from the best point after
+  double global_share = 0.6;          ///< global methods with refine: their share of the calls
+  std::size_t population = 0;         ///< global methods; 0 = NLopt's default
+};
+
+/// The objective of `tune.objective`: a statistic of a metric column over the
+/// inner runs, minimised or maximised.
+struct TuneObjective {
+  std::string metric;  ///< as Expectation::metric
+  stats::Statistic statistic;
+  bool maximize = false;
+  bool ok_runs_only = false;  ///< `"runs": "ok"`
+  std::string name;           ///< "quantile(q=0.9) of tracking_settled_max"
+  bool is_failure_rate() const { return metric == "failure_rate"; }
+};
+
+/// A spec's `tune` block: the search over decision variables whose every
+/// candidate runs the spec's whole design (the inner runs, same seeds).
+struct TuneSpec {
+  std::vector<TuneVariable> vary;  ///< in the spec's (sorted) key order
+  TuneObjective objective;
+  /// `tune.constraints`: each as an expectation (metric, statistic, bound,
+  /// `runs`), spec_path `tune.constraints.K`; no `where`.
+  std::vector<Expectation> constraints;
+  std::string algorithm = "cobyla";  ///< one of tune_algorithm_names()
+  TuneSettings settings;
+  /// `out_of_sample`: the best candidate re-run on `samples` fresh design
+  /// rows drawn with `seed` (0 samples: no check). Needs a `random` design.
+  std::size_t out_of_sample_samples = 0;
+  std::uint64_t out_of_sample_seed = 0;
+};
+
+/// The names `tune.algorithm` takes.
+const std::vector<std::string>& tune_algorithm_names();
+
 /// One planned run: the user-level scenario JSON (base with this run's
 /// overrides applied; not yet resolved) and the values of the varied paths.
 /// `varied` lists varied_paths() in order; for a saltelli design it ends with
@@ -99,6 +153,14 @@ class SweepPlan {
   /// Spec `expect` (empty without one); metric names and parameter paths
   /// were checked against the columns and scenario keys when parsing.
   const std::vector<Expectation>& expectations() const;
+  /// Spec `tune`, or nullptr without one.
+  const TuneSpec* tune() const;
+  /// Run `index` with `values` set at the tune block's paths (one a variable).
+  PlannedRun run_with(std::size_t index, const std::vector<double>& values) const;
+  /// The spec text of the out-of-sample check: this spec with the samples and
+  /// seed of `tune.out_of_sample` (and without it, or `expect`).
+  /// Throws std::logic_error without a tune block or out_of_sample.
+  nlohmann::json out_of_sample_spec() const;
 
   /// Run index order (outermost first): grid point g (row-major over the
   /// grid's paths in sorted order, first path slowest), zip row z, design

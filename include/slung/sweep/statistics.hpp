@@ -50,6 +50,10 @@ struct Statistic {
 /// parameter, or a parameter the statistic does not take.
 Statistic parse_statistic(const nlohmann::json& obj, const std::string& path, const std::string& source);
 
+/// The finite number obj[key]; throws InputError naming `source` and
+/// `path`.`key` otherwise.
+double number_at(const nlohmann::json& obj, const char* key, const std::string& path, const std::string& source);
+
 /// `min` ≤ value ≤ `max`; either side may be open (±inf). NaN never holds.
 struct Bound {
   double min = -std::numeric_limits<double>::infinity();

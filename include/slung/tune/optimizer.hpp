@@ -8,6 +8,8 @@
 /// a deterministic problem gives a deterministic sequence of candidates: the
 /// same seed, the same candidates, whoever computes the values (a resume
 /// replays the sequence with stored values).
+#include <slung/sweep/spec.hpp>
+
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -16,13 +18,11 @@
 
 namespace slung::tune {
 
-struct Variable {
-  std::string name;
-  double lower = 0.0, upper = 1.0;  ///< lower < upper; > 0 for log
-  bool log_scale = false;
-  bool integer = false;  ///< rounded to the nearest integer (bounds are whole numbers)
-  double start = 0.0;    ///< in [lower, upper]
-};
+using slung::TuneSettings;
+using slung::TuneVariable;
+
+/// A decision variable: bounds, scale, integer, start (spec.hpp).
+using Variable = TuneVariable;
 
 /// Unit coordinate ↔ value of one variable (value not rounded).
 double to_value(const Variable& v, double u);
@@ -42,17 +42,8 @@ bool algorithm_from_string(const std::string& s, Algorithm& out);
 /// The names, for messages and the schema.
 std::vector<std::string> algorithm_names();
 
-struct Options {
+struct Options : TuneSettings {
   Algorithm algorithm = Algorithm::cobyla;
-  std::size_t max_evaluations = 100;  ///< calls NLopt makes (≥ 1), repeated points included
-  double max_seconds = 0.0;           ///< wall-time budget of the search; 0 = none (nondeterministic)
-  std::uint64_t seed = 1;             ///< NLopt's random seed (global methods; set before each phase)
-  double xtol = 1e-4;                 ///< stop when a step moves every unit coordinate less than this
-  double initial_step = 0.2;          ///< local methods' first step in unit coordinates
-  double penalty = 1e3;               ///< weight of the violation for methods without constraints
-  bool refine = true;                 ///< global methods: COBYLA from the best point after
-  double global_share = 0.6;          ///< global methods with refine: share of the evaluations
-  std::size_t population = 0;         ///< global methods; 0 = NLopt's default
 };
 
 /// A point's value: the objective (minimised) and the constraints, each

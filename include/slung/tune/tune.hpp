@@ -1,0 +1,85 @@
+#pragma once
+/// \file tune.hpp
+/// `slung tune`: a spec's `tune` block searched with the NLopt wrapper
+/// (optimizer.hpp; docs/DECISIONS.md "Tuning"). Each candidate runs the
+/// spec's whole design, the inner runs, with the same seeds, through the
+/// sweep's executor; the objective and constraints are statistics over those
+/// runs (statistics.hpp). Every candidate's rows and a `/tune` group go into
+/// one results file (docs/FILE_FORMAT.md "Tuning files").
+///
+/// Finished inner runs go to the checkpoint journal as they come; a resume
+/// replays the search from the start with the journal's rows as the values
+/// of the candidates it has (the search is deterministic given its seed and
+/// the values), so it runs only what is missing and writes the same file.
+#include <slung/io/results.hpp>
+#include <slung/sweep/runner.hpp>
+#include <slung/sweep/spec.hpp>
+
+#include <cstddef>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+namespace slung::sweep {
+class Executor;
+}
+
+namespace slung::tune {
+
+struct TuneOptions {
+  std::string output;  ///< the .h5 file; the journal is output + ".ckpt"
+  int threads = 0;     ///< 0 = OpenMP's default
+  bool resume = false;
+  bool overwrite = false;
+  std::ostream* log = nullptr;       ///< a line per candidate, then the summary; nullptr = std::cerr
+  sweep::RunFunction run;            ///< empty = simulate (tests inject others)
+  sweep::Executor* executor = nullptr;  ///< nullptr = OpenMP in this process
+  std::string resume_hint;           ///< command printed when interrupted
+};
+
+/// A candidate's figures over its inner runs.
+struct Figures {
+  double objective = 0.0;           ///< the statistic (NaN when undefined)
+  std::vector<double> constraints;  ///< each constraint's statistic
+  bool feasible = false;            ///< every constraint's bound holds
+  std::size_t runs = 0, not_ok = 0;
+};
+
+/// The objective and constraints of `tune` over `rows` (metric and uub
+/// values aligned with `columns`).
+Figures evaluate(const TuneSpec& tune, const std::vector<io::ResultRow>& rows, const io::Columns& columns);
+
+/// What the optimiser minimises as constraint k (feasible ≤ 0): the bound's
+/// excess over the statistic, scaled by max(1, |bound|).
+double scaled_violation(const stats::Bound& bound, double value);
+
+struct TuneSummary {
+  std::size_t candidates = 0;          ///< distinct points evaluated
+  std::size_t resumed_candidates = 0;  ///< taken whole from the journal
+  std::size_t calls = 0;               ///< NLopt's calls (repeats included)
+  std::size_t inner_runs = 0;          ///< per candidate
+  std::size_t best = 0;
+  bool best_feasible = false;
+  std::vector<double> best_x;
+  Figures in_sample;
+  bool has_out_of_sample = false;
+  Figures out_of_sample;
+  std::string stop_reason;
+  bool interrupted = false;    ///< SIGINT/SIGTERM: journal kept, exit 130
+  bool already_complete = false;
+  double wall_seconds = 0.0;
+  double run_seconds = 0.0;    ///< of wall_seconds: inside the executor
+  std::size_t runs_done = 0;   ///< inner runs simulated by this process
+  int threads = 1;
+  std::string output;
+};
+
+/// Runs the search of `plan.tune()` and writes `options.output`. Throws
+/// InputError (exit 2) before any run for a plan without a tune block, an
+/// existing output without --overwrite/--resume, a journal without
+/// --resume, or resuming another spec's journal.
+TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& options);
+
+void print_summary(std::ostream& os, const SweepPlan& plan, const TuneSummary& s);
+
+}  // namespace slung::tune

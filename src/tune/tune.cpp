@@ -1,0 +1,452 @@
+// `slung tune` (include/slung/tune/tune.hpp).
+#include <slung/tune/optimizer.hpp>
+#include <slung/tune/tune.hpp>
+
+#include <slung/scenario.hpp>
+#include <slung/sweep/checkpoint.hpp>
+#include <slung/sweep/executor.hpp>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <sstream>
+
+namespace slung::tune {
+
+namespace fs = std::filesystem;
+using clock_type = std::chrono::steady_clock;
+
+namespace {
+
+// Journal indices of the out-of-sample runs (candidates' runs lie below).
+constexpr std::uint64_t kOutOfSampleBase = std::uint64_t(1) << 48;
+
+struct Interrupted {};
+
+double seconds_since(clock_type::time_point t) { return std::chrono::duration<double>(clock_type::now() - t).count(); }
+
+std::string number(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
+std::vector<double> column(const std::string& metric, const std::vector<io::ResultRow>& rows, const io::Columns& cols,
+                           bool ok_only) {
+  const bool uub = metric.rfind("uub.", 0) == 0;
+  const std::string name = uub ? metric.substr(4) : metric;
+  const auto& list = uub ? cols.uub : cols.metrics;
+  std::size_t k = 0;
+  while (k < list.size() && list[k].name != name) ++k;
+  std::vector<double> out;
+  for (const io::ResultRow& r : rows) {
+    if (ok_only && r.status != RunStatus::ok) continue;
+    const auto& v = uub ? r.uub : r.metrics;
+    out.push_back(k < v.size() ? v[k] : std::numeric_limits<double>::quiet_NaN());
+  }
+  return out;
+}
+
+double statistic_of(const std::string& metric, const stats::Statistic& st, bool ok_only,
+                    const std::vector<io::ResultRow>& rows, const io::Columns& cols) {
+  if (metric == "failure_rate") {
+    std::vector<RunStatus> s;
+    for (const io::ResultRow& r : rows)
+      if (!ok_only || r.status == RunStatus::ok) s.push_back(r.status);
+    return stats::failure_rate(s);
+  }
+  return st(column(metric, rows, cols, ok_only));
+}
+
+std::string point_text(const TuneSpec& t, const std::vector<double>& x) {
+  std::string s;
+  for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + t.vary[i].path + " = " + number(x[i]);
+  return s;
+}
+
+Options optimizer_options(const TuneSpec& t) {
+  Options o;
+  static_cast<TuneSettings&>(o) = t.settings;
+  if (!algorithm_from_string(t.algorithm, o.algorithm)) throw std::logic_error("unknown algorithm " + t.algorithm);
+  return o;
+}
+
+// The runs of one sweep source (inner runs of a candidate, or the
+// out-of-sample runs) through the executor; every finished one journaled.
+class InnerRunner {
+ public:
+  InnerRunner(sweep::CheckpointWriter& journal, std::map<std::uint64_t, io::ResultRow>& rows, const TuneOptions& opt,
+              int threads)
+      : journal_(journal), rows_(rows), opt_(opt), threads_(threads) {}
+
+  // Runs journal indices base + j (j < n) that are not in `rows` yet; returns
+  // the rows in order, or throws Interrupted.
+  std::vector<io::ResultRow> run(const sweep::SweepSource& src, std::uint64_t base, std::size_t n, double& seconds,
+                                 std::size_t& ran) {
+    std::vector<std::size_t> todo;
+    for (std::size_t j = 0; j < n; ++j)
+      if (!rows_.count(base + j)) todo.push_back(j);
+    if (!todo.empty()) {
+      const auto t0 = clock_type::now();
+      sweep::LocalExecutor local;
+      sweep::Executor& ex = opt_.executor ? *opt_.executor : local;
+      sweep::ExecutionContext ctx;
+      ctx.source = &src;
+      ctx.run = &opt_.run;
+      ctx.threads = threads_;
+      ctx.stop_requested = [] { return sweep::InterruptGuard::requested(); };
+      std::mutex m;
+      std::exception_ptr error;
+      ex.execute(todo, ctx, [&](sweep::OneRun&& r) {
+        std::lock_guard<std::mutex> lk(m);
+        r.row.run += base;
+        try {
+          if (!error) journal_.write_row(r.row, false);
+        } catch (...) {
+          error = std::current_exception();
+        }
+        rows_.emplace(r.row.run, std::move(r.row));
+        ++ran;
+      });
+      if (error) std::rethrow_exception(error);
+      seconds += seconds_since(t0);
+      if (seconds_since(last_sync_) > 2.0) {
+        journal_.sync();
+        last_sync_ = clock_type::now();
+      }
+    }
+    std::vector<io::ResultRow> out;
+    for (std::size_t j = 0; j < n; ++j) {
+      const auto it = rows_.find(base + j);
+      if (it == rows_.end()) throw Interrupted{};
+      out.push_back(it->second);
+    }
+    return out;
+  }
+
+ private:
+  sweep::CheckpointWriter& journal_;
+  std::map<std::uint64_t, io::ResultRow>& rows_;
+  const TuneOptions& opt_;
+  int threads_;
+  clock_type::time_point last_sync_ = clock_type::now();
+};
+
+// The inner runs of the scenario `plan` gives with decision values `x`.
+sweep::SweepSource candidate_source(const SweepPlan& plan, std::vector<double> x, int n_uav) {
+  sweep::SweepSource s;
+  s.size = plan.size();
+  s.scenario = [plan, x](std::size_t j) { return scenario_from_json(plan.run_with(j, x).scenario); };
+  s.seed = [plan](std::size_t j) { return plan.run(j).seed; };
+  s.extra_params = [plan](std::size_t j) {
+    nlohmann::json extra = nlohmann::json::object();
+    for (const auto& [path, value] : plan.run(j).varied) extra[path] = value;
+    return extra;
+  };
+  s.n_uav = n_uav;
+  return s;
+}
+
+}  // namespace
+
+double scaled_violation(const stats::Bound& bound, double value) {
+  double v = -std::numeric_limits<double>::infinity();
+  if (std::isfinite(bound.max)) v = std::max(v, (value - bound.max) / std::max(1.0, std::fabs(bound.max)));
+  if (std::isfinite(bound.min)) v = std::max(v, (bound.min - value) / std::max(1.0, std::fabs(bound.min)));
+  return std::isnan(value) ? value : v;
+}
+
+Figures evaluate(const TuneSpec& t, const std::vector<io::ResultRow>& rows, const io::Columns& cols) {
+  Figures f;
+  f.runs = rows.size();
+  for (const io::ResultRow& r : rows) f.not_ok += r.status != RunStatus::ok;
+  f.objective = statistic_of(t.objective.metric, t.objective.statistic, t.objective.ok_runs_only, rows, cols);
+  f.feasible = true;
+  for (const Expectation& c : t.constraints) {
+    f.constraints.push_back(statistic_of(c.metric, c.statistic, c.ok_runs_only, rows, cols));
+    f.feasible = f.feasible && c.bound.holds(f.constraints.back());
+  }
+  return f;
+}
+
+TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
+  const auto t_start = clock_type::now();
+  const TuneSpec* tp = plan.tune();
+  if (!tp) throw InputError("tune", plan.source() + ": the spec has no `tune` block: nothing to tune (slung run runs it)");
+  const TuneSpec& t = *tp;
+  std::ostream& log = opt.log ? *opt.log : std::cerr;
+  const sweep::SweepSource plan_src = sweep::source_from_plan(plan);
+  const int n_uav = plan_src.n_uav;
+  const io::Columns cols = sweep::columns_for(n_uav);
+  const std::size_t n_inner = plan.size();
+  const std::string& out = opt.output;
+  const std::string ckpt = sweep::checkpoint_path(out);
+  const std::string hash = "tune:" + plan.hash();  // not a sweep's journal of the same spec
+
+  TuneSummary sum;
+  sum.output = out;
+  sum.inner_runs = n_inner;
+
+  // ---- preflight: every refusal before any run
+  std::error_code ec;
+  if (out.empty()) throw InputError("--output", "no output file given");
+  if (fs::is_directory(out, ec)) throw InputError("--output", "cannot write output " + out + ": it is a directory");
+  if (const std::optional<long> pid = sweep::checkpoint_lock_holder(ckpt))
+    throw InputError("--output", "another slung" + (*pid > 0 ? " (pid " + std::to_string(*pid) + ")" : std::string()) +
+                                     " is writing " + out + "; wait for it to finish or stop it first");
+  const bool out_exists = fs::exists(out, ec), ck_exists = fs::exists(ckpt, ec);
+  sweep::CheckpointHeader hdr;
+  hdr.spec_hash = hash;
+  hdr.n_runs_total = n_inner;
+  hdr.n_uav = n_uav;
+  hdr.n_metrics = cols.metrics.size();
+  hdr.n_uub = cols.uub.size();
+  std::map<std::uint64_t, io::ResultRow> rows;  // journal index → row
+  std::optional<sweep::CheckpointWriter> journal;
+  if (opt.resume && ck_exists) {
+    sweep::CheckpointContents c = sweep::read_checkpoint(ckpt);
+    if (c.header.spec_hash != hdr.spec_hash || c.header.n_runs_total != n_inner ||
+        c.header.n_metrics != hdr.n_metrics || c.header.n_uub != hdr.n_uub)
+      throw InputError("--resume", "refusing to resume: " + ckpt + " was not made by `slung tune` of this spec (" +
+                                       c.header.spec_hash + ", this one " + hash + "); use --overwrite to start again");
+    for (io::ResultRow& r : c.rows) rows.emplace(r.run, std::move(r));
+    if (c.torn_tail) log << "slung: dropped a torn record at the end of " << ckpt << '\n';
+    journal.emplace(sweep::CheckpointWriter::append(ckpt, c.valid_end));
+  } else if (opt.resume && out_exists) {
+    io::ResultsReader r(out);
+    if (r.info().spec_hash != plan.hash())
+      throw InputError("--resume", "refusing to resume: " + out + " was made by a different spec");
+    sum.already_complete = true;
+    log << "slung: " << out << " is already complete; nothing to resume\n";
+    return sum;
+  } else {
+    if (!opt.resume && !opt.overwrite) {
+      if (out_exists) throw InputError("--output", out + " exists; use --overwrite to replace it or --resume to finish it");
+      if (ck_exists)
+        throw InputError("--output", "a checkpoint of an unfinished tuning exists: " + ckpt +
+                                         "; use --resume to finish it or --overwrite to start again");
+    }
+    sweep::prepare_output(out, true);
+    journal.emplace(sweep::CheckpointWriter::create(ckpt, hdr));
+  }
+  if (!rows.empty()) log << "slung: resuming: " << rows.size() << " inner runs in " << ckpt << '\n';
+
+  const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
+  sum.threads = threads;
+  sweep::InterruptGuard signals;
+  InnerRunner inner(*journal, rows, opt, threads);
+
+  // ---- the search: one problem call per distinct candidate, in NLopt's order
+  std::vector<std::vector<double>> xs;
+  std::vector<Figures> figures;
+  std::size_t best_so_far = 0;
+  const double sign = t.objective.maximize ? -1.0 : 1.0;
+  const Problem problem = [&](const std::vector<double>& x) {
+    const std::size_t c = xs.size();
+    const auto t0 = clock_type::now();
+    xs.push_back(x);
+    const std::size_t ran_before = sum.runs_done;
+    const std::vector<io::ResultRow> cand =
+        inner.run(candidate_source(plan, x, n_uav), c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
+    const bool from_journal = sum.runs_done == ran_before;
+    sum.resumed_candidates += from_journal;
+    figures.push_back(evaluate(t, cand, cols));
+    const Figures& f = figures.back();
+    Evaluation e;
+    e.objective = sign * f.objective;
+    for (std::size_t k = 0; k < t.constraints.size(); ++k)
+      e.constraints.push_back(scaled_violation(t.constraints[k].bound, f.constraints[k]));
+    // Best so far by the optimiser's own rule (optimizer.hpp best_of).
+    std::vector<Evaluation> seen;
+    for (const Figures& g : figures) {
+      Evaluation s{sign * g.objective, {}};
+      for (std::size_t k = 0; k < t.constraints.size(); ++k)
+        s.constraints.push_back(scaled_violation(t.constraints[k].bound, g.constraints[k]));
+      seen.push_back(s);
+    }
+    bool best_feasible = false;
+    best_so_far = best_of(seen, best_feasible);
+    std::ostringstream line;
+    line << "tune: candidate " << c << " [" << point_text(t, x) << "]: " << t.objective.metric << " "
+         << number(f.objective) << (f.feasible ? " feasible" : " infeasible");
+    if (f.not_ok) line << " (" << f.not_ok << " of " << f.runs << " runs not ok)";
+    line << " | best " << number(figures[best_so_far].objective) << " (candidate " << best_so_far << ", "
+         << (best_feasible ? "feasible" : "infeasible") << ")";
+    if (from_journal) line << " | from the checkpoint";
+    else line << " | " << n_inner << " runs, " << number(seconds_since(t0)) << " s";
+    log << line.str() << '\n' << std::flush;
+    return e;
+  };
+  Result result;
+  try {
+    result = minimize(t.vary, t.constraints.size(), problem, optimizer_options(t),
+                      [] { return sweep::InterruptGuard::requested(); });
+  } catch (const Interrupted&) {
+    result.stop_reason = "stopped";
+  }
+  sum.candidates = xs.size();
+  sum.calls = result.calls;
+  sum.stop_reason = result.stop_reason;
+  if (sweep::InterruptGuard::requested() || figures.size() < xs.size() || xs.empty()) {
+    journal->close();
+    sum.interrupted = true;
+    sum.wall_seconds = seconds_since(t_start);
+    log << "slung: interrupted after " << figures.size() << " candidates, kept in " << ckpt << '\n';
+    if (!opt.resume_hint.empty()) log << "slung: finish the tuning with: " << opt.resume_hint << '\n';
+    return sum;
+  }
+  sum.best = result.best;
+  sum.best_feasible = result.best_feasible;
+  sum.best_x = xs[sum.best];
+  sum.in_sample = figures[sum.best];
+
+  // ---- the out-of-sample check: the best candidate on fresh inner runs
+  std::optional<SweepPlan> oos_plan;
+  std::vector<io::ResultRow> oos_rows;
+  if (t.out_of_sample_samples > 0) {
+    oos_plan.emplace(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
+    try {
+      oos_rows = inner.run(candidate_source(*oos_plan, sum.best_x, n_uav), kOutOfSampleBase, oos_plan->size(),
+                           sum.run_seconds, sum.runs_done);
+    } catch (const Interrupted&) {
+      journal->close();
+      sum.interrupted = true;
+      log << "slung: interrupted in the out-of-sample check, kept in " << ckpt << '\n';
+      if (!opt.resume_hint.empty()) log << "slung: finish the tuning with: " << opt.resume_hint << '\n';
+      return sum;
+    }
+    sum.has_out_of_sample = true;
+    sum.out_of_sample = evaluate(t, oos_rows, cols);
+  }
+
+  // ---- the file: candidates' runs in candidate order, then the out-of-sample runs
+  const std::size_t n_cand = xs.size(), n_search = n_cand * n_inner, n_oos = oos_rows.size();
+  std::vector<io::ResultRow> file_rows;
+  file_rows.reserve(n_search + n_oos);
+  for (std::size_t i = 0; i < n_search; ++i) file_rows.push_back(rows.at(i));
+  for (std::size_t k = 0; k < n_oos; ++k) {
+    file_rows.push_back(oos_rows[k]);
+    file_rows.back().run = n_search + k;
+  }
+  std::vector<sweep::SweepSource> sources;
+  for (const auto& x : xs) sources.push_back(candidate_source(plan, x, n_uav));
+  if (oos_plan) sources.push_back(candidate_source(*oos_plan, sum.best_x, n_uav));
+  sweep::SweepSource file_src = plan_src;
+  file_src.size = file_rows.size();
+  const auto locate = [n_inner, n_cand](std::size_t i) {
+    return i < n_cand * n_inner ? std::pair<std::size_t, std::size_t>{i / n_inner, i % n_inner}
+                                : std::pair<std::size_t, std::size_t>{n_cand, i - n_cand * n_inner};
+  };
+  file_src.scenario = [&](std::size_t i) { const auto [s, j] = locate(i); return sources[s].scenario(j); };
+  file_src.extra_params = [&](std::size_t i) { const auto [s, j] = locate(i); return sources[s].extra_params(j); };
+  file_src.seed = [&](std::size_t i) { const auto [s, j] = locate(i); return sources[s].seed(j); };
+  std::vector<std::string> decision_paths;
+  for (const TuneVariable& v : t.vary) decision_paths.push_back(v.path);
+  file_src.varied.insert(file_src.varied.end(), decision_paths.begin(), decision_paths.end());
+
+  std::vector<io::ExtraGroup> groups;
+  io::ExtraGroup g{"tune", {}, {}, {}};
+  std::vector<double> objective, feasible, candidate_of_run, sample_of_run;
+  for (const Figures& f : figures) {
+    objective.push_back(f.objective);
+    feasible.push_back(f.feasible);
+  }
+  for (std::size_t i = 0; i < file_rows.size(); ++i) {
+    candidate_of_run.push_back(static_cast<double>(i < n_search ? i / n_inner : sum.best));
+    sample_of_run.push_back(i < n_search ? 0 : 1);
+  }
+  std::vector<double> phase(result.phase.begin(), result.phase.end());
+  g.datasets.push_back({"objective", objective, false, "", "objective of each candidate: " + t.objective.name});
+  g.datasets.push_back({"feasible", feasible, true, "1", "1 if every constraint holds for the candidate"});
+  g.datasets.push_back({"phase", phase, true, "", "0: found by " + t.algorithm + ", 1: by the COBYLA refinement"});
+  g.datasets.push_back({"candidate", candidate_of_run, true, "", "candidate of each row (the best one for the out-of-sample rows)"});
+  g.datasets.push_back({"sample", sample_of_run, true, "", "0: the search's inner runs, 1: the out-of-sample check"});
+  nlohmann::json names = nlohmann::json::array();
+  for (const Expectation& c : t.constraints) names.push_back(c.name + " " + c.bound.text());
+  g.text = {{"algorithm", t.algorithm},
+            {"objective", t.objective.name},
+            {"sense", t.objective.maximize ? "maximize" : "minimize"},
+            {"constraints", names.dump()},
+            {"variables", nlohmann::json(decision_paths).dump()},
+            {"stop_reason", result.stop_reason}};
+  g.numbers = {{"n_candidates", double(n_cand)},
+               {"inner_runs", double(n_inner)},
+               {"calls", double(result.calls)},
+               {"best_candidate", double(sum.best)},
+               {"best_feasible", sum.best_feasible ? 1.0 : 0.0},
+               {"best_objective", sum.in_sample.objective}};
+  for (std::size_t i = 0; i < t.vary.size(); ++i) g.numbers.push_back({"best." + t.vary[i].path, sum.best_x[i]});
+  groups.push_back(g);
+  io::ExtraGroup gx{"tune/x", {}, {}, {}};
+  for (std::size_t i = 0; i < t.vary.size(); ++i) {
+    std::vector<double> v;
+    for (const auto& x : xs) v.push_back(x[i]);
+    gx.datasets.push_back({t.vary[i].path, v, t.vary[i].integer, "", "decision variable of each candidate"});
+  }
+  groups.push_back(gx);
+  io::ExtraGroup gc{"tune/constraints", {}, {}, {}};
+  for (std::size_t k = 0; k < t.constraints.size(); ++k) {
+    std::vector<double> v;
+    for (const Figures& f : figures) v.push_back(f.constraints[k]);
+    gc.datasets.push_back({std::to_string(k), v, false, "", names[k].get<std::string>()});
+  }
+  groups.push_back(gc);
+  if (sum.has_out_of_sample) {
+    io::ExtraGroup go{"tune/out_of_sample", {}, {}, {}};
+    go.numbers = {{"runs", double(n_oos)},
+                  {"seed", double(t.out_of_sample_seed)},
+                  {"objective", sum.out_of_sample.objective},
+                  {"feasible", sum.out_of_sample.feasible ? 1.0 : 0.0}};
+    for (std::size_t k = 0; k < t.constraints.size(); ++k)
+      go.numbers.push_back({"constraint." + std::to_string(k), sum.out_of_sample.constraints[k]});
+    groups.push_back(go);
+  }
+
+  io::WriteInput w;
+  w.info = sweep::base_file_info(file_src);
+  w.info.threads = threads;
+  w.columns = cols;
+  w.rows = &file_rows;
+  w.params = [&](std::size_t i) { return sweep::run_params(file_src, i); };
+  w.extra = std::move(groups);
+  journal->sync();
+  io::write_results_file(out, w);
+  if (std::remove(ckpt.c_str()) != 0)
+    log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';
+  journal->release();
+  sum.wall_seconds = seconds_since(t_start);
+  return sum;
+}
+
+void print_summary(std::ostream& os, const SweepPlan& plan, const TuneSummary& s) {
+  const TuneSpec& t = *plan.tune();
+  os << "slung: tuned " << s.candidates << " candidates x " << s.inner_runs << " inner runs";
+  if (s.resumed_candidates) os << " (" << s.resumed_candidates << " from the checkpoint)";
+  os << " in " << number(s.wall_seconds) << " s (" << number(s.run_seconds) << " s running, " << s.threads
+     << " threads); stopped by: " << s.stop_reason << '\n';
+  os << "  best: candidate " << s.best << " [" << point_text(t, s.best_x) << "]"
+     << (s.best_feasible ? "" : " -- NO CANDIDATE MET THE CONSTRAINTS; this one violates them least") << '\n';
+  const auto figures = [&](const char* label, const Figures& f) {
+    os << "  " << label << " (" << f.runs << " runs, " << f.not_ok << " not ok): " << t.objective.name << " = "
+       << number(f.objective);
+    for (std::size_t k = 0; k < t.constraints.size(); ++k)
+      os << "; " << t.constraints[k].name << " = " << number(f.constraints[k])
+         << (t.constraints[k].bound.holds(f.constraints[k]) ? " ok" : " VIOLATED");
+    os << '\n';
+  };
+  figures("in sample", s.in_sample);
+  if (s.has_out_of_sample) figures("out of sample", s.out_of_sample);
+  os << "  output: " << s.output << "\n  look at it:\n    slung info " << s.output << "\n    slung report "
+     << s.output << " -o report/\n";
+}
+
+}  // namespace slung::tune
