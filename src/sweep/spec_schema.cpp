@@ -149,6 +149,63 @@ json expectation_schema() {
       {"additionalProperties", false}};
 }
 
+json tune_schema(const json& expectation) {
+  // The objective: an expectation's metric and statistic, a sense instead of a bound.
+  json objective = expectation;
+  objective["description"] = "What the search optimises: a statistic of a metric over a candidate's inner runs.";
+  for (const char* k : {"name", "note", "min", "max", "where"}) objective["properties"].erase(k);
+  objective.erase("anyOf");
+  objective["properties"]["sense"] = {{"enum", json::array({"minimize", "maximize"})}, {"default", "minimize"}};
+  const json positive = {{"type", "number"}, {"exclusiveMinimum", 0}};
+  const json variable = {
+      {"type", "object"},
+      {"properties",
+       {{"bounds", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2},
+                    {"description", "[low, high], low < high (whole numbers for an integer variable)"}}},
+        {"scale", {{"enum", json::array({"linear", "log"})}, {"default", "linear"},
+                   {"description", "how the optimiser's unit coordinate maps to the bounds (log: low > 0)"}}},
+        {"integer", {{"type", "boolean"},
+                     {"description", "round to whole numbers (default: whether the scenario key is an integer)"}}},
+        {"start", {{"type", "number"}, {"description", "first candidate (default: the base scenario's value)"}}}}},
+      {"required", json::array({"bounds"})},
+      {"additionalProperties", false}};
+  return {
+      {"type", "object"},
+      {"description",
+       "`slung tune`: decision variables searched by NLopt; every candidate runs the spec's whole design (the "
+       "inner runs, same seeds for every candidate)."},
+      {"properties",
+       {{"vary", {{"type", "object"}, {"minProperties", 1}, {"propertyNames", {{"$ref", "#/$defs/parameter_path"}}},
+                  {"additionalProperties", variable},
+                  {"description", "scenario path → decision variable (not also varied by grid, zip or random)"}}},
+        {"objective", objective},
+        {"constraints", {{"type", "array"},
+                         {"items", {{"allOf", json::array({{{"$ref", "#/$defs/expectation"}},
+                                                           {{"not", {{"required", json::array({"where"})}}}}})}}},
+                         {"description", "bounds every feasible candidate meets (expectations without `where`)"}}},
+        {"algorithm", {{"enum", tune_algorithm_names()}, {"default", "cobyla"},
+                       {"description", "cobyla: local, constraints; bobyqa, sbplx: local, constraints as a penalty; "
+                                       "isres (constraints), crs2 (penalty): global, then COBYLA (refine)"}}},
+        {"max_evaluations", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}, {"default", 100}}},
+        {"max_seconds", {{"type", "number"}, {"exclusiveMinimum", 0},
+                         {"description", "wall-time budget (the result then depends on the machine's speed)"}}},
+        {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}, {"description", "the optimiser's seed"}}},
+        {"xtol", positive},
+        {"initial_step", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.2}}},
+        {"penalty", {{"type", "number"}, {"minimum", 0}, {"default", 1000}}},
+        {"refine", {{"type", "boolean"}, {"default", true}}},
+        {"global_share", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.6}}},
+        {"population", {{"type", "integer"}, {"minimum", 1}}},
+        {"out_of_sample", {{"type", "object"},
+                           {"properties", {{"samples", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}}},
+                                           {"seed", {{"type", "integer"}, {"minimum", 0}}}}},
+                           {"required", json::array({"samples", "seed"})},
+                           {"additionalProperties", false},
+                           {"description", "the best candidate re-run on fresh design rows (needs `random`)"}}}}},
+      {"required", json::array({"vary", "objective"})},
+      {"additionalProperties", false}};
+}
+
 }  // namespace
 
 nlohmann::json sweep_spec_json_schema() {
@@ -227,7 +284,8 @@ nlohmann::json sweep_spec_json_schema() {
                                {"description", "exit 1 when any run fails (default: failed runs are rows, exit 0)"}}},
       {"expect", {{"type", "array"},
                   {"items", {{"$ref", "#/$defs/expectation"}}},
-                  {"description", "CI gate: bounds the finished sweep must meet (exit 3 otherwise)"}}}};
+                  {"description", "CI gate: bounds the finished sweep must meet (exit 3 otherwise)"}}},
+      {"tune", {{"$ref", "#/$defs/tune"}}}};
 
   return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
           {"title", "slung sweep specification"},
@@ -240,6 +298,7 @@ nlohmann::json sweep_spec_json_schema() {
           {"$defs", {{"scenario", scenario},
                      {"distribution", distribution_schema()},
                      {"expectation", expectation_schema()},
+                     {"tune", tune_schema(expectation_schema())},
                      {"parameter_path", parameter_path_schema()}}}};
 }
 

@@ -1,0 +1,204 @@
+"""`slung tune` on the simulator (short horizon, few inner runs): the tuned
+objective is no worse than any point of a grid over the same box on the same
+inner runs; an infeasible start reaches a feasible point; -j 1 and -j 2 give
+the same file; SIGKILL then --resume gives the same file without re-running
+finished candidates; bad tune blocks exit 2 naming the JSON path."""
+import copy
+import json
+import math
+import os
+import signal
+import subprocess
+
+import h5py
+import numpy as np
+import pytest
+
+from test_resume_kill import contents, journal_rows, wait_rows
+
+SLUNG = os.environ.get("SLUNG_BINARY")
+
+SPEC = {
+    "name": "py_tune",
+    "base": {
+        "reference": {"kind": "min_jerk", "start": [0, 0, 0], "goal": [3, 3, 3], "duration": 3},
+        "obstacles": [{"center": [1.8, 1.4, 1.9], "radius": 0}],
+        "integration": {"t_end": 4, "abs_tol": 1e-4, "rel_tol": 1e-4, "dt_out": 0.05},
+    },
+    "random": {"samples": 4, "method": "lhs", "seed": 5,
+               "vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}}},
+    "tune": {
+        "vary": {"control.nngdac.k": {"bounds": [4, 16], "scale": "log"},
+                 "control.nngdac.rho": {"bounds": [0.5, 2], "scale": "log"}},
+        "objective": {"metric": "tracking_rms", "statistic": "mean"},
+        "constraints": [{"metric": "failure_rate", "max": 0}],
+        "max_evaluations": 30, "seed": 1,
+        "out_of_sample": {"samples": 6, "seed": 9},
+    },
+}
+
+
+def slung(*args):
+    assert SLUNG, "SLUNG_BINARY is not set (run through ctest)"
+    return subprocess.run([SLUNG, *map(str, args)], capture_output=True, text=True, timeout=600)
+
+
+def write(tmp_path, spec, name="spec.json"):
+    p = tmp_path / name
+    p.write_text(json.dumps(spec))
+    return p
+
+
+def tune_figures(path):
+    with h5py.File(path, "r") as f:
+        t = f["tune"]
+        return {"objective": t["objective"][:], "feasible": t["feasible"][:],
+                "best": int(t.attrs["best_candidate"]), "x": {k: t["x"][k][:] for k in t["x"]}}
+
+
+@pytest.fixture(scope="module")
+def tuned(tmp_path_factory):
+    d = tmp_path_factory.mktemp("tuned")
+    out = d / "j2.h5"
+    p = slung("tune", write(d, SPEC), "-o", out, "-j", 2)
+    assert p.returncode == 0, p.stderr
+    return d, out, p.stderr
+
+
+def test_file_layout_and_objective_recomputed_from_rows(tuned):
+    _, out, log = tuned
+    assert log.count("tune: candidate ") >= 5 and "best" in log and "out of sample" in log
+    with h5py.File(out, "r") as f:
+        t = f["tune"]
+        n = int(t.attrs["n_candidates"])
+        inner = int(t.attrs["inner_runs"])
+        assert inner == 4 and 5 <= n <= 30
+        assert int(f.attrs["n_runs"]) == n * inner + 6
+        cand, sample = t["candidate"][:], t["sample"][:]
+        best = int(t.attrs["best_candidate"])
+        assert list(cand[:n * inner]) == [c for c in range(n) for _ in range(inner)]
+        assert list(cand[n * inner:]) == [best] * 6 and list(sample) == [0] * (n * inner) + [1] * 6
+        # every row's scenario has its candidate's decision values
+        for path in ("control.nngdac.k", "control.nngdac.rho"):
+            assert np.array_equal(f["params"][path][:], t["x"][path][:][cand])
+        # the objective is the mean of tracking_rms over each candidate's rows, as numpy has it
+        rms = f["metrics"]["tracking_rms"][:]
+        for c in range(n):
+            assert t["objective"][c] == pytest.approx(np.mean(rms[c * inner:(c + 1) * inner]), rel=1e-12)
+        assert t["constraints"]["0"].shape == (n,)
+        # the same inner runs for every candidate: seeds and load masses repeat candidate by candidate
+        seed, mass = f["seed"][:], f["params"]["plant.load.mass"][:]
+        for c in range(1, n):
+            assert np.array_equal(seed[c * inner:(c + 1) * inner], seed[:inner])
+            assert np.array_equal(mass[c * inner:(c + 1) * inner], mass[:inner])
+        assert not np.isin(mass[n * inner:], mass[:inner]).any()  # out of sample: fresh loads
+        assert t["out_of_sample"].attrs["objective"] == pytest.approx(np.mean(rms[n * inner:]), rel=1e-12)
+        assert t.attrs["best_objective"] == t["objective"][best]
+    info = slung("info", out)
+    assert info.returncode == 0 and "control.nngdac.k" in info.stdout, info.stdout + info.stderr
+
+
+def test_tuned_objective_no_worse_than_a_grid_over_the_box(tuned, tmp_path):
+    _, out, _ = tuned
+    best = tune_figures(out)
+    tuned_value = best["objective"][best["best"]]
+    # each grid point on the same inner runs: a one-candidate search started there
+    for k in np.geomspace(4, 16, 3):
+        for rho in np.geomspace(0.5, 2, 3):
+            spec = copy.deepcopy(SPEC)
+            spec["tune"]["max_evaluations"] = 1
+            del spec["tune"]["out_of_sample"]
+            spec["tune"]["vary"]["control.nngdac.k"]["start"] = float(k)
+            spec["tune"]["vary"]["control.nngdac.rho"]["start"] = float(rho)
+            g = tmp_path / "grid.h5"
+            p = slung("tune", write(tmp_path, spec), "-o", g, "-j", 2, "--overwrite", "-q")
+            assert p.returncode in (0, 3), p.stderr
+            grid_value = tune_figures(g)["objective"][0]
+            assert tuned_value <= grid_value, (k, rho, grid_value, tuned_value)
+
+
+def test_threads_do_not_change_the_file(tuned):
+    d, out, _ = tuned
+    j1 = d / "j1.h5"
+    p = slung("tune", d / "spec.json", "-o", j1, "-j", 1, "-q")
+    assert p.returncode == 0, p.stderr
+    assert contents(j1) == contents(out)
+
+
+def test_infeasible_start_reaches_a_feasible_point(tmp_path):
+    spec = copy.deepcopy(SPEC)
+    # k = 4 tracks worst in this box; ask for better than it can
+    spec["tune"]["vary"]["control.nngdac.k"]["start"] = 4
+    spec["tune"]["vary"]["control.nngdac.rho"]["start"] = 0.5
+    first = tmp_path / "first.h5"
+    one = copy.deepcopy(spec)
+    one["tune"]["max_evaluations"] = 1
+    del one["tune"]["out_of_sample"]
+    assert slung("tune", write(tmp_path, one, "one.json"), "-o", first, "-q").returncode in (0, 3)
+    start_value = tune_figures(first)["objective"][0]
+    spec["tune"]["constraints"].append({"metric": "tracking_rms", "statistic": "max", "max": 0.9 * start_value})
+    out = tmp_path / "out.h5"
+    p = slung("tune", write(tmp_path, spec), "-o", out, "-j", 2)
+    assert p.returncode == 0, p.stderr
+    fig = tune_figures(out)
+    assert fig["feasible"][0] == 0 and fig["feasible"][fig["best"]] == 1
+
+
+def test_kill9_then_resume_is_identical_and_reruns_nothing_finished(tuned, tmp_path):
+    d, ref, _ = tuned
+    out = tmp_path / "out.h5"
+    ckpt = str(out) + ".ckpt"
+    proc = subprocess.Popen([SLUNG, "tune", str(d / "spec.json"), "-o", str(out), "-j", "2", "-q"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_rows(ckpt, proc, 13)
+    still_running = proc.poll() is None
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert still_running, "the tuning ended before it could be killed: the test proved nothing"
+    done = journal_rows(ckpt)
+    assert done >= 13 and not out.exists()
+    assert "unfinished tuning" in slung("info", ckpt).stdout
+    p = slung("tune", d / "spec.json", "-o", out, "-q")
+    assert p.returncode == 2 and "--resume" in p.stderr
+    p = slung("tune", d / "spec.json", "-o", out, "--resume", "-j", 2)
+    assert p.returncode == 0, p.stderr
+    # the candidates whose 4 runs were all journaled are not run again
+    assert p.stderr.count("| from the checkpoint") == done // 4, p.stderr
+    assert f"({done // 4} from the checkpoint)" in p.stderr, p.stderr
+    assert not os.path.exists(ckpt)
+    assert contents(out) == contents(ref)
+    with h5py.File(out) as a, h5py.File(ref) as b:
+        assert dict(a["tune"].attrs) == dict(b["tune"].attrs)
+    p = slung("tune", d / "spec.json", "-o", out, "--resume")
+    assert p.returncode == 0 and "already complete" in p.stderr
+
+
+def bad(tune_patch):
+    spec = copy.deepcopy(SPEC)
+    spec["tune"].update(tune_patch)
+    return spec
+
+
+@pytest.mark.parametrize("patch, path, hint", [
+    ({"vary": {"control.nngdac.k": {"bounds": [16, 4]}}}, "tune.vary.control.nngdac.k.bounds", "reversed"),
+    ({"objective": {"metric": "tracking_rmss", "statistic": "mean"}}, "tune.objective.metric", "unknown metric"),
+    ({"vary": {"plant.load.mass": {"bounds": [0.1, 0.3]}}}, "tune.vary.plant.load.mass", "also varied by the inner design"),
+    ({"objective": {"metric": "tracking_rms", "statistic": "quantile"}}, "tune.objective.q", "missing"),
+    ({"constraints": [{"metric": "tension_max", "statistic": "cvar", "max": 9}]}, "tune.constraints.0.alpha", "missing"),
+])
+def test_bad_tune_blocks_exit_2_naming_the_path(tmp_path, patch, path, hint):
+    out = tmp_path / "out.h5"
+    spec = write(tmp_path, bad(patch))
+    p = slung("tune", spec, "-o", out)
+    assert p.returncode == 2, p.stderr
+    assert str(spec) in p.stderr and f"`{path}`" in p.stderr and hint in p.stderr, p.stderr
+    assert not out.exists() and not os.path.exists(str(out) + ".ckpt")
+    p = slung("validate", spec)
+    assert p.returncode == 2 and f"`{path}`" in p.stderr
+
+
+def test_a_spec_without_tune_is_refused(tmp_path):
+    spec = copy.deepcopy(SPEC)
+    del spec["tune"]
+    p = slung("tune", write(tmp_path, spec), "-o", tmp_path / "o.h5")
+    assert p.returncode == 2 and "no `tune` block" in p.stderr, p.stderr
