@@ -239,6 +239,82 @@ class Report:
                 ", ".join(columns.MAIN_METRICS[k][1] for k in self.empty_roles),
                 " (the scenario has no obstacle)" if "clearance_min" in self.empty_roles else ""))
 
+    def tuning(self):
+        """`slung tune` files: the search, the best candidate in and out of sample."""
+        f = self.res.f
+        if "tune" not in f:
+            return
+        t = f["tune"]
+        s = self.section("tuning", "Tuning")
+        a = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in t.attrs.items()}
+        obj = t["objective"][()]
+        feas = t["feasible"][()].astype(bool)
+        names = json.loads(a["variables"])
+        x = {n: t["x"][n][()] for n in names}
+        cons = json.loads(a["constraints"])
+        best = int(a["best_candidate"])
+        n = obj.size
+        s.p("%d candidates (%d feasible) x %d inner runs, %s (%d NLopt calls), stopped by: %s. Objective: %s, %s." % (
+            n, int(feas.sum()), int(a["inner_runs"]), a["algorithm"], int(a["calls"]), a["stop_reason"],
+            a["objective"], a["sense"]))
+        rows = [[name, fmt(x[name][best])] for name in names]
+        s.table(["decision variable", "best candidate %d%s" % (best, "" if feas[best] else " (infeasible)")], rows)
+        oos = t["out_of_sample"].attrs if "out_of_sample" in t else None
+        fig_rows = [[a["objective"], fmt(obj[best]), fmt(oos["objective"]) if oos is not None else ""]]
+        for k, c in enumerate(cons):
+            fig_rows.append([c, fmt(t["constraints"][str(k)][best]),
+                             fmt(oos["constraint.%d" % k]) if oos is not None else ""])
+        s.table(["", "in sample (%d runs)" % int(a["inner_runs"]),
+                 "out of sample (%d runs)" % int(oos["runs"]) if oos is not None else "out of sample (none)"], fig_rows)
+        self.summary["tuning"] = {"best": best, "best_feasible": bool(feas[best]),
+                                  "x": {k: jnum(v[best]) for k, v in x.items()},
+                                  "objective": jnum(obj[best]),
+                                  "objective_out_of_sample": jnum(oos["objective"]) if oos is not None else None}
+        sign = -1.0 if a["sense"] == "maximize" else 1.0
+        best_so_far = np.full(n, np.nan)
+        cur = np.nan
+        for i in range(n):
+            if feas[i] and np.isfinite(obj[i]) and not (sign * obj[i] >= sign * cur):
+                cur = obj[i]
+            best_so_far[i] = cur
+        idx = np.arange(n)
+        fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+        axs[0].plot(idx[feas], obj[feas], "o", ms=4, color="tab:blue", label="feasible")
+        axs[0].plot(idx[~feas], obj[~feas], "x", ms=4, color="tab:red", label="infeasible")
+        axs[0].step(idx, best_so_far, where="post", color="k", lw=1, label="best feasible so far")
+        axs[0].set_xlabel("candidate (evaluation order)")
+        axs[0].set_ylabel(a["objective"])
+        axs[0].legend(fontsize=8)
+        for name in names:
+            v = x[name]
+            lo, hi = np.min(v), np.max(v)
+            axs[1].plot(idx, (v - lo) / (hi - lo) if hi > lo else 0 * v, lw=1, label="%s [%s, %s]" % (name, fmt(lo), fmt(hi)))
+        axs[1].set_xlabel("candidate")
+        axs[1].set_ylabel("decision variable, scaled to its explored range")
+        axs[1].legend(fontsize=7)
+        fig.tight_layout()
+        s.fig(self.savefig(fig, "tune_progress.png"),
+              "Left: objective of each candidate, feasible (o) or not (x), and the best feasible so far. "
+              "Right: the path of the decision variables.")
+        if len(names) >= 2:
+            fig, ax = plt.subplots(figsize=(6, 5))
+            a0, a1 = x[names[0]], x[names[1]]
+            sc = ax.scatter(a0[feas], a1[feas], c=obj[feas], s=20, cmap="viridis", label="feasible")
+            ax.scatter(a0[~feas], a1[~feas], c="tab:red", marker="x", s=20, label="infeasible")
+            ax.scatter([a0[best]], [a1[best]], facecolors="none", edgecolors="k", s=120, label="best")
+            if feas.any():
+                fig.colorbar(sc, ax=ax, label=a["objective"])
+            for ax_set, name in ((ax.set_xscale, names[0]), (ax.set_yscale, names[1])):
+                v = x[name]
+                if np.all(v > 0) and np.max(v) / np.min(v) > 10:
+                    ax_set("log")
+            ax.set_xlabel(names[0])
+            ax.set_ylabel(names[1])
+            ax.legend(fontsize=8)
+            fig.tight_layout()
+            s.fig(self.savefig(fig, "tune_candidates.png"),
+                  "The candidates over the first two decision variables, coloured by the objective.")
+
     def status_counts(self):
         r = self.res
         s = self.section("status", "Status counts")
@@ -904,7 +980,7 @@ class Report:
     # ------------------------------------------------------------- render
     def build(self):
         os.makedirs(self.outdir, exist_ok=True)
-        for step in (self.overview, self.status_counts, self.failure_rates, self.distributions,
+        for step in (self.overview, self.tuning, self.status_counts, self.failure_rates, self.distributions,
                      self.gain_map, self.uub, self.best_runs, self.obstacle, self.spearman,
                      self.sobol):
             step()

@@ -202,3 +202,17 @@ def test_a_spec_without_tune_is_refused(tmp_path):
     del spec["tune"]
     p = slung("tune", write(tmp_path, spec), "-o", tmp_path / "o.h5")
     assert p.returncode == 2 and "no `tune` block" in p.stderr, p.stderr
+
+
+def test_report_on_a_tune_file(tuned):
+    d, out, _ = tuned
+    p = slung("report", out, "-o", d / "report")
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((d / "report" / "summary.json").read_text())
+    with h5py.File(out, "r") as f:
+        t = f["tune"]
+        assert summary["tuning"]["best"] == int(t.attrs["best_candidate"])
+        assert summary["tuning"]["objective"] == pytest.approx(t["objective"][int(t.attrs["best_candidate"])])
+        assert summary["tuning"]["objective_out_of_sample"] == pytest.approx(t["out_of_sample"].attrs["objective"])
+    assert {"tune_progress.png", "tune_candidates.png"} <= set(summary["figures"])
+    assert "tuning" in summary["sections"]
