@@ -418,8 +418,10 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   w.rows = &file_rows;
   w.params = [&](std::size_t i) { return sweep::run_params(file_src, i); };
   w.extra = std::move(groups);
+  const auto t_write = clock_type::now();
   journal->sync();
   io::write_results_file(out, w);
+  sum.write_seconds = seconds_since(t_write);
   if (std::remove(ckpt.c_str()) != 0)
     log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';
   journal->release();
@@ -431,8 +433,8 @@ void print_summary(std::ostream& os, const SweepPlan& plan, const TuneSummary& s
   const TuneSpec& t = *plan.tune();
   os << "slung: tuned " << s.candidates << " candidates x " << s.inner_runs << " inner runs";
   if (s.resumed_candidates) os << " (" << s.resumed_candidates << " from the checkpoint)";
-  os << " in " << number(s.wall_seconds) << " s (" << number(s.run_seconds) << " s running, " << s.threads
-     << " threads); stopped by: " << s.stop_reason << '\n';
+  os << " in " << number(s.wall_seconds) << " s (" << number(s.run_seconds) << " s running, " << number(s.write_seconds)
+     << " s writing the file, " << s.threads << " threads); stopped by: " << s.stop_reason << '\n';
   os << "  best: candidate " << s.best << " [" << point_text(t, s.best_x) << "]"
      << (s.best_feasible ? "" : " -- NO CANDIDATE MET THE CONSTRAINTS; this one violates them least") << '\n';
   const auto figures = [&](const char* label, const Figures& f) {

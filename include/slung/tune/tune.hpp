@@ -69,6 +69,7 @@ struct TuneSummary {
   bool already_complete = false;
   double wall_seconds = 0.0;
   double run_seconds = 0.0;    ///< of wall_seconds: inside the executor
+  double write_seconds = 0.0;  ///< of wall_seconds: writing the file
   std::size_t runs_done = 0;   ///< inner runs simulated by this process
   int threads = 1;
   std::string output;
