@@ -6,6 +6,7 @@
 #include <slung/scenario_schema.hpp>
 
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -37,7 +38,51 @@ io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultR
 SweepSource source_from_file(const io::ResultsReader& reader) {
   const std::string& text = reader.info().spec;
   const std::string name = reader.path() + " (stored spec)";
-  return source_from_plan(SweepPlan::from_json(parse_json_text(text, name), name));
+  const SweepPlan plan = SweepPlan::from_json(parse_json_text(text, name), name);
+  if (!plan.tune()) return source_from_plan(plan);
+  std::vector<std::vector<double>> columns;
+  for (const TuneVariable& v : plan.tune()->vary) columns.push_back(reader.numeric_column("/tune/x/" + v.path));
+  std::vector<std::vector<double>> xs(columns.empty() ? 0 : columns[0].size());
+  for (std::size_t c = 0; c < xs.size(); ++c)
+    for (const auto& col : columns) xs[c].push_back(col[c]);
+  const std::vector<double> sample = reader.numeric_column("/tune/sample");
+  const std::vector<double> candidate = reader.numeric_column("/tune/candidate");
+  const auto first_oos = std::find(sample.begin(), sample.end(), 1.0);
+  if (first_oos == sample.end()) return tuning_source(plan, xs);
+  const auto best = static_cast<std::size_t>(candidate.at(static_cast<std::size_t>(first_oos - sample.begin())));
+  return tuning_source(plan, xs, &xs.at(best));
+}
+
+SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
+                          const std::vector<double>* oos_x) {
+  SweepSource s = source_from_plan(plan);
+  const std::size_t inner = plan.size(), n_search = inner * xs.size();
+  // Row i → (the plan it comes from, its run there, the decision values).
+  struct Rows {
+    SweepPlan plan;
+    std::optional<SweepPlan> oos;
+    std::vector<std::vector<double>> xs;
+    std::vector<double> oos_x;
+    std::size_t inner, n_search;
+    PlannedRun run(std::size_t i) const {
+      return i < n_search ? plan.run_with(i % inner, xs[i / inner]) : oos->run_with(i - n_search, oos_x);
+    }
+  };
+  auto rows = std::make_shared<Rows>(Rows{plan, std::nullopt, xs, {}, inner, n_search});
+  if (oos_x) {
+    rows->oos.emplace(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
+    rows->oos_x = *oos_x;
+  }
+  s.size = n_search + (rows->oos ? rows->oos->size() : 0);
+  s.scenario = [rows](std::size_t i) { return scenario_from_json(rows->run(i).scenario); };
+  s.seed = [rows](std::size_t i) { return rows->run(i).seed; };
+  s.extra_params = [rows](std::size_t i) {
+    nlohmann::json extra = nlohmann::json::object();
+    for (const auto& [path, value] : rows->run(i).varied) extra[path] = value;
+    return extra;
+  };
+  for (const TuneVariable& v : plan.tune()->vary) s.varied.push_back(v.path);
+  return s;
 }
 
 void write_single_run(const std::string& output, const SweepSource& src, const OneRun& run) {

@@ -141,21 +141,6 @@ class InnerRunner {
   clock_type::time_point last_sync_ = clock_type::now();
 };
 
-// The inner runs of the scenario `plan` gives with decision values `x`.
-sweep::SweepSource candidate_source(const SweepPlan& plan, std::vector<double> x, int n_uav) {
-  sweep::SweepSource s;
-  s.size = plan.size();
-  s.scenario = [plan, x](std::size_t j) { return scenario_from_json(plan.run_with(j, x).scenario); };
-  s.seed = [plan](std::size_t j) { return plan.run(j).seed; };
-  s.extra_params = [plan](std::size_t j) {
-    nlohmann::json extra = nlohmann::json::object();
-    for (const auto& [path, value] : plan.run(j).varied) extra[path] = value;
-    return extra;
-  };
-  s.n_uav = n_uav;
-  return s;
-}
-
 }  // namespace
 
 double scaled_violation(const stats::Bound& bound, double value) {
@@ -256,7 +241,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
     xs.push_back(x);
     const std::size_t ran_before = sum.runs_done;
     const std::vector<io::ResultRow> cand =
-        inner.run(candidate_source(plan, x, n_uav), c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
+        inner.run(sweep::tuning_source(plan, {x}), c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
     const bool from_journal = sum.runs_done == ran_before;
     sum.resumed_candidates += from_journal;
     figures.push_back(evaluate(t, cand, cols));
@@ -315,7 +300,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   if (t.out_of_sample_samples > 0) {
     oos_plan.emplace(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
     try {
-      oos_rows = inner.run(candidate_source(*oos_plan, sum.best_x, n_uav), kOutOfSampleBase, oos_plan->size(),
+      oos_rows = inner.run(sweep::tuning_source(*oos_plan, {sum.best_x}), kOutOfSampleBase, oos_plan->size(),
                            sum.run_seconds, sum.runs_done);
     } catch (const Interrupted&) {
       journal->close();
@@ -337,21 +322,9 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
     file_rows.push_back(oos_rows[k]);
     file_rows.back().run = n_search + k;
   }
-  std::vector<sweep::SweepSource> sources;
-  for (const auto& x : xs) sources.push_back(candidate_source(plan, x, n_uav));
-  if (oos_plan) sources.push_back(candidate_source(*oos_plan, sum.best_x, n_uav));
-  sweep::SweepSource file_src = plan_src;
-  file_src.size = file_rows.size();
-  const auto locate = [n_inner, n_cand](std::size_t i) {
-    return i < n_cand * n_inner ? std::pair<std::size_t, std::size_t>{i / n_inner, i % n_inner}
-                                : std::pair<std::size_t, std::size_t>{n_cand, i - n_cand * n_inner};
-  };
-  file_src.scenario = [&](std::size_t i) { const auto [s, j] = locate(i); return sources[s].scenario(j); };
-  file_src.extra_params = [&](std::size_t i) { const auto [s, j] = locate(i); return sources[s].extra_params(j); };
-  file_src.seed = [&](std::size_t i) { const auto [s, j] = locate(i); return sources[s].seed(j); };
+  const sweep::SweepSource file_src = sweep::tuning_source(plan, xs, oos_plan ? &sum.best_x : nullptr);
   std::vector<std::string> decision_paths;
   for (const TuneVariable& v : t.vary) decision_paths.push_back(v.path);
-  file_src.varied.insert(file_src.varied.end(), decision_paths.begin(), decision_paths.end());
 
   std::vector<io::ExtraGroup> groups;
   io::ExtraGroup g{"tune", {}, {}, {}};

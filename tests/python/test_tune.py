@@ -96,6 +96,10 @@ def test_file_layout_and_objective_recomputed_from_rows(tuned):
         assert t.attrs["best_objective"] == t["objective"][best]
     info = slung("info", out)
     assert info.returncode == 0 and "control.nngdac.k" in info.stdout, info.stdout + info.stderr
+    # replay finds any row's scenario: a later candidate's and an out-of-sample run
+    for row in (n * inner - 1, n * inner + 2):
+        p = slung("replay", out, "--run", row, "-o", out.parent / ("replay%d.h5" % row))
+        assert p.returncode == 0 and "identical to the stored row: yes" in p.stdout, p.stdout + p.stderr
 
 
 def test_tuned_objective_no_worse_than_a_grid_over_the_box(tuned, tmp_path):

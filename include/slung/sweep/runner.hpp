@@ -168,8 +168,17 @@ struct ReplayResult {
 };
 ReplayResult replay_run(const std::string& file, std::size_t run, int every = 1, const RunFunction& fn = {});
 
-/// The SweepSource of a file's stored spec.
+/// The SweepSource of a file's stored spec (of a tuning file: tuning_source
+/// with the file's candidates, so replay finds every row's scenario).
 SweepSource source_from_file(const io::ResultsReader& reader);
+
+/// The rows of a `slung tune` file (docs/FILE_FORMAT.md "Tuning files"):
+/// candidate c's inner runs are rows c·R + j (the plan's run j with the
+/// decision values xs[c] set, SweepPlan::run_with), then, with `oos_x`, the
+/// out-of-sample runs (SweepPlan::out_of_sample_spec) with those values. The
+/// decision variables are appended to `varied`.
+SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
+                          const std::vector<double>* oos_x = nullptr);
 
 /// Writes the single-row file of one run (`slung sim`, `slung replay`).
 void write_single_run(const std::string& output, const SweepSource& source, const OneRun& run);
