@@ -25,6 +25,10 @@ void register_report(CLI::App& app, Action& action);    ///< report (cmd_report.
 void register_gate(CLI::App& app, Action& action);      ///< check, compare (cmd_gate.cpp)
 void register_tune(CLI::App& app, Action& action);      ///< tune (cmd_tune.cpp)
 
+/// Throws InputError when this process is one of several tasks of mpirun or
+/// srun (their environment says so), saying `why` that cannot work.
+void refuse_parallel_launch(const std::string& why);
+
 /// Evaluates `expectations` on the finished `file`, prints their table and
 /// writes `junit` (when not empty). Returns 0 when all are met, else 3.
 int gate_expectations(const std::vector<Expectation>& expectations, const std::string& file,

@@ -193,25 +193,12 @@ int cmd_run_mpi(const RunOpts& o) {
 }
 #endif
 
-#ifndef SLUNG_HAVE_MPI
-// Started as one of several tasks (mpirun -n N, srun -n N) by a build without
-// MPI: every task would run the whole sweep into the same file.
-void refuse_parallel_launch() {
-  for (const char* var : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "SLURM_STEP_NUM_TASKS"}) {
-    const char* v = std::getenv(var);
-    if (v != nullptr && std::atoi(v) > 1)
-      throw InputError(var, std::string("started as one of ") + v +
-                                " tasks, but this slung was built without MPI: each task would run the whole "
-                                "sweep into the same file; rebuild with libopenmpi-dev installed, or run one task");
-  }
-}
-#endif
-
 int cmd_run(const RunOpts& o) {
 #ifdef SLUNG_HAVE_MPI
   if (sweep::mpi::launched()) return cmd_run_mpi(o);
 #else
-  refuse_parallel_launch();
+  refuse_parallel_launch("this slung was built without MPI: each task would run the whole sweep into the same "
+                         "file; rebuild with libopenmpi-dev installed, or run one task");
 #endif
   const std::optional<PreparedRun> p = prepare_run(o, true);
   return p ? report_run(o, *p, sweep::run_sweep(p->src, p->ro)) : 0;
@@ -393,6 +380,15 @@ int cmd_merge(const MergeOpts& opts) {
 }
 
 }  // namespace
+
+// Started as one of several tasks (mpirun -n N, srun -n N) where that cannot work.
+void refuse_parallel_launch(const std::string& why) {
+  for (const char* var : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "SLURM_STEP_NUM_TASKS"}) {
+    const char* v = std::getenv(var);
+    if (v != nullptr && std::atoi(v) > 1)
+      throw InputError(var, std::string("started as one of ") + v + " tasks, but " + why);
+  }
+}
 
 void register_results(CLI::App& app, Action& action) {
   {

@@ -77,6 +77,18 @@ int do_validate(const SpecArgs& a) {
             << "  spec hash:   " << plan.hash() << '\n';
   for (const Expectation& x : plan.expectations())
     std::cout << "  expect:      " << x.name << ": must be " << x.bound.text() << '\n';
+  if (const TuneSpec* t = plan.tune()) {  // slung tune: what it searches, and how much it may cost
+    std::cout << "  tune:        " << (t->objective.maximize ? "maximize " : "minimize ") << t->objective.name << " by "
+              << t->algorithm << ", at most " << t->settings.max_evaluations << " evaluations x " << plan.size()
+              << " inner runs";
+    if (t->out_of_sample_samples) std::cout << " (+ " << t->out_of_sample_samples << " design rows out of sample)";
+    std::cout << '\n';
+    for (const TuneVariable& v : t->vary)
+      std::cout << "    vary       " << v.path << " in [" << v.lower << ", " << v.upper << "]"
+                << (v.log_scale ? " log" : "") << (v.integer ? " integer" : "") << ", from " << v.start << '\n';
+    for (const Expectation& c : t->constraints)
+      std::cout << "    subject to " << c.name << " " << c.bound.text() << '\n';
+  }
   return 0;
 }
 

@@ -18,6 +18,8 @@ struct TuneOpts {
 };
 
 int cmd_tune(const TuneOpts& o) {
+  refuse_parallel_launch("slung tune runs in one process (each candidate's inner runs over its threads): every "
+                         "task would run the whole search into the same file; run one task with -j");
   const SweepPlan plan = SweepPlan::from_file(o.spec);
   if (!plan.tune())
     throw InputError("tune", o.spec + ": the spec has no `tune` block: nothing to tune (`slung run` runs its design)",

@@ -220,3 +220,18 @@ def test_report_on_a_tune_file(tuned):
         assert summary["tuning"]["objective_out_of_sample"] == pytest.approx(t["out_of_sample"].attrs["objective"])
     assert {"tune_progress.png", "tune_candidates.png"} <= set(summary["figures"])
     assert "tuning" in summary["sections"]
+
+
+def test_several_tasks_of_mpirun_are_refused(tmp_path):
+    env = dict(os.environ, OMPI_COMM_WORLD_SIZE="2")
+    p = subprocess.run([SLUNG, "tune", str(write(tmp_path, SPEC)), "-o", str(tmp_path / "o.h5")],
+                       capture_output=True, text=True, timeout=60, env=env)
+    assert p.returncode == 2 and "one process" in p.stderr, p.stderr
+    assert not (tmp_path / "o.h5.ckpt").exists()
+
+
+def test_validate_lists_the_search(tmp_path):
+    p = slung("validate", write(tmp_path, SPEC))
+    assert p.returncode == 0, p.stderr
+    assert "minimize mean of tracking_rms by cobyla, at most 30 evaluations x 4 inner runs" in p.stdout, p.stdout
+    assert "vary       control.nngdac.k in [4, 16] log, from 8" in p.stdout, p.stdout
