@@ -1,5 +1,6 @@
-// The NLopt wrapper on functions with known optima.
+// The NLopt wrapper on functions with known optima; a candidate's figures.
 #include <slung/tune/optimizer.hpp>
+#include <slung/tune/tune.hpp>
 
 #include <gtest/gtest.h>
 
@@ -177,4 +178,53 @@ TEST(TuneOptimizer, BudgetStopAndErrors) {
   EXPECT_THROW(minimize({var("x", 0, 1, 2)}, 0, quadratic, opts(Algorithm::cobyla, 10)), std::invalid_argument);
   const auto wrong = [](const std::vector<double>&) { return Evaluation{0.0, {1.0, 2.0}}; };
   EXPECT_THROW(minimize({var("x", 0, 1, 0.5)}, 1, wrong, opts(Algorithm::cobyla, 10)), std::logic_error);
+}
+
+// ---- the figures of a candidate (tune.hpp), on rows made by hand
+
+namespace {
+slung::io::ResultRow row(slung::RunStatus st, double tracking, double tension) {
+  slung::io::ResultRow r;
+  r.status = st;
+  r.metrics = {tracking, tension};
+  r.uub = {st == slung::RunStatus::ok ? 1.0 : 0.0};
+  return r;
+}
+}  // namespace
+
+TEST(TuneFigures, StatisticsOverTheInnerRunsAndTheScaledViolation) {
+  slung::io::Columns cols;
+  cols.metrics = {{"tracking_settled_max", "m", ""}, {"tension_max", "N", ""}};
+  cols.uub = {{"conditions_hold", "1", ""}};
+  slung::TuneSpec t;
+  t.objective.metric = "tracking_settled_max";
+  t.objective.statistic.kind = slung::stats::Statistic::Kind::max;
+  t.objective.ok_runs_only = true;
+  slung::Expectation fr, tension, cond;
+  fr.metric = "failure_rate";
+  fr.bound.max = 0.3;
+  tension.metric = "tension_max";
+  tension.statistic.kind = slung::stats::Statistic::Kind::quantile;
+  tension.statistic.param = 0.5;
+  tension.bound.max = 20;
+  cond.metric = "uub.conditions_hold";
+  cond.statistic.kind = slung::stats::Statistic::Kind::min;
+  cond.bound.min = 1;
+  t.constraints = {fr, tension, cond};
+  const std::vector<slung::io::ResultRow> rows = {row(slung::RunStatus::ok, 0.1, 10), row(slung::RunStatus::ok, 0.3, 30),
+                                                  row(slung::RunStatus::collided, 9.0, 18),
+                                                  row(slung::RunStatus::ok, 0.2, 12)};
+  const slung::tune::Figures f = slung::tune::evaluate(t, rows, cols);
+  EXPECT_EQ(f.objective, 0.3);  // ok runs only: the collided run's 9 is left out
+  EXPECT_EQ(f.constraints[0], 0.25);
+  EXPECT_EQ(f.constraints[1], 15.0);  // median of 10, 12, 18, 30
+  EXPECT_EQ(f.constraints[2], 0.0);
+  EXPECT_FALSE(f.feasible);  // the conditions fail in the collided run
+  EXPECT_EQ(f.not_ok, 1u);
+  using slung::tune::scaled_violation;
+  EXPECT_DOUBLE_EQ(scaled_violation(tension.bound, 25.0), 0.25);  // (25 − 20) / 20
+  EXPECT_DOUBLE_EQ(scaled_violation(tension.bound, 15.0), -0.25);
+  EXPECT_DOUBLE_EQ(scaled_violation(fr.bound, 0.5), 0.2);  // |bound| < 1: not scaled
+  EXPECT_DOUBLE_EQ(scaled_violation(cond.bound, 0.0), 1.0);
+  EXPECT_TRUE(std::isnan(scaled_violation(cond.bound, std::nan(""))));
 }
