@@ -23,6 +23,11 @@ void register_results(CLI::App& app, Action& action);   ///< run, replay, info, 
 void register_spec(CLI::App& app, Action& action);      ///< validate, expand, schema (cmd_spec.cpp)
 void register_report(CLI::App& app, Action& action);    ///< report (cmd_report.cpp)
 void register_gate(CLI::App& app, Action& action);      ///< check, compare (cmd_gate.cpp)
+void register_tune(CLI::App& app, Action& action);      ///< tune (cmd_tune.cpp)
+
+/// Throws InputError when this process is one of several tasks of mpirun or
+/// srun (their environment says so), saying `why` that cannot work.
+void refuse_parallel_launch(const std::string& why);
 
 /// The first of $SLUNG_PYTHON, python3 on PATH, /usr/bin/python3 that has
 /// all of `modules` (e.g. {"numpy", "h5py"}), or "" (cmd_report.cpp).

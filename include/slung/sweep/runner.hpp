@@ -14,6 +14,7 @@
 #include <slung/sim/run.hpp>
 #include <slung/sweep/spec.hpp>
 
+#include <csignal>
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
@@ -63,6 +64,21 @@ nlohmann::json run_params(const SweepSource& source, std::size_t run);
 SweepSource source_from_plan(const SweepPlan& plan);
 
 enum class ProgressMode { automatic, bar, plain, none };
+
+/// While one lives, SIGINT/SIGTERM ask the work to stop (requested() turns
+/// true; runs in flight finish, the journal is kept); a second signal kills
+/// at once (the journal survives that too).
+class InterruptGuard {
+ public:
+  InterruptGuard();
+  ~InterruptGuard();
+  InterruptGuard(const InterruptGuard&) = delete;
+  InterruptGuard& operator=(const InterruptGuard&) = delete;
+  static bool requested();
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
 
 class Executor;  // executor.hpp
 
@@ -158,8 +174,17 @@ struct ReplayResult {
 };
 ReplayResult replay_run(const std::string& file, std::size_t run, int every = 1, const RunFunction& fn = {});
 
-/// The SweepSource of a file's stored spec.
+/// The SweepSource of a file's stored spec (of a tuning file: tuning_source
+/// with the file's candidates, so replay finds every row's scenario).
 SweepSource source_from_file(const io::ResultsReader& reader);
+
+/// The rows of a `slung tune` file (docs/FILE_FORMAT.md "Tuning files"):
+/// candidate c's inner runs are rows c·R + j (the plan's run j with the
+/// decision values xs[c] set, SweepPlan::run_with), then, with `oos_x`, the
+/// out-of-sample runs (SweepPlan::out_of_sample_spec) with those values. The
+/// decision variables are appended to `varied`.
+SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
+                          const std::vector<double>* oos_x = nullptr);
 
 /// Writes the single-row file of one run (`slung sim`, `slung replay`).
 void write_single_run(const std::string& output, const SweepSource& source, const OneRun& run);
