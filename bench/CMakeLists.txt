@@ -24,3 +24,8 @@ if(SLUNG_HAVE_MPI)
   target_link_libraries(mpi_writer PRIVATE slung_mpi slung_warnings)
   target_compile_definitions(mpi_writer PRIVATE SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# Work against precision of dopri5 and ark4 (a table; see bench/README.md).
+add_executable(work_precision work_precision.cpp)
+target_link_libraries(work_precision PRIVATE slung_sim slung_warnings)
+target_compile_definitions(work_precision PRIVATE SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

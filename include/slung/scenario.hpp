@@ -209,7 +209,9 @@ struct Obstacle {
   double radius = 0.0;                ///< m
 };
 
-enum class StepperKind { rk4, dopri5 };
+/// rk4 fixed step; dopri5 adaptive explicit; ark4 adaptive implicit–explicit
+/// (the cables and ground implicit; MODEL.md §7).
+enum class StepperKind { rk4, dopri5, ark4 };
 
 /// MODEL.md §7. JSON key `integration`.
 /// Observer samples per run (t_end / dt_out) at most, and rk4 steps per
@@ -222,10 +224,10 @@ struct IntegrationParams;
 void check_integration_limits(const IntegrationParams& ip);
 
 struct IntegrationParams {
-  StepperKind stepper = StepperKind::dopri5;  ///< JSON "rk4" | "dopri5"
+  StepperKind stepper = StepperKind::dopri5;  ///< JSON "rk4" | "dopri5" | "ark4"
   double dt = 1e-3;                ///< rk4 step (s)
-  double abs_tol = 1e-6;           ///< dopri5
-  double rel_tol = 1e-6;           ///< dopri5
+  double abs_tol = 1e-6;           ///< dopri5, ark4
+  double rel_tol = 1e-6;           ///< dopri5, ark4
   double dt_out = 0.01;            ///< observer period (s)
   double t_end = 40.0;             ///< horizon (s)
   double divergence_radius = 1e3;  ///< m from the reference

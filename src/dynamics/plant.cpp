@@ -174,6 +174,10 @@ Plant::Plant(const Scenario& s)
   contact_uav_ = contact(m_q_);
   contact_load_ = contact(m_l_);
   air_on_ = air_.drag_uav != 0.0 || air_.drag_load != 0.0;
+  for (int i = 0; i < n_; ++i)
+    for (int k = 0; k < 6; ++k) mech_.push_back(layout_.uav_offset(i) + k);
+  if (!quasi_static_)
+    for (int k = 0; k < 6; ++k) mech_.push_back(layout_.load_offset() + k);
 }
 
 Vec3 Plant::wind(double t) const {
@@ -248,6 +252,44 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
     diag->v_load = v_l;
     diag->load_on_ground = quasi_static_ ? qs.on_ground : (ground_ && p_l[2] < 0.0);
     diag->cable_overstretched = qs.overstretched;
+  }
+}
+
+void Plant::stiff_derivative(const double* x, double* f) const {
+  const auto xv = view(layout_, x);
+  const double inv_m = 1.0 / m_q_;
+  Vec3 p_l = Vec3::Zero(), v_l = Vec3::Zero(), f_load = Vec3::Zero();
+  QuasiStaticLoad qs;
+  if (quasi_static_) {
+    Vec3 p[2];
+    for (int i = 0; i < n_; ++i) p[i] = xv.uav_position(i);
+    qs = solve_quasi_static(n_, p, l_.data(), m_l_, ground_);
+  } else {
+    p_l = xv.load_position();
+    v_l = xv.load_velocity();
+  }
+  for (int i = 0; i < n_; ++i, f += 6) {
+    const Vec3 p = xv.uav_position(i), v = xv.uav_velocity(i);
+    Vec3 F;
+    if (quasi_static_) {
+      F = qs.tension[i] * qs.n[i];
+    } else {  // the same expressions as derivative()
+      const Vec3 d = p_l - p;
+      const double ell = d.norm();
+      const Vec3 n = ell > 0.0 ? Vec3(d / ell) : Vec3(-Vec3::UnitZ());
+      const double s = ell - l_[i];
+      const double T = s > 0.0 ? std::max(0.0, k_c_ * s + c_c_ * n.dot(v_l - v)) : 0.0;
+      f_load -= T * n;
+      F = T * n;
+    }
+    if (ground_) F += ground_force(contact_uav_, p, v);
+    Vec3::Map(f) = v;
+    Vec3::Map(f + 3) = inv_m * F;
+  }
+  if (!quasi_static_) {
+    if (ground_) f_load += ground_force(contact_load_, p_l, v_l);
+    Vec3::Map(f) = v_l;
+    Vec3::Map(f + 3) = f_load / m_l_;
   }
 }
 

@@ -353,11 +353,12 @@ Table build_table() {
   t.add(T::number, "obstacles.*.radius", "m", ">=0", "radius R", OB(radius));
 
   t.group("integration", "time integration with Boost.Odeint (MODEL.md §7)");
-  t.add(T::enumeration, "integration.stepper", "", "", "rk4 (fixed dt) or dopri5 (adaptive, dense output)",
-        S(integration.stepper)).info.choices = {"rk4", "dopri5"};
+  t.add(T::enumeration, "integration.stepper", "", "",
+        "rk4 (fixed dt), dopri5 (adaptive, explicit) or ark4 (adaptive, cables and ground implicit)",
+        S(integration.stepper)).info.choices = {"rk4", "dopri5", "ark4"};
   t.add(T::number, "integration.dt", "s", ">0", "rk4 step (<= dt_out)", S(integration.dt));
-  t.add(T::number, "integration.abs_tol", "", ">0", "dopri5 absolute tolerance", S(integration.abs_tol));
-  t.add(T::number, "integration.rel_tol", "", ">0", "dopri5 relative tolerance", S(integration.rel_tol));
+  t.add(T::number, "integration.abs_tol", "", ">0", "dopri5/ark4 absolute tolerance", S(integration.abs_tol));
+  t.add(T::number, "integration.rel_tol", "", ">0", "dopri5/ark4 relative tolerance", S(integration.rel_tol));
   t.add(T::number, "integration.dt_out", "s", ">0", "observer period (metrics, trajectories; <= t_end)",
         S(integration.dt_out));
   t.add(T::number, "integration.t_end", "s", ">0", "horizon", S(integration.t_end));

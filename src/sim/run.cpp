@@ -9,6 +9,7 @@
 #include <slung/sim/trajectory.hpp>
 #include <slung/sim/uub.hpp>
 
+#include <slung/sim/imex_ark.hpp>
 #include <slung/sim/stage_operations.hpp>
 #include <slung/sim/switch_locator.hpp>
 
@@ -69,6 +70,19 @@ struct CountingSystem {
     ++evals;
     (*cl)(x.data(), dxdt.data(), t);
   }
+};
+
+/// The split system of the ark4 stepper: the whole closed loop (counted) and
+/// the plant's stiff part (cables, ground; MODEL.md §7).
+struct SplitSystem {
+  const ClosedLoop* cl;
+  long evals = 0;
+  void full(const double* x, double* dxdt, double t) {
+    ++evals;
+    (*cl)(x, dxdt, t);
+  }
+  void stiff(const double* x, double* f) const { cl->plant().stiff_derivative(x, f); }
+  const std::vector<int>& mechanical() const { return cl->plant().mechanical_indices(); }
 };
 
 std::string fmt(double v) {
@@ -154,7 +168,7 @@ void check_integration(const IntegrationParams& p) {
   positive(p.dt_out, "integration.dt_out");
   positive(p.t_end, "integration.t_end");
   if (p.stepper == StepperKind::rk4) positive(p.dt, "integration.dt");
-  if (p.stepper == StepperKind::dopri5) {
+  if (p.stepper != StepperKind::rk4) {
     positive(p.abs_tol, "integration.abs_tol");
     positive(p.rel_tol, "integration.rel_tol");
   }
@@ -175,6 +189,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   State x_obs = cl.initial_state();  // the state handed to the observer
   StageState x = Eigen::Map<const StageState>(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
   CountingSystem sys{&cl};
+  SplitSystem split{&cl};
+  long ark_attempts = 0;  // ark4: steps tried (accepted by step control, or rejected)
   Observer obs(cl, s, opt, start, static_cast<std::size_t>(n_out + 1));
   RunCost cost;
 
@@ -200,28 +216,42 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         obs(x_obs, t_stepper);
       }
     } else {
-      auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, Dopri5Stepper());
-      stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
-      odeint::max_step_checker checker(max_steps);
-      // The dense output is written straight into the observer's state (StageOperations needs only data()/size()).
-      Eigen::Map<StageState> x_dense(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
+      // Both adaptive steppers: step, locate switches, sample the dense output at every t_k.
       SwitchLocator<Plant> sw(cl.plant(), x.size(), cost.stepper_restarts);
-      for (long k = 1; k <= n_out; ++k) {
-        const double t_obs = static_cast<double>(k) * dt_out;
-        while (stepper.current_time() < t_obs) {
-          stepper.do_step(std::ref(sys));
-          if (!sw.after_step(stepper)) ++cost.steps_accepted;  // else discarded: it stepped over a switch
-          // Where the stepper is after the locator, which may have restarted it and set its next step.
-          t_stepper = stepper.current_time();
-          checker();
-          const double next = stepper.current_time_step();
-          if (!(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
-            throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
-                                                      fmt(t_stepper) + " s"};
+      Eigen::Map<StageState> x_dense(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
+      auto integrate = [&](auto& stepper, auto&& step) {
+        stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
+        odeint::max_step_checker checker(max_steps);
+        for (long k = 1; k <= n_out; ++k) {
+          const double t_obs = static_cast<double>(k) * dt_out;
+          while (stepper.current_time() < t_obs) {
+            step();
+            if (!sw.after_step(stepper)) ++cost.steps_accepted;  // else discarded: it stepped over a switch
+            // Where the stepper is after the locator, which may have restarted it and set its next step.
+            t_stepper = stepper.current_time();
+            checker();
+            const double next = stepper.current_time_step();
+            if (!(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
+              throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
+                                                        fmt(t_stepper) + " s"};
+          }
+          checker.reset();
+          stepper.calc_state(t_obs, x_dense);
+          obs(x_obs, t_obs);
         }
-        checker.reset();
-        stepper.calc_state(t_obs, x_dense);
-        obs(x_obs, t_obs);
+      };
+      if (ip.stepper == StepperKind::dopri5) {
+        auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, Dopri5Stepper());
+        integrate(stepper, [&] { stepper.do_step(std::ref(sys)); });
+      } else {
+        ImexArk43<SplitSystem> stepper(split, ip.abs_tol, ip.rel_tol);
+        try {
+          integrate(stepper, [&] { stepper.do_step(); });
+        } catch (...) {
+          ark_attempts = stepper.accepted() + stepper.rejected();
+          throw;
+        }
+        ark_attempts = stepper.accepted() + stepper.rejected();
       }
     }
     res.status = RunStatus::ok;
@@ -275,10 +305,11 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   res.t_final = obs.last_t();
   res.trajectory = obs.take_trajectory();
   const long init_evals = ip.stepper == StepperKind::dopri5 && sys.evals > 0 ? 1 : 0;
-  cost.rhs_evaluations = sys.evals;
-  cost.steps_rejected = ip.stepper == StepperKind::dopri5
-                            ? std::max(0L, (sys.evals - init_evals - cost.stepper_restarts) / 6 - cost.steps_accepted)
-                            : 0;
+  cost.rhs_evaluations = sys.evals + split.evals;
+  if (ip.stepper == StepperKind::dopri5)
+    cost.steps_rejected = std::max(0L, (sys.evals - init_evals - cost.stepper_restarts) / 6 - cost.steps_accepted);
+  else if (ip.stepper == StepperKind::ark4)
+    cost.steps_rejected = std::max(0L, ark_attempts - cost.steps_accepted);
   cost.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   res.metrics = m.values(cost);
   return res;

@@ -94,6 +94,16 @@ class Plant {
   void derivative(const double* x, double t, const UavInput* in, double* dxdt,
                   Diagnostics* diag) const;
 
+  /// The stiff part of the plant rows (MODEL.md §7, the IMEX stepper): for
+  /// every body (UAVs, and the load in the dynamic model) ṗ = v and v̇ =
+  /// (cable + ground force) / mass, written at the entries of
+  /// mechanical_indices() into f (one value per index, in that order). It
+  /// reads only those entries of x. Gravity, thrust and drag are not in it.
+  void stiff_derivative(const double* x, double* f) const;
+  /// State indices the stiff part reads and writes: p(3) v(3) of each UAV,
+  /// then p_l(3) v_l(3) in the dynamic model.
+  const std::vector<int>& mechanical_indices() const { return mech_; }
+
   /// Mechanical energy of the dynamic model (J): kinetic (translational and
   /// Euler-rate ½ Σ I ξ̇², which the Euler-rate model conserves), gravity, and
   /// cable elastic energy. Ground contact energy is not included.
@@ -142,6 +152,7 @@ class Plant {
   Contact contact_uav_, contact_load_;
   AirParams air_;
   bool air_on_ = false;
+  std::vector<int> mech_;
 };
 
 }  // namespace slung
