@@ -1,7 +1,7 @@
 // Accuracy of the default integration settings (MODEL.md §7; accuracy
 // is not traded for speed): on the paper obstacle scenario
 // (sweeps/scenarios/paper_obstacle.json) the default stepper's final UAV and
-// load positions lie within 1e-4 m of a dopri5 run at abs/rel tolerance
+// load positions lie within 1e-5 m of a dopri5 run at abs/rel tolerance
 // 1e-10 and every metric within 1e-3 relative, the near-zero residual ones
 // (attitude RMS, settled errors) included. Over the e2e design's corners the
 // main metrics hold 1e-3 relative and the residual ones 1e-5 absolute. A
@@ -25,7 +25,7 @@ namespace {
 using slung::RunResult;
 using slung::Scenario;
 
-constexpr double kPosTol = 1e-4;     // m
+constexpr double kPosTol = 1e-5;     // m
 constexpr double kMetricTol = 1e-3;  // relative
 
 Scenario paper_obstacle() { return slung::load_scenario_file(SLUNG_SOURCE_DIR "/sweeps/scenarios/paper_obstacle.json"); }
