@@ -341,10 +341,10 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
     double(cost.rhs_evaluations));
   f("steps_accepted", "1", "accepted integration steps", double(cost.steps_accepted));
   f("steps_rejected", "1",
-    "rejected integration steps (dopri5: attempts - accepted, steps discarded over a switch included; rk4: 0)",
+    "rejected integration steps (dopri5, ark4: attempts - accepted, steps discarded over a switch included; rk4: 0)",
     double(cost.steps_rejected));
   f("stepper_restarts", "1",
-    "dopri5 restarts at a switch (cable going taut, ground contact or lift-off), one extra evaluation each; rk4: 0",
+    "dopri5/ark4 restarts at a switch (cable going taut, ground contact or lift-off), one extra evaluation each; rk4: 0",
     double(cost.stepper_restarts));
 }
 

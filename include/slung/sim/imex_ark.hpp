@@ -137,13 +137,14 @@ class ImexArk43 {
     z_.resize(m_);
     r_.resize(m_);
     g_.resize(m_);
-    dz_.resize(m_);
     zp_.resize(m_);
     gp_.resize(m_);
     J_.resize(m_, m_);
     iteration_.resize(m_, m_);
     res_.resize(m_);
     inverse_.resize(m_, m_);
+    dz_.resize(m_);
+    weight_.resize(m_);
     jacobian_age_ = kJacobianMaxAge;
   }
 
@@ -171,18 +172,24 @@ class ImexArk43 {
   // Solve z = r + hγ f_I(z) from the guess in z_ (simplified Newton), plain loops: m_ is small.
   bool solve_stage(double h) {
     const double hg = h * kGamma;
-    double* z = z_.data();
+    double *z = z_.data(), *res = res_.data(), *d = dz_.data(), *w = weight_.data();
     const double *r = r_.data(), *g = g_.data(), *inv = inverse_.data();
-    double* res = res_.data();
+    for (int a = 0; a < m_; ++a) w[a] = 1.0 / (abs_ + rel_ * std::abs(r[a]));  // the tolerance's scale
     for (int it = 0; it < kNewtonMaxIter; ++it) {
       stiff_at(z_, g_);
-      for (int a = 0; a < m_; ++a) res[a] = z[a] - r[a] - hg * g[a];
+      for (int a = 0; a < m_; ++a) {
+        res[a] = z[a] - r[a] - hg * g[a];
+        d[a] = 0.0;
+      }
+      for (int b = 0; b < m_; ++b) {  // d = inverse · res by columns (contiguous, vectorised)
+        const double* col = inv + static_cast<std::ptrdiff_t>(b) * m_;
+        const double rb = res[b];
+        for (int a = 0; a < m_; ++a) d[a] += col[a] * rb;
+      }
       double norm = 0.0;
       for (int a = 0; a < m_; ++a) {
-        double d = 0.0;
-        for (int b = 0; b < m_; ++b) d += inv[a + b * m_] * res[b];
-        z[a] -= d;
-        norm = std::max(norm, std::abs(d) / (abs_ + rel_ * std::abs(z[a])));
+        z[a] -= d[a];
+        norm = std::max(norm, std::abs(d[a]) * w[a]);
       }
       if (!std::isfinite(norm)) return false;
       if (norm <= kNewtonTol) return true;
@@ -196,7 +203,8 @@ class ImexArk43 {
     if (!(std::abs(h - factored_h_) <= 0.2 * factored_h_)) {
       iteration_.noalias() = -(h * kGamma) * J_;
       iteration_.diagonal().array() += 1.0;
-      inverse_ = iteration_.partialPivLu().inverse();  // m_ ≤ a few dozen: one matrix–vector product per solve
+      // m_ is a few dozen at most: with the inverse each solve is one matrix–vector product.
+      inverse_ = iteration_.partialPivLu().inverse();
       factored_h_ = h;
     }
     // Stage 1: y_n itself (explicit).
@@ -284,7 +292,7 @@ class ImexArk43 {
   int n_, m_;
   State y_, y_old_, y_new_, f_, f_old_, stage_, err_;
   State ke_[kStages];
-  Eigen::VectorXd ki_[kStages], z_, r_, g_, dz_, zp_, gp_, res_;
+  Eigen::VectorXd ki_[kStages], z_, r_, g_, dz_, zp_, gp_, res_, weight_;
   Eigen::MatrixXd J_, iteration_, inverse_;
   double t_ = 0.0, t_old_ = 0.0, dt_ = 0.0, factored_h_ = -1.0;
   bool have_f_ = false;

@@ -40,7 +40,7 @@ struct RunCost {
   long rhs_evaluations = 0;  ///< by the stepper (observer evaluations not included)
   long steps_accepted = 0;
   long steps_rejected = 0;   ///< attempts not kept, steps discarded over a switch included
-  long stepper_restarts = 0; ///< dopri5 restarts by switch location, one evaluation each
+  long stepper_restarts = 0; ///< dopri5/ark4 restarts by switch location, one evaluation each
 };
 
 class MetricAccumulator {
