@@ -1,6 +1,6 @@
 #pragma once
 /// \file switch_locator.hpp
-/// Event location for the dense-output dopri5 of MODEL.md §7 at the plant's
+/// Event location for the adaptive steppers of MODEL.md §7 at the plant's
 /// switching surfaces (§1.2 taut/slack cables, §1.3 ground contact), where
 /// the right-hand side is discontinuous. docs/DECISIONS.md "Speed" has the
 /// measurements.
@@ -37,7 +37,8 @@ namespace slung {
 /// exactly where the system's mode k is on) and `bool switch_jumps_off(int k)
 /// const` (false where turning mode k off is continuous, as for a cable going
 /// slack: only its switching on is located). Dense: odeint's dense-output
-/// dopri5 over an Eigen::VectorXd state (Dopri5Stepper in stage_operations.hpp).
+/// dopri5 over an Eigen::VectorXd state (Dopri5Stepper in stage_operations.hpp)
+/// or ImexArk43 (imex_ark.hpp), which has the same interface.
 /// Each restart makes the stepper evaluate the derivative once more at its
 /// next do_step; those evaluations are counted in `restarts`.
 template <class Switches>
