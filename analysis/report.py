@@ -14,7 +14,6 @@ import html
 import json
 import os
 import sys
-import warnings
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from slung_analysis.interp import ensure_scientific_python  # noqa: E402
@@ -27,8 +26,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.transforms as mtransforms  # noqa: E402
 
-# All-NaN columns (no obstacle: no clearance) are expected; the report says so.
-warnings.filterwarnings("ignore", category=RuntimeWarning)
+# numpy's warnings are silenced only where a NaN is expected
+# (slung_analysis.columns.nan_expected), not for the whole process.
 from matplotlib.patches import Rectangle  # noqa: E402
 import numpy as np  # noqa: E402
 

@@ -5,7 +5,9 @@ Each role lists exact names tried in order, then regular expressions whose
 matching columns are aggregated (e.g. the max over per-cable tensions), so a
 renamed or per-UAV column needs an edit here only.
 """
+import contextlib
 import re
+import warnings
 
 import numpy as np
 
@@ -52,6 +54,17 @@ UUB = {
 _RAD_UNITS = ("rad",)
 
 
+
+@contextlib.contextmanager
+def nan_expected():
+    """Silences numpy where an all-NaN or empty column is expected (a run
+    without obstacles has no clearance): its floating-point warnings and
+    its "All-NaN slice" / "Mean of empty slice" RuntimeWarnings, here only."""
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
 def _group_names(f, group):
     return list(f[group].keys()) if group in f else []
 
@@ -67,7 +80,7 @@ def resolve(f, spec):
         hit = sorted(n for n in names if re.match(regex, n))
         if hit:
             stack = np.vstack([_read(f[group][n]) for n in hit])
-            with np.errstate(all="ignore"):
+            with nan_expected():
                 fn = {"max": np.nanmax, "min": np.nanmin}[agg]
                 allnan = np.all(~np.isfinite(stack), axis=0)
                 val = fn(np.where(np.isfinite(stack), stack, np.nan), axis=0) \
