@@ -43,6 +43,11 @@ foreach(py ${py_tests})
   set_tests_properties(py_${name} PROPERTIES TIMEOUT 900
     ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_PYTHON=${SLUNG_PYTHON};${slung_module_env}")
 endforeach()
+# The reports and plots must not warn where no NaN is expected (the analysis
+# silences numpy only around all-NaN columns): there a warning fails the test.
+foreach(t py_test_report py_test_report_synthetic py_test_plot_run py_test_sobol)
+  set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "PYTHONWARNINGS=error::RuntimeWarning")
+endforeach()
 # Without the module every test of it is skipped: a line that starts "N skipped".
 set_tests_properties(py_test_module PROPERTIES SKIP_REGULAR_EXPRESSION "\n[0-9]+ skipped in")
 
