@@ -84,7 +84,7 @@ herr_t cause_cb(unsigned n, const H5E_error2_t* e, void* data) {
   return 0;
 }
 
-// One slung thread calls HDF5 at a time (the library is not thread-safe).
+// One slung thread calls HDF5 at a time (a thread-safe build still serialises every call).
 std::string g_cause;
 
 herr_t capture_cb(hid_t stack, void*) {
