@@ -109,9 +109,7 @@ int do_expand(const SpecArgs& a) {
       nlohmann::json row = nlohmann::json::object();
       row["run"] = r.index;
       row["seed"] = r.seed;
-      nlohmann::json varied = nlohmann::json::object();
-      for (const auto& [p, v] : r.varied) varied[p] = v;
-      row["varied"] = varied;
+      row["varied"] = r.varied_object();
       if (a.with_scenario) row["scenario"] = r.scenario;
       std::cout << (i ? ",\n " : "\n ") << row.dump();
     }

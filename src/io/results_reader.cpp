@@ -314,6 +314,14 @@ herr_t visit_cb(hid_t, const char* name, const H5O_info_t* info, void* data) {
   return 0;
 }
 
+// Every group and dataset of an open file.
+VisitState list_objects(const H5::H5File& file, const std::string& path) {
+  VisitState st;
+  if (H5Ovisit(file.getId(), H5_INDEX_NAME, H5_ITER_INC, visit_cb, &st) < 0)
+    throw std::runtime_error(path + ": cannot list its objects");
+  return st;
+}
+
 // Does a type hold object references anywhere (the dimension-scale lists)?
 bool holds_references(hid_t type) {
   switch (H5Tget_class(type)) {
@@ -345,9 +353,7 @@ std::map<std::string, std::string> dataset_contents(const std::string& path, boo
   return guarded(path, "its datasets", [&] {
     std::map<std::string, std::string> out;
     H5::H5File file(path, H5F_ACC_RDONLY);
-    VisitState st;
-    if (H5Ovisit(file.getId(), H5_INDEX_NAME, H5_ITER_INC, visit_cb, &st) < 0)
-      throw std::runtime_error(path + ": cannot list datasets");
+    const VisitState st = list_objects(file, path);
     for (const std::string& name : st.datasets) {
       const H5::DataSet ds = file.openDataSet(name);
       if (skip_nondeterministic && h5::read_attr_i64(ds, "nondeterministic", 0) == 1) continue;
@@ -377,9 +383,7 @@ std::map<std::string, std::string> attribute_contents(const std::string& path) {
   return guarded(path, "its attributes", [&] {
     std::map<std::string, std::string> out;
     H5::H5File file(path, H5F_ACC_RDONLY);
-    VisitState st;
-    if (H5Ovisit(file.getId(), H5_INDEX_NAME, H5_ITER_INC, visit_cb, &st) < 0)
-      throw std::runtime_error(path + ": cannot list objects");
+    const VisitState st = list_objects(file, path);
     const std::string listed = h5::read_attr_str(file.openGroup("/"), "nondeterministic_attributes", "[]");
     const auto skip = nlohmann::json::parse(listed.empty() ? "[]" : listed).get<std::vector<std::string>>();
     auto add_attributes = [&](const std::string& name, const H5::H5Object& obj) {

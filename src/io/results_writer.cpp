@@ -364,6 +364,12 @@ std::atomic<int> g_abandoned_files{0};
 
 bool hdf5_file_abandoned() { return g_abandoned_files.load() > 0; }
 
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 // Up to kRowBlock rows, column by column, as the datasets take them: append
 // copies a row's values in (no allocation once the block exists), and the
 // HDF5 thread writes each column from one buffer. Blocks are reused.
@@ -476,11 +482,6 @@ class WriteBehind {
       space_.notify_all();
       if (error_) return;
     }
-  }
-  static double thread_cpu_seconds() {
-    timespec ts{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
   }
 
   struct Task {

@@ -9,7 +9,6 @@
 #include "progress.hpp"
 
 #include <omp.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -212,11 +211,7 @@ SweepSource source_from_plan(const SweepPlan& plan) {
   s.size = plan.size();
   s.scenario = [plan](std::size_t i) { return plan.scenario(i); };
   s.seed = [plan](std::size_t i) { return plan.run(i).seed; };
-  s.extra_params = [plan](std::size_t i) {
-    nlohmann::json extra = nlohmann::json::object();
-    for (const auto& [path, value] : plan.run(i).varied) extra[path] = value;
-    return extra;
-  };
+  s.extra_params = [plan](std::size_t i) { return plan.run(i).varied_object(); };
   s.spec_text = plan.canonical_text();
   s.spec_hash = plan.hash();
   s.spec_name = plan.name();
@@ -469,9 +464,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
         progress.update(done, n_failed);
       }
       journal.sync();
-      timespec cpu{};
-      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu);
-      sum.journal_cpu_seconds = static_cast<double>(cpu.tv_sec) + 1e-9 * static_cast<double>(cpu.tv_nsec);
+      sum.journal_cpu_seconds = io::thread_cpu_seconds();
     } catch (...) {
       writer_error = std::current_exception();
       writer_failed = true;

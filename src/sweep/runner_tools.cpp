@@ -71,11 +71,7 @@ SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<d
   s.size = n_search + (rows->oos ? rows->oos->size() : 0);
   s.scenario = [rows](std::size_t i) { return scenario_from_json(rows->run(i).scenario); };
   s.seed = [rows](std::size_t i) { return rows->run(i).seed; };
-  s.extra_params = [rows](std::size_t i) {
-    nlohmann::json extra = nlohmann::json::object();
-    for (const auto& [path, value] : rows->run(i).varied) extra[path] = value;
-    return extra;
-  };
+  s.extra_params = [rows](std::size_t i) { return rows->run(i).varied_object(); };
   for (const TuneVariable& v : plan.tune()->vary) s.varied.push_back(v.path);
   return s;
 }

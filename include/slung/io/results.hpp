@@ -222,6 +222,10 @@ std::map<std::string, std::string> attribute_contents(const std::string& path);
 /// the process should end with std::_Exit once its messages are out.
 bool hdf5_file_abandoned();
 
+/// CPU time of the calling thread so far (s): the writing threads' cost in
+/// benchmarks.
+double thread_cpu_seconds();
+
 /// ISO 8601 UTC of now, e.g. "2026-12-13T13:45:00Z".
 std::string utc_now_iso8601();
 

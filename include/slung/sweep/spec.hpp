@@ -121,6 +121,12 @@ struct PlannedRun {
   std::uint64_t seed = 0;  ///< this run's stream seed, from (spec seed, index)
   nlohmann::json scenario;
   std::vector<std::pair<std::string, nlohmann::json>> varied;  ///< path → value
+  /// `varied` as one JSON object (path → value): a file's /params extras.
+  nlohmann::json varied_object() const {
+    nlohmann::json out = nlohmann::json::object();
+    for (const auto& [path, value] : varied) out[path] = value;
+    return out;
+  }
 };
 
 class SweepPlan {
