@@ -190,7 +190,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   StageState x = Eigen::Map<const StageState>(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
   CountingSystem sys{&cl};
   SplitSystem split{&cl};
-  long ark_attempts = 0;  // ark4: steps tried (accepted by step control, or rejected)
+  long step_calls = 0;         // adaptive steppers: steps their error control accepted
+  long control_rejections = 0;  // adaptive steppers: attempts their error control rejected
   Observer obs(cl, s, opt, start, static_cast<std::size_t>(n_out + 1));
   RunCost cost;
 
@@ -226,6 +227,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           const double t_obs = static_cast<double>(k) * dt_out;
           while (stepper.current_time() < t_obs) {
             step();
+            ++step_calls;
             if (!sw.after_step(stepper)) ++cost.steps_accepted;  // else discarded: it stepped over a switch
             // Where the stepper is after the locator, which may have restarted it and set its next step.
             t_stepper = stepper.current_time();
@@ -241,17 +243,17 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         }
       };
       if (ip.stepper == StepperKind::dopri5) {
-        auto stepper = odeint::make_dense_output(ip.abs_tol, ip.rel_tol, Dopri5Stepper());
+        auto stepper = make_dopri5_dense(ip.abs_tol, ip.rel_tol, &control_rejections);
         integrate(stepper, [&] { stepper.do_step(std::ref(sys)); });
       } else {
         ImexArk43<SplitSystem> stepper(split, ip.abs_tol, ip.rel_tol);
         try {
           integrate(stepper, [&] { stepper.do_step(); });
         } catch (...) {
-          ark_attempts = stepper.accepted() + stepper.rejected();
+          control_rejections = stepper.rejected();
           throw;
         }
-        ark_attempts = stepper.accepted() + stepper.rejected();
+        control_rejections = stepper.rejected();
       }
     }
     res.status = RunStatus::ok;
@@ -304,12 +306,9 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   res.final_state = x_obs;
   res.t_final = obs.last_t();
   res.trajectory = obs.take_trajectory();
-  const long init_evals = ip.stepper == StepperKind::dopri5 && sys.evals > 0 ? 1 : 0;
   cost.rhs_evaluations = sys.evals + split.evals;
-  if (ip.stepper == StepperKind::dopri5)
-    cost.steps_rejected = std::max(0L, (sys.evals - init_evals - cost.stepper_restarts) / 6 - cost.steps_accepted);
-  else if (ip.stepper == StepperKind::ark4)
-    cost.steps_rejected = std::max(0L, ark_attempts - cost.steps_accepted);
+  // A step kept by error control but discarded by the switch locator counts as rejected.
+  if (ip.stepper != StepperKind::rk4) cost.steps_rejected = control_rejections + step_calls - cost.steps_accepted;
   cost.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   res.metrics = m.values(cost);
   return res;

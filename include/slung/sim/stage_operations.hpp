@@ -85,4 +85,30 @@ using Rk4Stepper = boost::numeric::odeint::runge_kutta4<StageState, double, Stag
 using Dopri5Stepper = boost::numeric::odeint::runge_kutta_dopri5<StageState, double, StageState, double,
                                                                  StageAlgebra, StageOperations>;
 
+/// odeint's step adjuster, counting the steps its error control rejects
+/// (each rejection decreases the step once): the `steps_rejected` metric
+/// (MODEL.md §8) from the controller itself, not inferred from evaluations.
+class CountingStepAdjuster : public boost::numeric::odeint::default_step_adjuster<double, double> {
+ public:
+  explicit CountingStepAdjuster(long* rejections = nullptr) : rejections_(rejections) {}
+  double decrease_step(double dt, double error, int error_order) const {
+    if (rejections_) ++*rejections_;
+    return default_step_adjuster::decrease_step(dt, error, error_order);
+  }
+
+ private:
+  long* rejections_;
+};
+
+/// Dense-output dopri5 as make_dense_output(abs, rel, Dopri5Stepper()) builds
+/// it, with the rejections counted into `*rejections`.
+using Dopri5Controller = boost::numeric::odeint::controlled_runge_kutta<
+    Dopri5Stepper, boost::numeric::odeint::default_error_checker<double, StageAlgebra, StageOperations>,
+    CountingStepAdjuster>;
+using Dopri5DenseStepper = boost::numeric::odeint::dense_output_runge_kutta<Dopri5Controller>;
+inline Dopri5DenseStepper make_dopri5_dense(double abs_tol, double rel_tol, long* rejections) {
+  return Dopri5DenseStepper(Dopri5Controller(Dopri5Controller::error_checker_type(abs_tol, rel_tol),
+                                             CountingStepAdjuster(rejections)));
+}
+
 }  // namespace slung
