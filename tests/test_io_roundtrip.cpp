@@ -202,9 +202,27 @@ TEST(IoRoundTrip, EqualInputsGiveEqualBytesAndContentsIgnoreCreated) {
   EXPECT_EQ(slung::io::dataset_contents(a.string()), slung::io::dataset_contents(c.string()));
   EXPECT_NE(slung::io::dataset_contents(a.string(), false), slung::io::dataset_contents(c.string(), false));
 
+  // created and threads are listed as nondeterministic: the attributes still compare equal.
+  EXPECT_EQ(slung::io::attribute_contents(a.string()), slung::io::attribute_contents(c.string()));
+
   f.rows[4].uub[3] = std::nextafter(f.rows[4].uub[3], 1e9);  // one ulp in one cell must show
   slung::io::write_results_file(c.string(), f.input);
   EXPECT_NE(slung::io::dataset_contents(a.string()), slung::io::dataset_contents(c.string()));
+}
+
+TEST(IoRoundTrip, AttributeContentsSeeAChangedUnit) {
+  Fixture f = make_fixture();
+  bind(f);
+  const fs::path a = tmpdir() / "attr_a.h5", c = tmpdir() / "attr_c.h5";
+  slung::io::write_results_file(a.string(), f.input);
+  f.input.columns.metrics[0].unit = "kg";  // the datasets are the same; one attribute is not
+  slung::io::write_results_file(c.string(), f.input);
+  EXPECT_EQ(slung::io::dataset_contents(a.string()), slung::io::dataset_contents(c.string()));
+  const auto before = slung::io::attribute_contents(a.string()), after = slung::io::attribute_contents(c.string());
+  ASSERT_NE(before, after);
+  const std::string key = "/metrics/" + f.input.columns.metrics[0].name + "@units";
+  ASSERT_TRUE(before.count(key)) << key;
+  EXPECT_NE(after.at(key).find("kg"), std::string::npos) << after.at(key);
 }
 
 TEST(IoRoundTrip, RejectsNonResultsFiles) {

@@ -37,8 +37,8 @@ RunResult run_with(double tol) {
   return slung::simulate(s);
 }
 
-// The metrics a study reads (MODEL.md §8; the report's main metrics of issue
-// 4 and the formation, load and effort figures), all of order one here: they
+// The metrics a study reads (MODEL.md §8; the report's main metrics and the
+// formation, load and effort figures), all of order one here: they
 // must agree within 1e-3 relative.
 const std::vector<std::string> kMainMetrics = {
     "tracking_rms",        "tracking_max",          "tracking_settled_max",   "consensus_rms",

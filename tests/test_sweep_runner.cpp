@@ -227,6 +227,7 @@ TEST(SweepRunner, InterruptKeepsJournalAndResumeCompletesIdentically) {
   EXPECT_GE(g_calls.load(), static_cast<int>(15 - s.done));
   EXPECT_FALSE(fs::exists(d / "out.h5.ckpt"));
   EXPECT_EQ(io::dataset_contents((d / "ref.h5").string()), io::dataset_contents((d / "out.h5").string()));
+  EXPECT_EQ(io::attribute_contents((d / "ref.h5").string()), io::attribute_contents((d / "out.h5").string()));
 
   // resuming a finished file is a no-op; of another spec, a refusal
   EXPECT_TRUE(sweep::run_sweep(src, r).already_complete);
@@ -364,6 +365,7 @@ TEST(SweepRunner, ReorderWindowStaysBoundedBehindOneSlowRun) {
   auto ref = options(d / "ref.h5", 1);
   sweep::run_sweep(src, ref);
   EXPECT_EQ(io::dataset_contents((d / "slow.h5").string()), io::dataset_contents((d / "ref.h5").string()));
+  EXPECT_EQ(io::attribute_contents((d / "slow.h5").string()), io::attribute_contents((d / "ref.h5").string()));
 }
 
 // The largest team the schema allows: thousands of columns, all attached to the run scale.

@@ -105,6 +105,7 @@ TEST(SweepRunnerKill, SigkillMidSweepThenResumeGivesTheSameFile) {
   ref.threads = 1;
   sweep::run_sweep(source(), ref);
   EXPECT_EQ(io::dataset_contents(out.string()), io::dataset_contents((d / "ref.h5").string()));
+  EXPECT_EQ(io::attribute_contents(out.string()), io::attribute_contents((d / "ref.h5").string()));
   EXPECT_EQ(io::ResultsReader(out.string()).trajectory_runs().size(), 7u);
   fs::remove_all(d);
 }

@@ -98,6 +98,7 @@ TEST(MpiExecutor, WorkersOnlyFileEqualsOneProcessAndThrowsAreInvalid) {
   EXPECT_GT(count(s, RunStatus::invalid), 0u);
   EXPECT_EQ(count(s, RunStatus::invalid), count(ref, RunStatus::invalid));
   EXPECT_EQ(io::dataset_contents((d / "ref.h5").string()), io::dataset_contents((d / "mpi.h5").string()));
+  EXPECT_EQ(io::attribute_contents((d / "ref.h5").string()), io::attribute_contents((d / "mpi.h5").string()));
   const io::ResultsReader rd((d / "mpi.h5").string());
   EXPECT_EQ(rd.info().ranks, 3);
   bool seen = false;
@@ -119,6 +120,7 @@ TEST(MpiExecutor, RankZeroComputesTooAndTheFileIsTheSame) {
   EXPECT_GT(by_rank[0], 0u);
   EXPECT_GT(by_rank[1] + by_rank[2], 0u);
   EXPECT_EQ(io::dataset_contents((d / "ref.h5").string()), io::dataset_contents((d / "mpi.h5").string()));
+  EXPECT_EQ(io::attribute_contents((d / "ref.h5").string()), io::attribute_contents((d / "mpi.h5").string()));
 }
 
 TEST(MpiExecutor, SigintOnRankZeroStopsTheWorkersAndResumeCompletes) {
@@ -141,6 +143,7 @@ TEST(MpiExecutor, SigintOnRankZeroStopsTheWorkersAndResumeCompletes) {
   EXPECT_EQ(r.done, 60u);
   EXPECT_EQ(r.resumed, s.done);
   EXPECT_EQ(io::dataset_contents((d / "ref.h5").string()), io::dataset_contents((d / "out.h5").string()));
+  EXPECT_EQ(io::attribute_contents((d / "ref.h5").string()), io::attribute_contents((d / "out.h5").string()));
 }
 
 TEST(MpiExecutor, RefusalBeforeAnyRunLeavesTheWorkersReady) {

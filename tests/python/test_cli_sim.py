@@ -1,4 +1,4 @@
-"""`slung sim` from the command line (issue: the closed-loop simulator): `{}` runs
+"""`slung sim` from the command line (the closed-loop simulator): `{}` runs
 and writes the one-run layout h5py reads; every bad-input class exits 2 before
 anything runs, with a message naming the problem; the embedded default sweep
 is sweeps/default.json."""

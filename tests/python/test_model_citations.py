@@ -1,7 +1,7 @@
 """Every "MODEL.md §N" / "MODEL.md §N.M" cited in the repository (code, schema,
 specs, analysis scripts, tests, README, docs) is a numbered heading of
 docs/MODEL.md, and no tracked text file points outside the repository to a
-sibling `shared` directory, to tracker issues or to a brief (the clone must
+sibling `shared` directory, to the tracker or to a brief (the clone must
 stand on its own)."""
 import os
 import re
@@ -9,17 +9,23 @@ import subprocess
 
 SOURCE = os.path.abspath(os.environ.get("SLUNG_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", "..")))
 MODEL = os.path.join(SOURCE, "docs", "MODEL.md")
-SCANNED = ["src", "include", "sweeps", "analysis", "tests", "README.md", "docs"]
+SCANNED = ["src", "include", "sweeps", "analysis", "python", "examples", "cmake", "bench", "tests", "README.md", "docs"]
+# In code MODEL.md is the only document numbered with §, so a bare "§4.2"
+# there is a citation of it too.
+CODE = ["src", "include", "python", "analysis", "examples", "bench", "tests"]
 SKIP_DIRS = {".git", "build", "__pycache__", "node_modules"}
 
-CITATION = re.compile(r"MODEL\.md\s*§\s*(\d+(?:\.\d+)?)")
+# "MODEL.md §4.1", and every number of a list or range after it:
+# "MODEL.md §1–§6", "MODEL.md §4, §10", "MODEL.md §1.2/§1.3", "MODEL.md §8 and §9".
+CITATION = re.compile(r"MODEL\.md\s*((?:§\s*\d+(?:\.\d+)*\s*(?:[-–,/]|and|or)?\s*)+)")
+SECTION = re.compile(r"§\s*(\d+(?:\.\d+)*)")
 # "## 1. Plant", "### 1.1 Quadrotor i", "### 11.4 Cable tensions (Lami)"
 HEADING = re.compile(r"^#{1,6}\s+(\d+(?:\.\d+)*)\.?(?:\s|$)")
 # Written in pieces so that this file does not match itself.
 OUTSIDE = ["../" + "shared", "shared" + "/docs"]
-# Words that mean nothing to a reader of a clone: the tracker's issue numbers,
+# Words that mean nothing to a reader of a clone: the tracker's entries,
 # a brief, design notes kept outside the repository.
-OUTSIDE_WORDS = re.compile(r"\b[Ii]ssues? " + r"\d|\bthe " + r"brief\b|\bteam " + r"brief\b|\bDESIGN" + r"\.md\b")
+OUTSIDE_WORDS = re.compile(r"\b[Ii]ssue(?:s|'s)?" + r"\b|\bthe " + r"brief\b|\bteam " + r"brief\b|\bDESIGN" + r"\.md\b")
 
 
 def _read_text(path):
@@ -48,8 +54,9 @@ def model_headings(text):
     return {m.group(1) for line in text.splitlines() for m in [HEADING.match(line)] if m}
 
 
-def citations(paths):
-    """{section: [(relative path, line number), ...]} over the given files and directories."""
+def citations(paths, bare=()):
+    """{section: [(relative path, line number), ...]} over the given files and
+    directories; under `bare`, every "§N" counts, "MODEL.md" before it or not."""
     found = {}
     for top in paths:
         for path in _walk(os.path.join(SOURCE, top)):
@@ -57,8 +64,12 @@ def citations(paths):
             if text is None:
                 continue
             for lineno, line in enumerate(text.splitlines(), 1):
-                for m in CITATION.finditer(line):
-                    found.setdefault(m.group(1), []).append((os.path.relpath(path, SOURCE), lineno))
+                if top in bare:
+                    secs = SECTION.findall(line)
+                else:
+                    secs = [sec for m in CITATION.finditer(line) for sec in SECTION.findall(m.group(1))]
+                for sec in secs:
+                    found.setdefault(sec, []).append((os.path.relpath(path, SOURCE), lineno))
     return found
 
 
@@ -84,7 +95,7 @@ def test_model_md_has_numbered_headings():
 def test_every_cited_section_is_a_heading():
     with open(MODEL, encoding="utf-8") as f:
         heads = model_headings(f.read())
-    cited = citations(SCANNED)
+    cited = citations(SCANNED, bare=CODE)
     assert cited, "found no MODEL.md citations at all: the scan is broken"
     missing = {sec: where for sec, where in cited.items() if sec not in heads}
     lines = []
@@ -106,6 +117,22 @@ def test_no_tracked_file_points_outside_the_repository():
             if any(s in line for s in OUTSIDE) or OUTSIDE_WORDS.search(line):
                 bad.append(f"{os.path.relpath(path, SOURCE)}:{lineno}: {line.strip()[:120]}")
     assert not bad, "text that points outside the repository:\n" + "\n".join(bad)
+
+
+def test_citation_parser_reads_every_number_of_a_list_or_range():
+    def secs(line):
+        return [sec for m in CITATION.finditer(line) for sec in SECTION.findall(m.group(1))]
+    assert secs("see MODEL.md §1–§6 and more") == ["1", "6"]
+    assert secs("(MODEL.md §4, §10)") == ["4", "10"]
+    assert secs("MODEL.md §1.2/§1.3; MODEL.md §8 and §9.") == ["1.2", "1.3", "8", "9"]
+    assert secs("MODEL.md §11.4 Lami, §3 of another paper") == ["11.4"]
+    assert secs("no citation § 4 here") == []
+
+
+def test_outside_words():
+    for bad in ["as iss" + "ue 4 asks", "the iss" + "ue's layout", "Iss" + "ue: x", "from the " + "brief"]:
+        assert OUTSIDE_WORDS.search(bad), bad
+    assert not OUTSIDE_WORDS.search("tissue, issuer, reissued")
 
 
 def test_heading_parser():

@@ -5,8 +5,10 @@ the CLI's message. ctest sets SLUNG_PYTHON_MODULE=1 and PYTHONPATH when the
 module is built; otherwise every test is skipped."""
 import json
 import os
+import re
 import subprocess
 import threading
+import time
 
 import h5py
 import numpy as np
@@ -58,6 +60,24 @@ def test_simulate_reproduces_the_cli_bit_for_bit(paper):
         assert all(isinstance(v, float) for v in values.values())
 
 
+def _documented_names(heading, next_heading):
+    source = os.environ.get("SLUNG_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+    with open(os.path.join(source, "docs", "MODEL.md"), encoding="utf-8") as f:
+        text = f.read()
+    section = text[text.index(heading):text.index(next_heading)]
+    return set(re.findall(r"`([A-Za-z_0-9<>]+)`", section))
+
+
+def test_every_metric_and_uub_column_is_documented(paper):
+    """docs/MODEL.md §8 names every metric (per-UAV and per-pair ones by their
+    pattern) and §9 every /uub column."""
+    _, r = paper
+    metrics = _documented_names("## 8. Metrics", "## 9. UUB bound")
+    pattern = {re.sub(r"_uav\d+$", "_uav<i>", re.sub(r"_\d\d$", "_<ij>", name)) for name in r.metrics}
+    assert sorted(pattern - metrics) == []
+    assert sorted(set(r.uub) - _documented_names("## 9. UUB bound", "## 10.")) == []
+
+
 def test_trajectory_has_the_file_names_shapes_and_values(paper):
     f, r = paper
     group = f["trajectories/0"]
@@ -98,6 +118,38 @@ def test_threads_running_simulate_get_the_serial_results():
         t.join()
     for a, b in zip(serial, threaded):
         assert [k for k in a if k != "wall_seconds" and not same_bits(a[k], b[k])] == []
+
+
+def test_simulate_releases_the_gil():
+    """While one thread integrates, another runs Python: in the middle half of
+    a long simulate call (many of Python's 5 ms switch intervals) the main
+    thread keeps counting. Held, it could not run there at all."""
+    window = {}
+
+    def work():
+        window["t0"] = time.perf_counter()
+        slung.simulate({"integration": {"t_end": 120}}, trajectory=False)
+        window["t1"] = time.perf_counter()
+
+    worker = threading.Thread(target=work)
+    stamps = []
+    worker.start()
+    while worker.is_alive():
+        stamps.append(time.perf_counter())
+    worker.join()
+    t0, t1 = window["t0"], window["t1"]
+    assert t1 - t0 > 0.02, "the call is too short to tell"
+    inside = sum(1 for t in stamps if t0 + 0.25 * (t1 - t0) < t < t1 - 0.25 * (t1 - t0))
+    assert inside >= 10, (inside, t1 - t0)
+
+
+def test_run_without_output_writes_the_specs_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    spec = {"name": "default_out", "base": SHORT, "grid": {"plant.load.mass": MASSES[:1]},
+            "output": {"file": "out/here.h5"}}
+    path = slung.run(spec)
+    assert os.path.samefile(path, tmp_path / "out" / "here.h5")
+    assert len(slung.load(path)) == 1
 
 
 @pytest.fixture(scope="module")

@@ -35,9 +35,9 @@ struct Series {
   std::vector<double> data;
 };
 
-/// Samples at dt_out (every `trajectory_every`-th kept). The layout of the
-/// issue: t (T), p_uav (T,N,3), v_uav, euler, euler_cmd (T,N,3), p_load (T,3),
-/// tension (T,N), p_ref (T,3), and more.
+/// Samples at dt_out (every `trajectory_every`-th kept), in the layout of
+/// `/trajectories/<run>/` (docs/FILE_FORMAT.md): t (T), p_uav (T,N,3), v_uav,
+/// euler, euler_cmd (T,N,3), p_load (T,3), tension (T,N), p_ref (T,3), and more.
 struct Trajectory {
   std::vector<double> t;
   std::vector<Series> series;
