@@ -56,7 +56,7 @@ struct PreparedRun {
 // Reads and validates the spec (InputError -> exit 2) and, for --dry-run,
 // prints what would run and returns nothing. `speak`: print at all (MPI: rank 0 only).
 std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
-  if (o.threads < 0) throw InputError("-j", "must be >= 1");
+  sweep::check_threads(o.threads);
   const sweep::Shard shard = o.shard.empty() ? sweep::Shard{} : sweep::parse_shard(o.shard);
   const bool embedded = o.spec.empty();
   const std::string spec_name = embedded ? std::string(kDefaultSpecFile) + " (embedded)" : o.spec;

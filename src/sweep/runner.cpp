@@ -282,7 +282,14 @@ OneRun run_one(const SweepSource& src, std::size_t run, const RunFunction& fn, b
   return o;
 }
 
+void check_threads(int threads) {
+  if (threads < 0 || threads > kMaxThreads)
+    throw InputError("-j", std::to_string(threads) + " threads: must be between 1 and " +
+                               std::to_string(kMaxThreads) + " (omit it for one per core)");
+}
+
 SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
+  check_threads(opt.threads);
   const auto t_start = std::chrono::steady_clock::now();
   std::ostream& log = opt.log ? *opt.log : std::cerr;
   const std::string& out = opt.output;

@@ -118,8 +118,15 @@ struct SweepSummary {
   std::string output;
 };
 
+/// The most threads one process starts (-j). Far beyond the cores nothing is
+/// gained, and at about 10^5 OpenMP's thread creation fails by crashing.
+inline constexpr int kMaxThreads = 1024;
+/// Throws InputError (exit 2, named "-j") unless 0 ≤ threads ≤ kMaxThreads
+/// (0: OpenMP's default).
+void check_threads(int threads);
+
 /// Runs a sweep to `options.output`. Throws InputError (exit 2) before any
-/// run for: an existing output without --overwrite/--resume, a journal
+/// run for: a thread count check_threads refuses, an existing output without --overwrite/--resume, a journal
 /// without --resume, resuming a different spec (hash or shard differs), an
 /// output path that cannot be written.
 SweepSummary run_sweep(const SweepSource& source, const RunnerOptions& options);
