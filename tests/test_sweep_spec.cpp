@@ -2,6 +2,7 @@
 #include <slung/scenario.hpp>
 #include <slung/sweep/design.hpp>
 #include <slung/sweep/spec.hpp>
+#include <slung/sweep/spec_keys.hpp>
 
 #include <gtest/gtest.h>
 
@@ -353,6 +354,118 @@ TEST(SpecBadInput, PathNamingNoScenarioKeyNamesNearest) {
   EXPECT_HAS(spec_error(R"({"zip": {"reference.goal.3": [1]}})"), "names no scenario key");
   EXPECT_HAS(spec_error(R"({"grid": {"plant.load.cable_length.5": [1]}})"), "past the end");
   EXPECT_HAS(spec_error(R"({"grid": {"plant.air.wind": [[0,0,0]], "plant.air.wind.0": [1]}})"), "varied twice");
+}
+
+// ------------------------------------------------------------------ key table
+
+namespace {
+
+std::vector<std::string> tokens(const std::string& path) {
+  std::vector<std::string> out;
+  std::size_t from = 0;
+  for (std::size_t k; !path.empty() && (k = path.find('.', from)) != std::string::npos; from = k + 1)
+    out.push_back(path.substr(from, k - from));
+  if (!path.empty()) out.push_back(path.substr(from));
+  return out;
+}
+
+// The schema object that a spec path's object must satisfy, found the way a
+// validator walks: `properties` by name, `items` or `additionalProperties`
+// for `*`, `$ref` followed.
+const json& schema_at(const json& schema, const std::string& path) {
+  const json* cur = &schema;
+  auto deref = [&] {
+    if (cur->contains("$ref")) cur = &schema.at(json::json_pointer(cur->at("$ref").get<std::string>().substr(1)));
+  };
+  for (const std::string& t : tokens(path)) {
+    deref();
+    cur = t != "*" ? &cur->at("properties").at(t) : cur->contains("items") ? &cur->at("items") : &cur->at("additionalProperties");
+  }
+  deref();
+  return *cur;
+}
+
+// A spec that reaches the object at each table block's path (`*` taken as the
+// one index or key there) with everything before it valid.
+const std::map<std::string, std::string>& block_fixtures() {
+  static const std::string vary = R"("vary": {"control.nngdac.k": {"bounds": [2, 32]}})";
+  static const std::string objective = R"("objective": {"metric": "failure_rate"})";
+  static const std::map<std::string, std::string> f{
+      {"", "{}"},
+      {"random", R"({"random": {}})"},
+      {"output", R"({"output": {}})"},
+      {"output.trajectories", R"({"output": {"trajectories": {}}})"},
+      {"expect.*", R"({"expect": [{}]})"},
+      {"expect.*.where.*", R"({"expect": [{"metric": "failure_rate", "max": 1, "where": {"plant.load.mass": {}}}]})"},
+      {"tune", R"({"tune": {}})"},
+      {"tune.vary.*", R"({"tune": {"vary": {"control.nngdac.k": {}}}})"},
+      {"tune.objective", R"({"tune": {)" + vary + R"(, "objective": {}}})"},
+      {"tune.out_of_sample", R"({"tune": {)" + vary + ", " + objective + R"(, "out_of_sample": {}}})"}};
+  return f;
+}
+
+// The object at a block's path in a spec (`*`: the one index or key there);
+// `spelled` gets its path as messages spell it.
+json& object_at(json& spec, const std::string& block, std::string* spelled = nullptr) {
+  json* cur = &spec;
+  std::string out;
+  for (std::string t : tokens(block)) {
+    if (t != "*") {
+      cur = &cur->at(t);
+    } else if (cur->is_array()) {
+      t = "0";
+      cur = &cur->at(0);
+    } else {
+      t = cur->begin().key();
+      cur = &cur->begin().value();
+    }
+    out += (out.empty() ? "" : ".") + t;
+  }
+  if (spelled) *spelled = out;
+  return *cur;
+}
+
+// The error (or "") of the fixture of `block` with `key: value` added to its object.
+std::string error_with_key(const std::string& block, const std::string& key, const json& value) {
+  json spec = json::parse(block_fixtures().at(block));
+  object_at(spec, block)[key] = value;
+  try {
+    (void)SweepPlan::from_json(spec, "test.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+// The parser's accepted keys and the schema's properties come from one table;
+// this fails if either side stops following it.
+TEST(SpecKeys, ParserAndEmittedSchemaAcceptTheSameKeysInEveryBlock) {
+  const json schema = slung::sweep_spec_json_schema();
+  ASSERT_EQ(slung::sweep_spec_blocks().size(), block_fixtures().size()) << "a table block without a fixture here";
+  for (const slung::SpecBlock& b : slung::sweep_spec_blocks()) {
+    SCOPED_TRACE("block `" + b.path + "`");
+    ASSERT_TRUE(block_fixtures().count(b.path)) << "no fixture reaches this block";
+    const json& s = schema_at(schema, b.path);
+    EXPECT_EQ(s.at("additionalProperties"), false);
+    std::set<std::string> in_schema, in_table;
+    for (auto it = s.at("properties").begin(); it != s.at("properties").end(); ++it) in_schema.insert(it.key());
+    for (const std::string& k : b.names()) EXPECT_TRUE(in_table.insert(k).second) << "listed twice: " << k;
+    EXPECT_EQ(in_schema, in_table);
+    std::string prefix;
+    json fixture = json::parse(block_fixtures().at(b.path));
+    object_at(fixture, b.path, &prefix);
+    const std::string at = "`" + (prefix.empty() ? "" : prefix + ".");
+    // The parser checks this block's keys: an unknown one is refused here ...
+    EXPECT_HAS(error_with_key(b.path, "zz_unknown", 1), "test.json: " + at + "zz_unknown`: unknown key");
+    for (const std::string& k : in_schema) {
+      // ... every key of the emitted schema is one it knows (it suggests it) ...
+      EXPECT_HAS(error_with_key(b.path, k + "_", 1), at + k + "_`: unknown key; did you mean `" + k + "`?");
+      // ... and accepts (whatever it then says of the value).
+      EXPECT_EQ(error_with_key(b.path, k, nullptr).find("unknown key"), std::string::npos) << k;
+    }
+  }
 }
 
 TEST(SpecExpect, ParsedIntoTheCanonicalTextAndAbsentLeavesItAlone) {

@@ -8,6 +8,7 @@
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/design.hpp>
 #include <slung/sweep/spec.hpp>
+#include <slung/sweep/spec_keys.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 namespace slung {
 
@@ -222,12 +224,10 @@ std::string stem_of(const std::string& path) {
   return k == std::string::npos || k == 0 ? f : f.substr(0, k);
 }
 
-const char* kSpecKeys[] = {"$schema", "name",   "description", "base",   "base_file", "seed", "grid",
-                           "zip",     "random", "replicates",  "output", "fail_on_failed_runs", "expect",
-                           "tune"};
-
-void check_keys(const nlohmann::json& j, const std::string& prefix, const std::vector<std::string>& keys,
+// `block` names the object's entry in the key table (spec_keys.hpp), which the schema is built from.
+void check_keys(const nlohmann::json& j, const std::string& prefix, std::string_view block,
                 const std::string& source) {
+  const std::vector<std::string> keys = sweep_spec_block(block).names();
   for (auto it = j.begin(); it != j.end(); ++it) {
     if (std::find(keys.begin(), keys.end(), it.key()) != keys.end()) continue;
     const std::string near = nearest_key(it.key(), keys);
@@ -336,7 +336,7 @@ std::string SweepPlan::Impl::parse_metric(const nlohmann::json& e, const std::st
 Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const std::string& sp) const {
   if (!e.is_object())
     fail(sp, std::string("expected an object {metric, statistic, max/min}, got ") + e.type_name());
-  check_keys(e, sp, {"name", "note", "metric", "statistic", "q", "alpha", "min", "max", "where", "runs"}, source);
+  check_keys(e, sp, "expect.*", source);
   Expectation x;
   x.spec_path = sp;
   x.metric = parse_metric(e, sp);
@@ -377,7 +377,7 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
       if ((!v || v->is_null()) && !varied(grid) && !varied(zip) && !varied(random))
         fail(wp, quote(it.key()) + " is null in the base scenario and not varied: no run has a value to select by");
       if (!it.value().is_object()) fail(wp, "expected an object {min, max}, got " + json_short(it.value()));
-      check_keys(it.value(), wp, {"min", "max"}, source);
+      check_keys(it.value(), wp, "expect.*.where.*", source);
       x.where.push_back({it.key(), stats::parse_bound(it.value(), wp, source)});
       where_text += (where_text.empty() ? " where " : ", ") + it.key() + " " + x.where.back().range.text();
     }
@@ -395,10 +395,7 @@ const std::vector<std::string>& tune_algorithm_names() {
 
 void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::string>& varied) {
   if (!t.is_object()) fail("tune", std::string("expected an object {vary, objective, ...}, got ") + t.type_name());
-  check_keys(t, "tune",
-             {"vary", "objective", "constraints", "algorithm", "max_evaluations", "max_seconds", "seed", "xtol",
-              "initial_step", "penalty", "refine", "global_share", "population", "out_of_sample"},
-             source);
+  check_keys(t, "tune", "tune", source);
   TuneSpec ts;
   const auto number = [&](const nlohmann::json& obj, const char* key, const std::string& path) {
     return stats::number_at(obj, key, path, source);
@@ -421,7 +418,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
       fail(sp, quote(it.key()) + " is " + info.type_text() + ": a decision variable is a number");
     const auto& d = it.value();
     if (!d.is_object()) fail(sp, "expected an object {bounds, scale, integer, start}, got " + json_short(d));
-    check_keys(d, sp, {"bounds", "scale", "integer", "start"}, source);
+    check_keys(d, sp, "tune.vary.*", source);
     TuneVariable tv;
     tv.path = it.key();
     if (!d.contains("bounds")) fail(sp + ".bounds", "missing: [low, high]");
@@ -479,7 +476,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
   if (!t.contains("objective")) fail("tune.objective", "missing: {metric, statistic, sense}");
   const auto& o = t["objective"];
   if (!o.is_object()) fail("tune.objective", "expected an object {metric, statistic, sense}, got " + json_short(o));
-  check_keys(o, "tune.objective", {"metric", "statistic", "q", "alpha", "sense", "runs"}, source);
+  check_keys(o, "tune.objective", "tune.objective", source);
   TuneObjective& obj = ts.objective;
   obj.metric = parse_metric(o, "tune.objective");
   if (obj.is_failure_rate()) {
@@ -556,7 +553,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
   if (t.contains("out_of_sample")) {
     const auto& s = t["out_of_sample"];
     if (!s.is_object()) fail("tune.out_of_sample", "expected an object {samples, seed}, got " + json_short(s));
-    check_keys(s, "tune.out_of_sample", {"samples", "seed"}, source);
+    check_keys(s, "tune.out_of_sample", "tune.out_of_sample", source);
     if (!design) fail("tune.out_of_sample", "needs a `random` design to draw fresh inner runs from");
     if (!s.contains("samples")) fail("tune.out_of_sample.samples", "missing: how many fresh design rows");
     if (!s.contains("seed")) fail("tune.out_of_sample.seed", "missing: the fresh sample's seed (not the spec's)");
@@ -650,7 +647,7 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   m.source = source_name.empty() ? "<spec>" : source_name;
   const std::string& src = m.source;
   if (!spec.is_object()) fail(src, "", std::string("expected a JSON object (the sweep spec), got ") + spec.type_name());
-  check_keys(spec, "", std::vector<std::string>(std::begin(kSpecKeys), std::end(kSpecKeys)), src);
+  check_keys(spec, "", "", src);
 
   auto get_string = [&](const char* key, const std::string& fallback) {
     if (!spec.contains(key)) return fallback;
@@ -755,7 +752,7 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   if (spec.contains("random")) {
     const auto& r = spec["random"];
     if (!r.is_object()) fail(src, "random", std::string("expected an object, got ") + r.type_name());
-    check_keys(r, "random", {"samples", "method", "seed", "vary"}, src);
+    check_keys(r, "random", "random", src);
     if (!r.contains("samples")) fail(src, "random.samples", "missing: the number of samples (> 0)");
     const auto& s = r["samples"];
     if (!s.is_number() || std::floor(s.get<double>()) != s.get<double>() || s.get<double>() <= 0)
@@ -824,12 +821,12 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   if (spec.contains("output")) {
     const auto& o = spec["output"];
     if (!o.is_object()) fail(src, "output", std::string("expected an object, got ") + o.type_name());
-    check_keys(o, "output", {"file", "trajectories"}, src);
+    check_keys(o, "output", "output", src);
     if (o.contains("file")) m.output.file = file_name(o["file"], "output.file", src);
     if (o.contains("trajectories")) {
       const auto& t = o["trajectories"];
       if (!t.is_object()) fail(src, "output.trajectories", "expected an object {runs, every}");
-      check_keys(t, "output.trajectories", {"runs", "every"}, src);
+      check_keys(t, "output.trajectories", "output.trajectories", src);
       auto& sel = m.output.trajectories;
       if (t.contains("runs")) {
         const auto& rr = t["runs"];

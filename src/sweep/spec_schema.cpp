@@ -1,7 +1,11 @@
-// JSON Schema of a sweep spec (include/slung/sweep/spec.hpp), generated from
-// the scenario registry so it cannot drift from the parser.
+// The sweep spec's key table (include/slung/sweep/spec_keys.hpp) and the
+// JSON Schema built from it; scenario paths come from the scenario registry,
+// so neither can drift from the parser.
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/spec.hpp>
+#include <slung/sweep/spec_keys.hpp>
+
+#include <stdexcept>
 
 namespace slung {
 
@@ -95,126 +99,165 @@ json distribution_schema() {
                                                     {"minItems", 1}})})}};
 }
 
-json expectation_schema() {
+json path_ref() { return {{"$ref", "#/$defs/parameter_path"}}; }
+
+// The table, children before parents: a parent's key takes its child's object_schema().
+class Table {
+ public:
+  std::vector<SpecBlock> blocks;
+  void add(std::string path, json schema, std::vector<SpecKey> keys) {
+    blocks.push_back({std::move(path), std::move(schema), std::move(keys)});
+  }
+  const SpecBlock& block(std::string_view path) const {
+    for (const SpecBlock& b : blocks)
+      if (b.path == path) return b;
+    throw std::logic_error("sweep spec table: no block `" + std::string(path) + "`");
+  }
+  const SpecKey& key(std::string_view path, std::string_view name) const {
+    for (const SpecKey& k : block(path).keys)
+      if (k.name == name) return k;
+    throw std::logic_error("sweep spec table: no key `" + std::string(name) + "` in `" + std::string(path) + "`");
+  }
+};
+
+void add_output(Table& t) {
+  t.add("output.trajectories", {{"description", "Which runs keep their trajectory in /trajectories/<run>/"}},
+        {{"runs", {{"description", "\"none\", \"failed\", \"all\", \"first:K\" (runs 0..K-1) or a list of run indices"},
+                   {"default", "none"},
+                   {"oneOf", json::array({{{"enum", json::array({"none", "failed", "all"})}},
+                                          {{"type", "string"}, {"pattern", "^first:[0-9]+$"}},
+                                          {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}}}}})}}},
+         {"every", {{"type", "integer"}, {"minimum", 1}, {"default", 1},
+                    {"description", "keep every k-th observer sample (dt_out · every apart)"}}}});
+  t.add("output", json::object(),
+        {{"file", {{"type", "string"}, {"minLength", 1}, {"description", "HDF5 results file (default results/<name>.h5)"}}},
+         {"trajectories", t.block("output.trajectories").object_schema()}});
+}
+
+void add_random(Table& t) {
+  t.add("random",
+        {{"description", "A random or quasi-random design of `samples` points over `vary`."},
+         {"required", json::array({"samples", "vary"})}},
+        {{"samples", {{"type", "integer"}, {"minimum", 1},
+                      {"description", "number of design points N (saltelli: N base samples, N(d+2) runs)"}}},
+         {"method", {{"enum", json::array({"monte_carlo", "lhs", "sobol", "halton", "saltelli"})},
+                     {"default", "monte_carlo"},
+                     {"description",
+                      "monte_carlo: each run's own stream; lhs: Latin hypercube; sobol: Boost's Sobol sequence; "
+                      "halton: Halton sequence; saltelli: A, B, AB_i blocks from a 2d Sobol sequence "
+                      "(Saltelli 2010) for Sobol indices"}}},
+         {"seed", {{"type", "integer"}, {"minimum", 0}, {"description", "the spec seed (same as top-level `seed`; give one)"}}},
+         {"vary", {{"type", "object"},
+                   {"minProperties", 1},
+                   {"propertyNames", path_ref()},
+                   {"additionalProperties", {{"$ref", "#/$defs/distribution"}}},
+                   {"description", "path → distribution"}}}});
+}
+
+void add_expectation(Table& t) {
   json metrics = json::array({"failure_rate"});
   for (const ColumnInfo& c : metric_columns(2)) metrics.push_back(c.name);
   for (const ColumnInfo& c : uub_columns()) metrics.push_back("uub." + c.name);
   const json bound = {{"type", "number"}};
-  json range = {{"type", "object"},
-                {"description", "inclusive range of the run's value of this parameter"},
-                {"properties", {{"min", bound}, {"max", bound}}},
-                {"minProperties", 1},
-                {"additionalProperties", false}};
+  t.add("expect.*.where.*",
+        {{"description", "inclusive range of the run's value of this parameter"}, {"minProperties", 1}},
+        {{"min", bound}, {"max", bound}});
   auto needs = [](const char* statistic, const char* key) {
     return json{{"if", {{"properties", {{"statistic", {{"const", statistic}}}}}, {"required", json::array({"statistic"})}}},
                 {"then", {{"required", json::array({key})}}},
                 {"else", {{"not", {{"required", json::array({key})}}}}}};
   };
-  return {
-      {"type", "object"},
-      {"description",
-       "A bound on a statistic of a metric over the runs, checked on the finished file (`slung run` exits 3 "
-       "when one is not met; `slung check` evaluates them again). A failed run's NaN makes the statistic NaN, "
-       "which fails, unless `runs` is \"ok\"."},
-      {"properties",
-       {{"name", {{"type", "string"}, {"description", "label in the table and the JUnit report"}}},
-        {"note", {{"type", "string"}, {"description", "free text: why this bound"}}},
-        {"metric", {{"anyOf", json::array({{{"enum", metrics}},
-                                            {{"type", "string"}, {"pattern", "^[a-z_]+(_uav[0-9]+|_[0-9]+)$"}}})},
-                    {"description",
-                     "a /metrics column (a 2-UAV team's listed; per-UAV `_uavK` and pair `_IJ` columns follow n_uav), "
-                     "`uub.<column>` for /uub, or failure_rate: the share of the selected runs whose status is not ok"}}},
-        {"statistic", {{"enum", json::array({"mean", "max", "min", "quantile", "cvar"})},
-                       {"description",
-                        "over the selected runs; quantile: type 7 (numpy's default) with q; cvar: mean of the "
-                        "worst (largest) 1 - alpha share. Not for failure_rate."}}},
-        {"q", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}, {"description", "quantile level"}}},
-        {"alpha", {{"type", "number"}, {"minimum", 0}, {"exclusiveMaximum", 1}, {"description", "cvar level"}}},
-        {"min", {{"type", "number"}, {"description", "the statistic must be >= min"}}},
-        {"max", {{"type", "number"}, {"description", "the statistic must be <= max"}}},
-        {"where", {{"type", "object"},
-                   {"minProperties", 1},
-                   {"propertyNames", {{"$ref", "#/$defs/parameter_path"}}},
-                   {"additionalProperties", range},
-                   {"description", "only runs whose parameters are in these ranges (all of them)"}}},
-        {"runs", {{"enum", json::array({"all", "ok"})},
-                  {"default", "all"},
-                  {"description", "ok: only runs with status ok (failures are then failure_rate's business)"}}}}},
-      {"required", json::array({"metric"})},
-      {"anyOf", json::array({{{"required", json::array({"min"})}}, {{"required", json::array({"max"})}}})},
-      {"allOf", json::array({needs("quantile", "q"), needs("cvar", "alpha"),
-                             {{"if", {{"properties", {{"metric", {{"const", "failure_rate"}}}}}}},
-                              {"then", {{"not", {{"required", json::array({"statistic"})}}}}},
-                              {"else", {{"required", json::array({"statistic"})}}}}})},
-      {"additionalProperties", false}};
+  t.add("expect.*",
+        {{"description",
+          "A bound on a statistic of a metric over the runs, checked on the finished file (`slung run` exits 3 "
+          "when one is not met; `slung check` evaluates them again). A failed run's NaN makes the statistic NaN, "
+          "which fails, unless `runs` is \"ok\"."},
+         {"required", json::array({"metric"})},
+         {"anyOf", json::array({{{"required", json::array({"min"})}}, {{"required", json::array({"max"})}}})},
+         {"allOf", json::array({needs("quantile", "q"), needs("cvar", "alpha"),
+                                {{"if", {{"properties", {{"metric", {{"const", "failure_rate"}}}}}}},
+                                 {"then", {{"not", {{"required", json::array({"statistic"})}}}}},
+                                 {"else", {{"required", json::array({"statistic"})}}}}})}},
+        {{"name", {{"type", "string"}, {"description", "label in the table and the JUnit report"}}},
+         {"note", {{"type", "string"}, {"description", "free text: why this bound"}}},
+         {"metric", {{"anyOf", json::array({{{"enum", metrics}},
+                                             {{"type", "string"}, {"pattern", "^[a-z_]+(_uav[0-9]+|_[0-9]+)$"}}})},
+                     {"description",
+                      "a /metrics column (a 2-UAV team's listed; per-UAV `_uavK` and pair `_IJ` columns follow n_uav), "
+                      "`uub.<column>` for /uub, or failure_rate: the share of the selected runs whose status is not ok"}}},
+         {"statistic", {{"enum", json::array({"mean", "max", "min", "quantile", "cvar"})},
+                        {"description",
+                         "over the selected runs; quantile: type 7 (numpy's default) with q; cvar: mean of the "
+                         "worst (largest) 1 - alpha share. Not for failure_rate."}}},
+         {"q", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}, {"description", "quantile level"}}},
+         {"alpha", {{"type", "number"}, {"minimum", 0}, {"exclusiveMaximum", 1}, {"description", "cvar level"}}},
+         {"min", {{"type", "number"}, {"description", "the statistic must be >= min"}}},
+         {"max", {{"type", "number"}, {"description", "the statistic must be <= max"}}},
+         {"where", {{"type", "object"},
+                    {"minProperties", 1},
+                    {"propertyNames", path_ref()},
+                    {"additionalProperties", t.block("expect.*.where.*").object_schema()},
+                    {"description", "only runs whose parameters are in these ranges (all of them)"}}},
+         {"runs", {{"enum", json::array({"all", "ok"})},
+                   {"default", "all"},
+                   {"description", "ok: only runs with status ok (failures are then failure_rate's business)"}}}});
 }
 
-json tune_schema(const json& expectation) {
+void add_tune(Table& t) {
+  t.add("tune.vary.*", {{"required", json::array({"bounds"})}},
+        {{"bounds", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2},
+                     {"description", "[low, high], low < high (whole numbers for an integer variable)"}}},
+         {"scale", {{"enum", json::array({"linear", "log"})}, {"default", "linear"},
+                    {"description", "how the optimiser's unit coordinate maps to the bounds (log: low > 0)"}}},
+         {"integer", {{"type", "boolean"},
+                      {"description", "round to whole numbers (default: whether the scenario key is an integer)"}}},
+         {"start", {{"type", "number"}, {"description", "first candidate (default: the base scenario's value)"}}}});
   // The objective: an expectation's metric and statistic, a sense instead of a bound.
-  json objective = expectation;
+  json objective = t.block("expect.*").schema;
   objective["description"] = "What the search optimises: a statistic of a metric over a candidate's inner runs.";
-  for (const char* k : {"name", "note", "min", "max", "where"}) objective["properties"].erase(k);
   objective.erase("anyOf");
-  objective["properties"]["sense"] = {{"enum", json::array({"minimize", "maximize"})}, {"default", "minimize"}};
-  const json positive = {{"type", "number"}, {"exclusiveMinimum", 0}};
-  const json variable = {
-      {"type", "object"},
-      {"properties",
-       {{"bounds", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2},
-                    {"description", "[low, high], low < high (whole numbers for an integer variable)"}}},
-        {"scale", {{"enum", json::array({"linear", "log"})}, {"default", "linear"},
-                   {"description", "how the optimiser's unit coordinate maps to the bounds (log: low > 0)"}}},
-        {"integer", {{"type", "boolean"},
-                     {"description", "round to whole numbers (default: whether the scenario key is an integer)"}}},
-        {"start", {{"type", "number"}, {"description", "first candidate (default: the base scenario's value)"}}}}},
-      {"required", json::array({"bounds"})},
-      {"additionalProperties", false}};
-  return {
-      {"type", "object"},
-      {"description",
-       "`slung tune`: decision variables searched by NLopt; every candidate runs the spec's whole design (the "
-       "inner runs, same seeds for every candidate)."},
-      {"properties",
-       {{"vary", {{"type", "object"}, {"minProperties", 1}, {"propertyNames", {{"$ref", "#/$defs/parameter_path"}}},
-                  {"additionalProperties", variable},
-                  {"description", "scenario path → decision variable (not also varied by grid, zip or random)"}}},
-        {"objective", objective},
-        {"constraints", {{"type", "array"},
-                         {"items", {{"allOf", json::array({{{"$ref", "#/$defs/expectation"}},
-                                                           {{"not", {{"required", json::array({"where"})}}}}})}}},
-                         {"description", "bounds every feasible candidate meets (expectations without `where`)"}}},
-        {"algorithm", {{"enum", tune_algorithm_names()}, {"default", "cobyla"},
-                       {"description", "cobyla: local, constraints; bobyqa, sbplx: local, constraints as a penalty; "
-                                       "isres (constraints), crs2 (penalty): global, then COBYLA (refine)"}}},
-        {"max_evaluations", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}, {"default", 100}}},
-        {"max_seconds", {{"type", "number"}, {"exclusiveMinimum", 0},
-                         {"description", "wall-time budget (the result then depends on the machine's speed)"}}},
-        {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}, {"description", "the optimiser's seed"}}},
-        {"xtol", positive},
-        {"initial_step", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.2}}},
-        {"penalty", {{"type", "number"}, {"minimum", 0}, {"default", 1000}}},
-        {"refine", {{"type", "boolean"}, {"default", true}}},
-        {"global_share", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.6}}},
-        {"population", {{"type", "integer"}, {"minimum", 1}}},
-        {"out_of_sample", {{"type", "object"},
-                           {"properties", {{"samples", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}}},
-                                           {"seed", {{"type", "integer"}, {"minimum", 0}}}}},
-                           {"required", json::array({"samples", "seed"})},
-                           {"additionalProperties", false},
-                           {"description", "the best candidate re-run on fresh design rows (needs `random`)"}}}}},
-      {"required", json::array({"vary", "objective"})},
-      {"additionalProperties", false}};
+  const auto from_expect = [&](const char* k) { return t.key("expect.*", k); };
+  t.add("tune.objective", objective,
+        {from_expect("metric"), from_expect("statistic"), from_expect("q"), from_expect("alpha"),
+         {"sense", {{"enum", json::array({"minimize", "maximize"})}, {"default", "minimize"}}}, from_expect("runs")});
+  t.add("tune.out_of_sample",
+        {{"required", json::array({"samples", "seed"})},
+         {"description", "the best candidate re-run on fresh design rows (needs `random`)"}},
+        {{"samples", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}}},
+         {"seed", {{"type", "integer"}, {"minimum", 0}}}});
+  t.add("tune",
+        {{"description",
+          "`slung tune`: decision variables searched by NLopt; every candidate runs the spec's whole design (the "
+          "inner runs, same seeds for every candidate)."},
+         {"required", json::array({"vary", "objective"})}},
+        {{"vary", {{"type", "object"}, {"minProperties", 1}, {"propertyNames", path_ref()},
+                   {"additionalProperties", t.block("tune.vary.*").object_schema()},
+                   {"description", "scenario path → decision variable (not also varied by grid, zip or random)"}}},
+         {"objective", t.block("tune.objective").object_schema()},
+         {"constraints", {{"type", "array"},
+                          {"items", {{"allOf", json::array({{{"$ref", "#/$defs/expectation"}},
+                                                            {{"not", {{"required", json::array({"where"})}}}}})}}},
+                          {"description", "bounds every feasible candidate meets (expectations without `where`)"}}},
+         {"algorithm", {{"enum", tune_algorithm_names()}, {"default", "cobyla"},
+                        {"description", "cobyla: local, constraints; bobyqa, sbplx: local, constraints as a penalty; "
+                                        "isres (constraints), crs2 (penalty): global, then COBYLA (refine)"}}},
+         {"max_evaluations", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}, {"default", 100}}},
+         {"max_seconds", {{"type", "number"}, {"exclusiveMinimum", 0},
+                          {"description", "wall-time budget (the result then depends on the machine's speed)"}}},
+         {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}, {"description", "the optimiser's seed"}}},
+         {"xtol", {{"type", "number"}, {"exclusiveMinimum", 0}}},
+         {"initial_step", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.2}}},
+         {"penalty", {{"type", "number"}, {"minimum", 0}, {"default", 1000}}},
+         {"refine", {{"type", "boolean"}, {"default", true}}},
+         {"global_share", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.6}}},
+         {"population", {{"type", "integer"}, {"minimum", 1}}},
+         {"out_of_sample", t.block("tune.out_of_sample").object_schema()}});
 }
 
-}  // namespace
-
-nlohmann::json sweep_spec_json_schema() {
-  json scenario = scenario_json_schema();
-  scenario.erase("$schema");
-  const json path_ref = {{"$ref", "#/$defs/parameter_path"}};
+void add_spec(Table& t) {
   const json values_map = {
       {"type", "object"},
-      {"propertyNames", path_ref},
+      {"propertyNames", path_ref()},
       {"additionalProperties", {{"type", "array"}, {"minItems", 1}, {"description", "the values (non-empty)"}}}};
   json grid = values_map;
   grid["description"] =
@@ -222,84 +265,79 @@ nlohmann::json sweep_spec_json_schema() {
       "first is the slowest-varying in the run index.";
   json zip = values_map;
   zip["description"] = "Lists of equal length varied together: row k takes the k-th value of every list.";
+  t.add("", json::object(),
+        {{"$schema", {{"type", "string"}, {"description", "this schema, for editors"}}},
+         {"name", {{"type", "string"}, {"minLength", 1},
+                   {"description", "sweep name (default: the spec file's stem); default output results/<name>.h5"}}},
+         {"description", {{"type", "string"}, {"description", "free text"}}},
+         {"base", {{"$ref", "#/$defs/scenario"},
+                   {"description", "scenario overrides every run starts from (merged over base_file)"}}},
+         {"base_file", {{"type", "string"},
+                        {"description", "scenario file, relative to the spec file; inlined into the stored spec"}}},
+         {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0},
+                   {"description", "spec seed: run i's stream seed is the (i+1)-th SplitMix64 output from it"}}},
+         {"grid", grid},
+         {"zip", zip},
+         {"random", t.block("random").object_schema()},
+         {"replicates", {{"type", "integer"}, {"minimum", 1}, {"default", 1},
+                         {"description", "repeat every design point; each replicate has its own run seed"}}},
+         {"output", t.block("output").object_schema()},
+         {"fail_on_failed_runs", {{"type", "boolean"}, {"default", false},
+                                  {"description", "exit 1 when any run fails (default: failed runs are rows, exit 0)"}}},
+         {"expect", {{"type", "array"},
+                     {"items", {{"$ref", "#/$defs/expectation"}}},
+                     {"description", "CI gate: bounds the finished sweep must meet (exit 3 otherwise)"}}},
+         {"tune", {{"$ref", "#/$defs/tune"}}}});
+}
 
-  json random = {
-      {"type", "object"},
-      {"description", "A random or quasi-random design of `samples` points over `vary`."},
-      {"properties",
-       {{"samples", {{"type", "integer"}, {"minimum", 1},
-                     {"description", "number of design points N (saltelli: N base samples, N(d+2) runs)"}}},
-        {"method", {{"enum", json::array({"monte_carlo", "lhs", "sobol", "halton", "saltelli"})},
-                    {"default", "monte_carlo"},
-                    {"description",
-                     "monte_carlo: each run's own stream; lhs: Latin hypercube; sobol: Boost's Sobol sequence; "
-                     "halton: Halton sequence; saltelli: A, B, AB_i blocks from a 2d Sobol sequence "
-                     "(Saltelli 2010) for Sobol indices"}}},
-        {"seed", {{"type", "integer"}, {"minimum", 0},
-                  {"description", "the spec seed (same as top-level `seed`; give one)"}}},
-        {"vary", {{"type", "object"},
-                  {"minProperties", 1},
-                  {"propertyNames", path_ref},
-                  {"additionalProperties", {{"$ref", "#/$defs/distribution"}}},
-                  {"description", "path → distribution"}}}}},
-      {"required", json::array({"samples", "vary"})},
-      {"additionalProperties", false}};
+const Table& table() {
+  static const Table t = [] {
+    Table b;
+    add_output(b);
+    add_random(b);
+    add_expectation(b);
+    add_tune(b);
+    add_spec(b);
+    return b;
+  }();
+  return t;
+}
 
-  json trajectories = {
-      {"type", "object"},
-      {"description", "Which runs keep their trajectory in /trajectories/<run>/"},
-      {"properties",
-       {{"runs", {{"description", "\"none\", \"failed\", \"all\", \"first:K\" (runs 0..K-1) or a list of run indices"},
-                  {"default", "none"},
-                  {"oneOf", json::array({{{"enum", json::array({"none", "failed", "all"})}},
-                                         {{"type", "string"}, {"pattern", "^first:[0-9]+$"}},
-                                         {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}}}}})}}},
-        {"every", {{"type", "integer"}, {"minimum", 1}, {"default", 1},
-                   {"description", "keep every k-th observer sample (dt_out · every apart)"}}}}},
-      {"additionalProperties", false}};
+}  // namespace
 
-  json props = {
-      {"$schema", {{"type", "string"}, {"description", "this schema, for editors"}}},
-      {"name", {{"type", "string"}, {"minLength", 1},
-                {"description", "sweep name (default: the spec file's stem); default output results/<name>.h5"}}},
-      {"description", {{"type", "string"}, {"description", "free text"}}},
-      {"base", {{"$ref", "#/$defs/scenario"},
-                {"description", "scenario overrides every run starts from (merged over base_file)"}}},
-      {"base_file", {{"type", "string"},
-                     {"description", "scenario file, relative to the spec file; inlined into the stored spec"}}},
-      {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 0},
-                {"description", "spec seed: run i's stream seed is the (i+1)-th SplitMix64 output from it"}}},
-      {"grid", grid},
-      {"zip", zip},
-      {"random", random},
-      {"replicates", {{"type", "integer"}, {"minimum", 1}, {"default", 1},
-                      {"description", "repeat every design point; each replicate has its own run seed"}}},
-      {"output", {{"type", "object"},
-                  {"properties",
-                   {{"file", {{"type", "string"}, {"minLength", 1},
-                              {"description", "HDF5 results file (default results/<name>.h5)"}}},
-                    {"trajectories", trajectories}}},
-                  {"additionalProperties", false}}},
-      {"fail_on_failed_runs", {{"type", "boolean"}, {"default", false},
-                               {"description", "exit 1 when any run fails (default: failed runs are rows, exit 0)"}}},
-      {"expect", {{"type", "array"},
-                  {"items", {{"$ref", "#/$defs/expectation"}}},
-                  {"description", "CI gate: bounds the finished sweep must meet (exit 3 otherwise)"}}},
-      {"tune", {{"$ref", "#/$defs/tune"}}}};
+std::vector<std::string> SpecBlock::names() const {
+  std::vector<std::string> out;
+  for (const SpecKey& k : keys) out.push_back(k.name);
+  return out;
+}
 
-  return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
-          {"title", "slung sweep specification"},
-          {"description",
-           "A base scenario plus a design over dotted scenario paths. Runs = grid product × zip rows × random "
-           "design rows × replicates; run i = ((g·Z + z)·S + s)·R + r."},
-          {"type", "object"},
-          {"properties", props},
-          {"additionalProperties", false},
-          {"$defs", {{"scenario", scenario},
-                     {"distribution", distribution_schema()},
-                     {"expectation", expectation_schema()},
-                     {"tune", tune_schema(expectation_schema())},
-                     {"parameter_path", parameter_path_schema()}}}};
+nlohmann::json SpecBlock::object_schema() const {
+  json s = schema;
+  s["type"] = "object";
+  json& props = s["properties"] = json::object();
+  for (const SpecKey& k : keys) props[k.name] = k.schema;
+  s["additionalProperties"] = false;
+  return s;
+}
+
+const std::vector<SpecBlock>& sweep_spec_blocks() { return table().blocks; }
+const SpecBlock& sweep_spec_block(std::string_view path) { return table().block(path); }
+
+nlohmann::json sweep_spec_json_schema() {
+  json scenario = scenario_json_schema();
+  scenario.erase("$schema");
+  json s = sweep_spec_block("").object_schema();
+  s["$schema"] = "https://json-schema.org/draft/2020-12/schema";
+  s["title"] = "slung sweep specification";
+  s["description"] =
+      "A base scenario plus a design over dotted scenario paths. Runs = grid product × zip rows × random "
+      "design rows × replicates; run i = ((g·Z + z)·S + s)·R + r.";
+  s["$defs"] = {{"scenario", scenario},
+                {"distribution", distribution_schema()},
+                {"expectation", sweep_spec_block("expect.*").object_schema()},
+                {"tune", sweep_spec_block("tune").object_schema()},
+                {"parameter_path", parameter_path_schema()}};
+  return s;
 }
 
 }  // namespace slung
