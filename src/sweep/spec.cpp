@@ -106,10 +106,22 @@ const nlohmann::json* walk(const nlohmann::json& j, const std::vector<std::strin
   return cur;
 }
 
+const nlohmann::json* at(const nlohmann::json& j, const std::string& dotted) {
+  const auto toks = split_path(dotted);
+  return walk(j, toks, toks.size());
+}
+
 std::string join(const std::vector<std::string>& toks, std::size_t n) {
   std::string s;
   for (std::size_t i = 0; i < n; ++i) s += (i ? "." : "") + toks[i];
   return s;
+}
+
+// Whether one dotted path is the other or inside it (`a` and `a.b`).
+bool nested(const std::string& u, const std::string& path) {
+  const auto& a = u.size() < path.size() ? u : path;
+  const auto& b = u.size() < path.size() ? path : u;
+  return a == b || (b.compare(0, a.size(), a) == 0 && b[a.size()] == '.');
 }
 
 }  // namespace
@@ -159,6 +171,7 @@ struct SweepPlan::Impl {
   std::vector<Expectation> expect;
   std::optional<TuneSpec> tune;
   std::vector<Param> tune_params;  ///< aligned with tune->vary
+  std::set<std::string> varied;    ///< the paths of grid, zip and random.vary (claim())
   nlohmann::json canonical_json;
   int n_uav = 0;  ///< of the base scenario (metric columns depend on it)
   std::size_t grid_size = 1;
@@ -173,7 +186,18 @@ struct SweepPlan::Impl {
   void check_value(const Param& p, const nlohmann::json& v, const std::string& spec_path) const;
   Expectation parse_expectation(const nlohmann::json& e, const std::string& spec_path) const;
   std::string parse_metric(const nlohmann::json& e, const std::string& spec_path) const;
-  void parse_tune(const nlohmann::json& t, const std::set<std::string>& varied);
+  stats::Statistic parse_statistic(const nlohmann::json& e, const std::string& spec_path, bool failure_rate) const;
+  void claim(const std::string& path, const std::string& spec_path);
+  void parse_names(const nlohmann::json& spec);
+  void parse_base(const nlohmann::json& spec, const std::string& base_dir);
+  Axis parse_axis(const std::string& block, const std::string& path, const nlohmann::json& values,
+                  const char* empty_list, const Axis* same_length_as);
+  void parse_grid(const nlohmann::json& g);
+  void parse_zip(const nlohmann::json& z);
+  void parse_random(const nlohmann::json& r, bool have_seed);
+  void parse_output(const nlohmann::json& o);
+  void parse_tune(const nlohmann::json& t);
+  void make_canonical(const nlohmann::json& spec);
   void check_list_indices(const nlohmann::json& spec) const;
   std::size_t design_rows() const { return design ? design->rows() : 1; }
 };
@@ -268,6 +292,12 @@ std::size_t checked_mul(std::size_t a, std::size_t b, const std::string& source)
   return a * b;
 }
 
+// An expectation's or objective's default name: "quantile(q=0.9) of tracking_rms (ok runs)".
+template <class X>
+std::string label(const X& x) {
+  return (x.is_failure_rate() ? x.metric : x.statistic.text() + " of " + x.metric) + (x.ok_runs_only ? " (ok runs)" : "");
+}
+
 }  // namespace
 
 Param SweepPlan::Impl::lookup(const std::string& path, const std::string& spec_path) const {
@@ -333,6 +363,15 @@ std::string SweepPlan::Impl::parse_metric(const nlohmann::json& e, const std::st
   return metric;
 }
 
+// `failure_rate` is a share of runs: it takes no statistic.
+stats::Statistic SweepPlan::Impl::parse_statistic(const nlohmann::json& e, const std::string& sp,
+                                                  bool failure_rate) const {
+  if (!failure_rate) return stats::parse_statistic(e, sp, source);
+  for (const char* k : {"statistic", "q", "alpha"})
+    if (e.contains(k)) fail(sp + "." + k, "`failure_rate` is a share of runs already: it takes no statistic");
+  return {};
+}
+
 Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const std::string& sp) const {
   if (!e.is_object())
     fail(sp, std::string("expected an object {metric, statistic, max/min}, got ") + e.type_name());
@@ -340,12 +379,7 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
   Expectation x;
   x.spec_path = sp;
   x.metric = parse_metric(e, sp);
-  if (x.is_failure_rate()) {
-    for (const char* k : {"statistic", "q", "alpha"})
-      if (e.contains(k)) fail(sp + "." + k, "`failure_rate` is a share of runs already: it takes no statistic");
-  } else {
-    x.statistic = stats::parse_statistic(e, sp, source);
-  }
+  x.statistic = parse_statistic(e, sp, x.is_failure_rate());
   x.bound = stats::parse_bound(e, sp, source);
   for (const char* k : {"name", "note"}) {
     if (!e.contains(k)) continue;
@@ -369,12 +403,8 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
       if (!numeric_scalar(p.info->type) && p.info->type != ParamType::boolean)
         fail(wp, quote(it.key()) + " is " + p.info->type_text() + ": only a number (or a vector's element) selects runs");
       // A null leaf has no /params column unless the design sets it.
-      const auto toks = split_path(it.key());
-      const nlohmann::json* v = walk(resolved_base, toks, toks.size());
-      const auto varied = [&](const auto& params) {
-        return std::any_of(params.begin(), params.end(), [&](const auto& a) { return a.param.path == it.key(); });
-      };
-      if ((!v || v->is_null()) && !varied(grid) && !varied(zip) && !varied(random))
+      const nlohmann::json* v = at(resolved_base, it.key());
+      if ((!v || v->is_null()) && !varied.count(it.key()))
         fail(wp, quote(it.key()) + " is null in the base scenario and not varied: no run has a value to select by");
       if (!it.value().is_object()) fail(wp, "expected an object {min, max}, got " + json_short(it.value()));
       check_keys(it.value(), wp, "expect.*.where.*", source);
@@ -382,9 +412,7 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
       where_text += (where_text.empty() ? " where " : ", ") + it.key() + " " + x.where.back().range.text();
     }
   }
-  if (x.name.empty())
-    x.name = (x.is_failure_rate() ? x.metric : x.statistic.text() + " of " + x.metric) +
-             (x.ok_runs_only ? " (ok runs)" : "") + where_text;
+  if (x.name.empty()) x.name = label(x) + where_text;
   return x;
 }
 
@@ -393,7 +421,7 @@ const std::vector<std::string>& tune_algorithm_names() {
   return names;
 }
 
-void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::string>& varied) {
+void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
   if (!t.is_object()) fail("tune", std::string("expected an object {vary, objective, ...}, got ") + t.type_name());
   check_keys(t, "tune", "tune", source);
   TuneSpec ts;
@@ -406,13 +434,10 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
   for (auto it = v.begin(); it != v.end(); ++it) {
     const std::string sp = "tune.vary." + it.key();
     const Param p = lookup(it.key(), sp);
-    for (const auto& u : varied) {
-      const auto& a = u.size() < it.key().size() ? u : it.key();
-      const auto& b = u.size() < it.key().size() ? it.key() : u;
-      if (a == b || (b.compare(0, a.size(), a) == 0 && b[a.size()] == '.'))
+    for (const auto& u : varied)
+      if (nested(u, it.key()))
         fail(sp, quote(it.key()) + " is also varied by the inner design (as " + quote(u) +
                      "): a decision variable takes one value for all of a candidate's runs");
-    }
     const ParamInfo& info = *p.info;
     if (info.type != ParamType::number && info.type != ParamType::integer)
       fail(sp, quote(it.key()) + " is " + info.type_text() + ": a decision variable is a number");
@@ -445,11 +470,10 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
     }
     if (tv.integer && (std::floor(tv.lower) != tv.lower || std::floor(tv.upper) != tv.upper))
       fail(sp + ".bounds", "an integer variable's bounds are whole numbers, got " + json_short(b));
-    const auto toks = split_path(it.key());
     if (d.contains("start")) {
       tv.start = number(d, "start", sp);
     } else {
-      const nlohmann::json* base_value = walk(resolved_base, toks, toks.size());
+      const nlohmann::json* base_value = at(resolved_base, it.key());
       if (!base_value || !base_value->is_number())
         fail(sp, "the base scenario has no number at " + quote(it.key()) + "; give `start`");
       tv.start = base_value->get<double>();
@@ -479,12 +503,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
   check_keys(o, "tune.objective", "tune.objective", source);
   TuneObjective& obj = ts.objective;
   obj.metric = parse_metric(o, "tune.objective");
-  if (obj.is_failure_rate()) {
-    for (const char* k : {"statistic", "q", "alpha"})
-      if (o.contains(k)) fail("tune.objective." + std::string(k), "`failure_rate` is a share of runs already: it takes no statistic");
-  } else {
-    obj.statistic = stats::parse_statistic(o, "tune.objective", source);
-  }
+  obj.statistic = parse_statistic(o, "tune.objective", obj.is_failure_rate());
   if (o.contains("sense")) {
     if (o["sense"] != "minimize" && o["sense"] != "maximize")
       fail("tune.objective.sense", "expected \"minimize\" (default) or \"maximize\", got " + json_short(o["sense"]));
@@ -495,8 +514,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
       fail("tune.objective.runs", "expected \"all\" (default) or \"ok\", got " + json_short(o["runs"]));
     obj.ok_runs_only = o["runs"] == "ok";
   }
-  obj.name = (obj.is_failure_rate() ? obj.metric : obj.statistic.text() + " of " + obj.metric) +
-             (obj.ok_runs_only ? " (ok runs)" : "");
+  obj.name = label(obj);
 
   if (t.contains("constraints")) {
     const auto& c = t["constraints"];
@@ -572,7 +590,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t, const std::set<std::st
 void SweepPlan::Impl::check_list_indices(const nlohmann::json& spec) const {
   std::map<std::string, std::map<std::size_t, std::string>> fresh;  // list → index past its end → spec path
   for (const std::string section : {"grid", "zip", "random.vary"}) {
-    const nlohmann::json* paths = walk(spec, split_path(section), split_path(section).size());
+    const nlohmann::json* paths = at(spec, section);
     if (!paths || !paths->is_object()) continue;
     for (auto p = paths->begin(); p != paths->end(); ++p) {
       const std::string sp = section + "." + p.key();
@@ -591,7 +609,7 @@ void SweepPlan::Impl::check_list_indices(const nlohmann::json& spec) const {
     }
   }
   for (const auto& [list, indices] : fresh) {
-    const nlohmann::json* have = walk(resolved_base, split_path(list), split_path(list).size());
+    const nlohmann::json* have = at(resolved_base, list);
     const std::size_t n = have && have->is_array() ? have->size() : 0;
     std::size_t next = n;
     for (const auto& [k, sp] : indices) {
@@ -640,276 +658,263 @@ SweepPlan SweepPlan::from_file(const std::string& path) {
   return from_json(spec, path, dir_of(path));
 }
 
+void SweepPlan::Impl::parse_names(const nlohmann::json& spec) {
+  auto get_string = [&](const char* key, const std::string& fallback) {
+    if (!spec.contains(key)) return fallback;
+    const auto& v = spec[key];
+    if (!v.is_string()) fail(key, std::string("expected a string, got ") + v.type_name());
+    return v.get<std::string>();
+  };
+  name = get_string("name", stem_of(source == "<spec>" ? "sweep" : source));
+  if (name.empty()) fail("name", "must not be empty");
+  if (name.find('\0') != std::string::npos) fail("name", "must not contain NUL (\\u0000): it names the output");
+  description = get_string("description", "");
+}
+
+// base_file (relative to the spec), then base merged over it (RFC 7386).
+void SweepPlan::Impl::parse_base(const nlohmann::json& spec, const std::string& base_dir) {
+  base = nlohmann::json::object();
+  if (spec.contains("base_file")) {
+    std::string file = file_name(spec["base_file"], "base_file", source);
+    if (file[0] != '/') file = base_dir + "/" + file;
+    try {
+      base = read_json_file(file, "the base scenario");
+    } catch (const InputError& e) {
+      fail("base_file", e.what());
+    }
+    if (!base.is_object()) fail("base_file", file + ": expected a JSON object (a scenario)");
+  }
+  if (spec.contains("base")) {
+    const auto& b = spec["base"];
+    if (!b.is_object()) fail("base", std::string("expected an object (scenario overrides), got ") + b.type_name());
+    base.merge_patch(b);
+  }
+  try {
+    const Scenario s = scenario_from_json(base);
+    n_uav = s.n_uav;
+    resolved_base = scenario_to_json(s);
+  } catch (const InputError& e) {
+    fail("", std::string("base scenario: ") + e.what());
+  }
+}
+
+// Every varied path once, and no path inside another.
+void SweepPlan::Impl::claim(const std::string& path, const std::string& spec_path) {
+  for (const auto& u : varied)
+    if (nested(u, path)) fail(spec_path, quote(path) + " is varied twice (also as " + quote(u) + ")");
+  varied.insert(path);
+}
+
+// One list of grid or zip: `block.path: [values]`; a zip list has the length of
+// the first (`same_length_as`).
+Axis SweepPlan::Impl::parse_axis(const std::string& block, const std::string& path, const nlohmann::json& values,
+                                 const char* empty_list, const Axis* same_length_as) {
+  const std::string sp = block + "." + path;
+  Axis ax{lookup(path, sp), {}};
+  claim(path, sp);
+  if (!values.is_array()) fail(sp, std::string("expected a list of values, got ") + values.type_name());
+  if (values.empty()) fail(sp, std::string("empty list: ") + empty_list);
+  if (same_length_as && values.size() != same_length_as->values.size())
+    fail(sp, "zip lists must have equal lengths: " + std::to_string(values.size()) + " values here, " +
+                 std::to_string(same_length_as->values.size()) + " in " +
+                 quote(block + "." + same_length_as->param.path));
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    check_value(ax.param, values[k], sp + "." + std::to_string(k));
+    ax.values.push_back(values[k]);
+  }
+  return ax;
+}
+
+void SweepPlan::Impl::parse_grid(const nlohmann::json& g) {
+  if (!g.is_object()) fail("grid", std::string("expected an object {path: [values]}, got ") + g.type_name());
+  for (auto it = g.begin(); it != g.end(); ++it) {
+    grid.push_back(parse_axis("grid", it.key(), it.value(), "a grid axis needs at least one value", nullptr));
+    grid_size = checked_mul(grid_size, grid.back().values.size(), source);
+  }
+}
+
+void SweepPlan::Impl::parse_zip(const nlohmann::json& z) {
+  if (!z.is_object()) fail("zip", std::string("expected an object {path: [values]}, got ") + z.type_name());
+  for (auto it = z.begin(); it != z.end(); ++it)
+    zip.push_back(parse_axis("zip", it.key(), it.value(), "zip lists need at least one value",
+                             zip.empty() ? nullptr : &zip.front()));
+  if (zip.empty()) fail("zip", "empty: give at least one path");
+  zip_rows = zip.front().values.size();
+}
+
+void SweepPlan::Impl::parse_random(const nlohmann::json& r, bool have_seed) {
+  if (!r.is_object()) fail("random", std::string("expected an object, got ") + r.type_name());
+  check_keys(r, "random", "random", source);
+  if (!r.contains("samples")) fail("random.samples", "missing: the number of samples (> 0)");
+  const auto& s = r["samples"];
+  if (!s.is_number() || std::floor(s.get<double>()) != s.get<double>() || s.get<double>() <= 0)
+    fail("random.samples", "must be a whole number > 0, got " + json_short(s));
+  if (s.get<double>() > static_cast<double>(kMaxRunsHard)) fail("random.samples", "too large");
+  const auto samples = static_cast<std::size_t>(s.get<double>());
+  sweep::Method method = sweep::Method::monte_carlo;
+  if (r.contains("method")) {
+    if (!r["method"].is_string()) fail("random.method", "expected a string");
+    try {
+      method = sweep::method_from_string(r["method"].get<std::string>(), "random.method");
+    } catch (const InputError& e) {
+      fail("", e.what());
+    }
+  }
+  if (r.contains("seed")) {
+    const auto rs = get_uint(r["seed"], "random.seed", source, 0);
+    if (have_seed && rs != seed)
+      fail("random.seed", "differs from the top-level `seed` (" + std::to_string(seed) +
+                              "); they are the same seed, give one");
+    seed = rs;
+  }
+  if (!r.contains("vary")) fail("random.vary", "missing: {path: distribution}");
+  const auto& v = r["vary"];
+  if (!v.is_object() || v.empty()) fail("random.vary", "expected a non-empty object {path: distribution}");
+  std::size_t dims = 0;
+  for (auto it = v.begin(); it != v.end(); ++it) {
+    const std::string sp = "random.vary." + it.key();
+    RandomParam rp{lookup(it.key(), sp), {}, dims};
+    claim(it.key(), sp);
+    const ParamInfo& info = *rp.param.info;
+    bool vector = false;
+    const std::size_t comps = components_of(info, at(resolved_base, it.key()), vector);
+    const bool is_choice = it.value().is_object() && it.value().size() == 1 && it.value().contains("choice");
+    if (!is_choice && !numeric_scalar(info.type) && !vector)
+      fail(sp, quote(it.key()) + " is " + info.type_text() + ": only `choice` can vary it");
+    if (!is_choice && comps == 0) fail(sp, quote(it.key()) + " is an empty list in the base scenario; nothing to vary");
+    try {
+      rp.dist = sweep::parse_distribution(it.value(), sp, comps, vector, info.type == ParamType::integer);
+    } catch (const InputError& e) {
+      fail("", e.what());
+    }
+    if (is_choice)
+      for (std::size_t k = 0; k < rp.dist.choices.size(); ++k)
+        check_value(rp.param, rp.dist.choices[k], sp + ".choice." + std::to_string(k));
+    dims += rp.dist.dims();
+    random.push_back(std::move(rp));
+  }
+  try {
+    design.emplace(method, dims, samples, seed);
+  } catch (const InputError& e) {
+    fail("", e.what());
+  }
+}
+
+// After the size: listed runs must exist.
+void SweepPlan::Impl::parse_output(const nlohmann::json& o) {
+  if (!o.is_object()) fail("output", std::string("expected an object, got ") + o.type_name());
+  check_keys(o, "output", "output", source);
+  if (o.contains("file")) output.file = file_name(o["file"], "output.file", source);
+  if (!o.contains("trajectories")) return;
+  const auto& t = o["trajectories"];
+  if (!t.is_object()) fail("output.trajectories", "expected an object {runs, every}");
+  check_keys(t, "output.trajectories", "output.trajectories", source);
+  auto& sel = output.trajectories;
+  if (t.contains("runs")) {
+    const auto& rr = t["runs"];
+    const std::string sp = "output.trajectories.runs";
+    if (rr.is_string()) {
+      const std::string s = rr.get<std::string>();
+      if (s == "none") sel.kind = TrajectorySelection::Kind::none;
+      else if (s == "failed") sel.kind = TrajectorySelection::Kind::failed;
+      else if (s == "all") sel.kind = TrajectorySelection::Kind::all;
+      else if (s.rfind("first:", 0) == 0 && s.size() > 6 &&
+               std::all_of(s.begin() + 6, s.end(), [](char c) { return c >= '0' && c <= '9'; }) &&
+               s.size() < 6 + 19) {
+        sel.kind = TrajectorySelection::Kind::first;
+        sel.first = std::stoull(s.substr(6));
+      } else {
+        fail(sp, "expected \"none\", \"failed\", \"all\", \"first:K\" or a list of run indices, got " + json_short(rr));
+      }
+    } else if (rr.is_array()) {
+      sel.kind = TrajectorySelection::Kind::list;
+      for (std::size_t k = 0; k < rr.size(); ++k) {
+        const auto idx = get_uint(rr[k], sp + "." + std::to_string(k), source, 0);
+        if (idx >= size)
+          fail(sp + "." + std::to_string(k),
+               "run " + std::to_string(idx) + " does not exist (the sweep has " + std::to_string(size) + " runs)");
+        sel.list.push_back(idx);
+      }
+      std::sort(sel.list.begin(), sel.list.end());
+      sel.list.erase(std::unique(sel.list.begin(), sel.list.end()), sel.list.end());
+    } else {
+      fail(sp, std::string("expected a string or a list of run indices, got ") + rr.type_name());
+    }
+  }
+  if (t.contains("every")) {
+    const auto e = get_uint(t["every"], "output.trajectories.every", source, 1);
+    if (e > 1000000) fail("output.trajectories.every", "too large");
+    sel.every = static_cast<int>(e);
+  }
+}
+
+// Every default filled in, base inlined, keys sorted: the stored spec and its hash.
+void SweepPlan::Impl::make_canonical(const nlohmann::json& spec) {
+  nlohmann::json c;
+  c["name"] = name;
+  if (!description.empty()) c["description"] = description;
+  c["base"] = base;
+  c["seed"] = seed;
+  if (spec.contains("grid")) c["grid"] = spec["grid"];
+  if (spec.contains("zip")) c["zip"] = spec["zip"];
+  if (design) {
+    c["random"] = {{"samples", design->samples()},
+                   {"method", sweep::to_string(design->method())},
+                   {"vary", spec["random"]["vary"]}};
+  }
+  c["replicates"] = replicates;
+  nlohmann::json traj;
+  switch (output.trajectories.kind) {
+    case TrajectorySelection::Kind::none: traj["runs"] = "none"; break;
+    case TrajectorySelection::Kind::failed: traj["runs"] = "failed"; break;
+    case TrajectorySelection::Kind::all: traj["runs"] = "all"; break;
+    case TrajectorySelection::Kind::first: traj["runs"] = "first:" + std::to_string(output.trajectories.first); break;
+    case TrajectorySelection::Kind::list: traj["runs"] = output.trajectories.list; break;
+  }
+  traj["every"] = output.trajectories.every;
+  c["output"] = {{"file", output.file}, {"trajectories", traj}};
+  c["fail_on_failed_runs"] = fail_on_failed;
+  if (spec.contains("expect")) c["expect"] = spec["expect"];  // absent: the text (and hash) of older specs
+  if (spec.contains("tune")) c["tune"] = spec["tune"];
+  canonical_json = c;
+  canonical = c.dump(2);
+  hash = hex_fnv1a64(canonical);
+}
+
+// The blocks in the order their checks depend on: base before paths, the
+// design before the size, the size before listed runs, all before tune.
 SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& source_name,
                                const std::string& base_dir) {
   auto impl = std::make_shared<Impl>();
   Impl& m = *impl;
   m.source = source_name.empty() ? "<spec>" : source_name;
-  const std::string& src = m.source;
-  if (!spec.is_object()) fail(src, "", std::string("expected a JSON object (the sweep spec), got ") + spec.type_name());
-  check_keys(spec, "", "", src);
-
-  auto get_string = [&](const char* key, const std::string& fallback) {
-    if (!spec.contains(key)) return fallback;
-    const auto& v = spec[key];
-    if (!v.is_string()) fail(src, key, std::string("expected a string, got ") + v.type_name());
-    return v.get<std::string>();
-  };
-  m.name = get_string("name", stem_of(src == "<spec>" ? "sweep" : src));
-  if (m.name.empty()) fail(src, "name", "must not be empty");
-  if (m.name.find('\0') != std::string::npos) fail(src, "name", "must not contain NUL (\\u0000): it names the output");
-  m.description = get_string("description", "");
-
-  // ---- base: base_file (relative to the spec), then base merged over it (RFC 7386).
-  m.base = nlohmann::json::object();
-  if (spec.contains("base_file")) {
-    std::string file = file_name(spec["base_file"], "base_file", src);
-    if (file[0] != '/') file = base_dir + "/" + file;
-    try {
-      m.base = read_json_file(file, "the base scenario");
-    } catch (const InputError& e) {
-      fail(src, "base_file", e.what());
-    }
-    if (!m.base.is_object()) fail(src, "base_file", file + ": expected a JSON object (a scenario)");
-  }
-  if (spec.contains("base")) {
-    const auto& b = spec["base"];
-    if (!b.is_object()) fail(src, "base", std::string("expected an object (scenario overrides), got ") + b.type_name());
-    m.base.merge_patch(b);
-  }
-  try {
-    const Scenario base = scenario_from_json(m.base);
-    m.n_uav = base.n_uav;
-    m.resolved_base = scenario_to_json(base);
-  } catch (const InputError& e) {
-    fail(src, "", std::string("base scenario: ") + e.what());
-  }
+  if (!spec.is_object()) m.fail("", std::string("expected a JSON object (the sweep spec), got ") + spec.type_name());
+  check_keys(spec, "", "", m.source);
+  m.parse_names(spec);
+  m.parse_base(spec, base_dir);
   m.check_list_indices(spec);
-
-  // ---- seed: top level, or random.seed (the same seed; both must agree).
-  bool have_seed = false;
-  if (spec.contains("seed")) {
-    m.seed = get_uint(spec["seed"], "seed", src, 0);
-    have_seed = true;
-  }
-
-  std::set<std::string> used;  // every varied path once, and no path inside another
-  auto claim = [&](const std::string& path, const std::string& spec_path) {
-    for (const auto& u : used) {
-      const auto& a = u.size() < path.size() ? u : path;
-      const auto& b = u.size() < path.size() ? path : u;
-      if (a == b || (b.compare(0, a.size(), a) == 0 && b[a.size()] == '.'))
-        fail(src, spec_path, quote(path) + " is varied twice (also as " + quote(u) + ")");
-    }
-    used.insert(path);
-  };
-
-  // ---- grid
-  if (spec.contains("grid")) {
-    const auto& g = spec["grid"];
-    if (!g.is_object()) fail(src, "grid", std::string("expected an object {path: [values]}, got ") + g.type_name());
-    for (auto it = g.begin(); it != g.end(); ++it) {
-      const std::string sp = "grid." + it.key();
-      Axis ax{m.lookup(it.key(), sp), {}};
-      claim(it.key(), sp);
-      if (!it.value().is_array()) fail(src, sp, std::string("expected a list of values, got ") + it.value().type_name());
-      if (it.value().empty()) fail(src, sp, "empty list: a grid axis needs at least one value");
-      for (std::size_t k = 0; k < it.value().size(); ++k) {
-        m.check_value(ax.param, it.value()[k], sp + "." + std::to_string(k));
-        ax.values.push_back(it.value()[k]);
-      }
-      m.grid_size = checked_mul(m.grid_size, ax.values.size(), src);
-      m.grid.push_back(std::move(ax));
-    }
-  }
-
-  // ---- zip
-  if (spec.contains("zip")) {
-    const auto& z = spec["zip"];
-    if (!z.is_object()) fail(src, "zip", std::string("expected an object {path: [values]}, got ") + z.type_name());
-    std::string first_key;
-    for (auto it = z.begin(); it != z.end(); ++it) {
-      const std::string sp = "zip." + it.key();
-      Axis ax{m.lookup(it.key(), sp), {}};
-      claim(it.key(), sp);
-      if (!it.value().is_array()) fail(src, sp, std::string("expected a list of values, got ") + it.value().type_name());
-      if (it.value().empty()) fail(src, sp, "empty list: zip lists need at least one value");
-      if (!m.zip.empty() && it.value().size() != m.zip.front().values.size())
-        fail(src, sp, "zip lists must have equal lengths: " + std::to_string(it.value().size()) + " values here, " +
-                          std::to_string(m.zip.front().values.size()) + " in " + quote("zip." + first_key));
-      if (m.zip.empty()) first_key = it.key();
-      for (std::size_t k = 0; k < it.value().size(); ++k) {
-        m.check_value(ax.param, it.value()[k], sp + "." + std::to_string(k));
-        ax.values.push_back(it.value()[k]);
-      }
-      m.zip.push_back(std::move(ax));
-    }
-    if (m.zip.empty()) fail(src, "zip", "empty: give at least one path");
-    m.zip_rows = m.zip.front().values.size();
-  }
-
-  // ---- random
-  if (spec.contains("random")) {
-    const auto& r = spec["random"];
-    if (!r.is_object()) fail(src, "random", std::string("expected an object, got ") + r.type_name());
-    check_keys(r, "random", "random", src);
-    if (!r.contains("samples")) fail(src, "random.samples", "missing: the number of samples (> 0)");
-    const auto& s = r["samples"];
-    if (!s.is_number() || std::floor(s.get<double>()) != s.get<double>() || s.get<double>() <= 0)
-      fail(src, "random.samples", "must be a whole number > 0, got " + json_short(s));
-    if (s.get<double>() > static_cast<double>(kMaxRunsHard)) fail(src, "random.samples", "too large");
-    const auto samples = static_cast<std::size_t>(s.get<double>());
-    sweep::Method method = sweep::Method::monte_carlo;
-    if (r.contains("method")) {
-      if (!r["method"].is_string()) fail(src, "random.method", "expected a string");
-      try {
-        method = sweep::method_from_string(r["method"].get<std::string>(), "random.method");
-      } catch (const InputError& e) {
-        fail(src, "", e.what());
-      }
-    }
-    if (r.contains("seed")) {
-      const auto rs = get_uint(r["seed"], "random.seed", src, 0);
-      if (have_seed && rs != m.seed)
-        fail(src, "random.seed", "differs from the top-level `seed` (" + std::to_string(m.seed) +
-                                     "); they are the same seed, give one");
-      m.seed = rs;
-    }
-    if (!r.contains("vary")) fail(src, "random.vary", "missing: {path: distribution}");
-    const auto& v = r["vary"];
-    if (!v.is_object() || v.empty())
-      fail(src, "random.vary", "expected a non-empty object {path: distribution}");
-    std::size_t dims = 0;
-    for (auto it = v.begin(); it != v.end(); ++it) {
-      const std::string sp = "random.vary." + it.key();
-      RandomParam rp{m.lookup(it.key(), sp), {}, dims};
-      claim(it.key(), sp);
-      const ParamInfo& info = *rp.param.info;
-      bool vector = false;
-      const nlohmann::json* resolved = walk(m.resolved_base, split_path(it.key()), split_path(it.key()).size());
-      const std::size_t comps = components_of(info, resolved, vector);
-      const bool is_choice = it.value().is_object() && it.value().size() == 1 && it.value().contains("choice");
-      if (!is_choice && !numeric_scalar(info.type) && !vector)
-        fail(src, sp, quote(it.key()) + " is " + info.type_text() + ": only `choice` can vary it");
-      if (!is_choice && comps == 0)
-        fail(src, sp, quote(it.key()) + " is an empty list in the base scenario; nothing to vary");
-      try {
-        rp.dist = sweep::parse_distribution(it.value(), sp, comps, vector, info.type == ParamType::integer);
-      } catch (const InputError& e) {
-        fail(src, "", e.what());
-      }
-      if (is_choice)
-        for (std::size_t k = 0; k < rp.dist.choices.size(); ++k)
-          m.check_value(rp.param, rp.dist.choices[k], sp + ".choice." + std::to_string(k));
-      dims += rp.dist.dims();
-      m.random.push_back(std::move(rp));
-    }
-    try {
-      m.design.emplace(method, dims, samples, m.seed);
-    } catch (const InputError& e) {
-      fail(src, "", e.what());
-    }
-  }
-
-  if (spec.contains("replicates")) m.replicates = get_uint(spec["replicates"], "replicates", src, 1);
-
-  // ---- size
-  m.size = checked_mul(checked_mul(checked_mul(m.grid_size, m.zip_rows, src), m.design_rows(), src), m.replicates, src);
-
-  // ---- output
+  // The seed: top level, or random.seed (the same seed; both must agree).
+  const bool have_seed = spec.contains("seed");
+  if (have_seed) m.seed = get_uint(spec["seed"], "seed", m.source, 0);
+  if (spec.contains("grid")) m.parse_grid(spec["grid"]);
+  if (spec.contains("zip")) m.parse_zip(spec["zip"]);
+  if (spec.contains("random")) m.parse_random(spec["random"], have_seed);
+  if (spec.contains("replicates")) m.replicates = get_uint(spec["replicates"], "replicates", m.source, 1);
+  m.size = checked_mul(checked_mul(checked_mul(m.grid_size, m.zip_rows, m.source), m.design_rows(), m.source),
+                       m.replicates, m.source);
   m.output.file = "results/" + m.name + ".h5";
-  if (spec.contains("output")) {
-    const auto& o = spec["output"];
-    if (!o.is_object()) fail(src, "output", std::string("expected an object, got ") + o.type_name());
-    check_keys(o, "output", "output", src);
-    if (o.contains("file")) m.output.file = file_name(o["file"], "output.file", src);
-    if (o.contains("trajectories")) {
-      const auto& t = o["trajectories"];
-      if (!t.is_object()) fail(src, "output.trajectories", "expected an object {runs, every}");
-      check_keys(t, "output.trajectories", "output.trajectories", src);
-      auto& sel = m.output.trajectories;
-      if (t.contains("runs")) {
-        const auto& rr = t["runs"];
-        const std::string sp = "output.trajectories.runs";
-        if (rr.is_string()) {
-          const std::string s = rr.get<std::string>();
-          if (s == "none") sel.kind = TrajectorySelection::Kind::none;
-          else if (s == "failed") sel.kind = TrajectorySelection::Kind::failed;
-          else if (s == "all") sel.kind = TrajectorySelection::Kind::all;
-          else if (s.rfind("first:", 0) == 0 && s.size() > 6 &&
-                   std::all_of(s.begin() + 6, s.end(), [](char c) { return c >= '0' && c <= '9'; }) &&
-                   s.size() < 6 + 19) {
-            sel.kind = TrajectorySelection::Kind::first;
-            sel.first = std::stoull(s.substr(6));
-          } else {
-            fail(src, sp, "expected \"none\", \"failed\", \"all\", \"first:K\" or a list of run indices, got " +
-                              json_short(rr));
-          }
-        } else if (rr.is_array()) {
-          sel.kind = TrajectorySelection::Kind::list;
-          for (std::size_t k = 0; k < rr.size(); ++k) {
-            const auto idx = get_uint(rr[k], sp + "." + std::to_string(k), src, 0);
-            if (idx >= m.size)
-              fail(src, sp + "." + std::to_string(k),
-                   "run " + std::to_string(idx) + " does not exist (the sweep has " + std::to_string(m.size) + " runs)");
-            sel.list.push_back(idx);
-          }
-          std::sort(sel.list.begin(), sel.list.end());
-          sel.list.erase(std::unique(sel.list.begin(), sel.list.end()), sel.list.end());
-        } else {
-          fail(src, sp, std::string("expected a string or a list of run indices, got ") + rr.type_name());
-        }
-      }
-      if (t.contains("every")) {
-        const auto e = get_uint(t["every"], "output.trajectories.every", src, 1);
-        if (e > 1000000) fail(src, "output.trajectories.every", "too large");
-        sel.every = static_cast<int>(e);
-      }
-    }
-  }
+  if (spec.contains("output")) m.parse_output(spec["output"]);
   if (spec.contains("fail_on_failed_runs")) {
-    if (!spec["fail_on_failed_runs"].is_boolean()) fail(src, "fail_on_failed_runs", "expected true or false");
+    if (!spec["fail_on_failed_runs"].is_boolean()) m.fail("fail_on_failed_runs", "expected true or false");
     m.fail_on_failed = spec["fail_on_failed_runs"].get<bool>();
   }
-
   if (spec.contains("expect")) {
     const auto& e = spec["expect"];
-    if (!e.is_array()) fail(src, "expect", std::string("expected a list of expectations, got ") + e.type_name());
+    if (!e.is_array()) m.fail("expect", std::string("expected a list of expectations, got ") + e.type_name());
     for (std::size_t k = 0; k < e.size(); ++k) m.expect.push_back(m.parse_expectation(e[k], "expect." + std::to_string(k)));
   }
-
-  if (spec.contains("tune")) m.parse_tune(spec["tune"], used);
-
-  // ---- canonical text: every default filled in, base inlined, keys sorted.
-  nlohmann::json c;
-  c["name"] = m.name;
-  if (!m.description.empty()) c["description"] = m.description;
-  c["base"] = m.base;
-  c["seed"] = m.seed;
-  if (spec.contains("grid")) c["grid"] = spec["grid"];
-  if (spec.contains("zip")) c["zip"] = spec["zip"];
-  if (m.design) {
-    c["random"] = {{"samples", m.design->samples()},
-                   {"method", sweep::to_string(m.design->method())},
-                   {"vary", spec["random"]["vary"]}};
-  }
-  c["replicates"] = m.replicates;
-  nlohmann::json traj;
-  switch (m.output.trajectories.kind) {
-    case TrajectorySelection::Kind::none: traj["runs"] = "none"; break;
-    case TrajectorySelection::Kind::failed: traj["runs"] = "failed"; break;
-    case TrajectorySelection::Kind::all: traj["runs"] = "all"; break;
-    case TrajectorySelection::Kind::first: traj["runs"] = "first:" + std::to_string(m.output.trajectories.first); break;
-    case TrajectorySelection::Kind::list: traj["runs"] = m.output.trajectories.list; break;
-  }
-  traj["every"] = m.output.trajectories.every;
-  c["output"] = {{"file", m.output.file}, {"trajectories", traj}};
-  c["fail_on_failed_runs"] = m.fail_on_failed;
-  if (spec.contains("expect")) c["expect"] = spec["expect"];  // absent: the text (and hash) of older specs
-  if (spec.contains("tune")) c["tune"] = spec["tune"];
-  m.canonical_json = c;
-  m.canonical = c.dump(2);
-  m.hash = hex_fnv1a64(m.canonical);
+  if (spec.contains("tune")) m.parse_tune(spec["tune"]);
+  m.make_canonical(spec);
 
   SweepPlan plan;
   plan.impl_ = std::move(impl);
@@ -926,18 +931,19 @@ PlannedRun SweepPlan::run(std::size_t index) const {
   r.index = index;
   r.seed = sweep::run_seed(m.seed, index);
   r.scenario = m.base;
-  // i = ((g·Z + z)·S + s)·R + r
-  std::size_t rest = index / m.replicates;
-  const std::size_t s = rest % m.design_rows();
-  rest /= m.design_rows();
-  const std::size_t z = rest % m.zip_rows;
-  std::size_t g = rest / m.zip_rows;
-  // Grid: row-major, the first (sorted) path slowest.
+  // i = ((g·Z + z)·S + s)·R + r, and g row-major over the grid (the first
+  // sorted path slowest): mixed-radix digits, innermost first.
+  std::size_t rest = index;
+  const auto digit = [&rest](std::size_t radix) {
+    const std::size_t d = rest % radix;
+    rest /= radix;
+    return d;
+  };
+  (void)digit(m.replicates);  // r: only the seed differs
+  const std::size_t s = digit(m.design_rows());
+  const std::size_t z = digit(m.zip_rows);
   std::vector<std::size_t> gi(m.grid.size());
-  for (std::size_t k = m.grid.size(); k-- > 0;) {
-    gi[k] = g % m.grid[k].values.size();
-    g /= m.grid[k].values.size();
-  }
+  for (std::size_t k = m.grid.size(); k-- > 0;) gi[k] = digit(m.grid[k].values.size());
   for (std::size_t k = 0; k < m.grid.size(); ++k) {
     const auto& v = m.grid[k].values[gi[k]];
     m.set(r.scenario, m.grid[k].param, v);
