@@ -370,8 +370,8 @@ std::vector<std::string> tokens(const std::string& path) {
 }
 
 // The schema object that a spec path's object must satisfy, found the way a
-// validator walks: `properties` by name, `items` or `additionalProperties`
-// for `*`, `$ref` followed.
+// validator walks: `properties` by name (in one `oneOf` alternative when the
+// object has none), `items` or `additionalProperties` for `*`, `$ref` followed.
 const json& schema_at(const json& schema, const std::string& path) {
   const json* cur = &schema;
   auto deref = [&] {
@@ -379,7 +379,14 @@ const json& schema_at(const json& schema, const std::string& path) {
   };
   for (const std::string& t : tokens(path)) {
     deref();
-    cur = t != "*" ? &cur->at("properties").at(t) : cur->contains("items") ? &cur->at("items") : &cur->at("additionalProperties");
+    if (t == "*") {
+      cur = cur->contains("items") ? &cur->at("items") : &cur->at("additionalProperties");
+      continue;
+    }
+    if (!cur->contains("properties"))
+      for (const json& alt : cur->at("oneOf"))
+        if (alt.contains("properties") && alt["properties"].contains(t)) cur = &alt;
+    cur = &cur->at("properties").at(t);
   }
   deref();
   return *cur;
@@ -393,6 +400,8 @@ const std::map<std::string, std::string>& block_fixtures() {
   static const std::map<std::string, std::string> f{
       {"", "{}"},
       {"random", R"({"random": {}})"},
+      {"random.vary.*.normal", R"({"random": {"samples": 2, "vary": {"plant.load.mass": {"normal": {}}}}})"},
+      {"random.vary.*.lognormal", R"({"random": {"samples": 2, "vary": {"plant.load.mass": {"lognormal": {}}}}})"},
       {"output", R"({"output": {}})"},
       {"output.trajectories", R"({"output": {"trajectories": {}}})"},
       {"expect.*", R"({"expect": [{}]})"},
@@ -460,8 +469,12 @@ TEST(SpecKeys, ParserAndEmittedSchemaAcceptTheSameKeysInEveryBlock) {
     // The parser checks this block's keys: an unknown one is refused here ...
     EXPECT_HAS(error_with_key(b.path, "zz_unknown", 1), "test.json: " + at + "zz_unknown`: unknown key");
     for (const std::string& k : in_schema) {
-      // ... every key of the emitted schema is one it knows (it suggests it) ...
-      EXPECT_HAS(error_with_key(b.path, k + "_", 1), at + k + "_`: unknown key; did you mean `" + k + "`?");
+      // ... every key of the emitted schema is one it knows (it suggests or lists it) ...
+      const std::string e = error_with_key(b.path, k + "_", 1);
+      EXPECT_HAS(e, at + k + "_`: unknown key; ");
+      const bool suggested = e.find("did you mean `" + k + "`?") != std::string::npos;
+      const bool listed = e.find("expected one of ") != std::string::npos && (e + ",").find(" " + k + ",") != std::string::npos;
+      EXPECT_TRUE(suggested || listed) << e;
       // ... and accepts (whatever it then says of the value).
       EXPECT_EQ(error_with_key(b.path, k, nullptr).find("unknown key"), std::string::npos) << k;
     }

@@ -2,6 +2,7 @@
 #include <slung/json_input.hpp>
 #include <slung/scenario.hpp>
 #include <slung/sweep/design.hpp>
+#include <slung/sweep/spec_keys.hpp>
 
 #include <boost/math/distributions/lognormal.hpp>
 #include <boost/math/distributions/normal.hpp>
@@ -12,6 +13,7 @@
 #include <limits>
 #include <random>
 #include <sstream>
+#include <string_view>
 
 namespace slung::sweep {
 
@@ -305,13 +307,13 @@ void low_high(const nlohmann::json& j, const std::string& path, std::size_t n, b
                                  (n > 1 ? " (component " + std::to_string(c) + ")" : ""));
 }
 
-void only_keys(const nlohmann::json& j, const std::string& path, std::initializer_list<const char*> keys) {
+// `block` names the object in the spec's key table (spec_keys.hpp), which the schema is built from.
+void only_keys(const nlohmann::json& j, const std::string& path, std::string_view block) {
+  const std::vector<std::string> keys = sweep_spec_block(block).names();
   for (auto it = j.begin(); it != j.end(); ++it) {
-    bool ok = false;
-    for (const char* k : keys) ok = ok || it.key() == k;
-    if (!ok) {
+    if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) {
       std::string list;
-      for (const char* k : keys) list += std::string(list.empty() ? "" : ", ") + k;
+      for (const std::string& k : keys) list += (list.empty() ? "" : ", ") + k;
       throw InputError(path + "." + it.key(), "unknown key; expected one of " + list);
     }
   }
@@ -350,7 +352,7 @@ Distribution parse_distribution(const nlohmann::json& j, const std::string& path
   } else if (kind == "normal") {
     d.kind = Distribution::Kind::normal;
     if (!p.is_object()) throw InputError(ppath, "expected {\"mean\": ..., \"std\": ...}, got " + type_name(p));
-    only_keys(p, ppath, {"mean", "std", "truncate"});
+    only_keys(p, ppath, "random.vary.*.normal");
     if (!p.contains("mean")) throw InputError(ppath + ".mean", "missing (the mean)");
     if (!p.contains("std")) throw InputError(ppath + ".std", "missing (the standard deviation)");
     d.a = bound(p["mean"], ppath + ".mean", components, vector);
@@ -369,7 +371,7 @@ Distribution parse_distribution(const nlohmann::json& j, const std::string& path
     if (!p.is_object())
       throw InputError(ppath, "expected {\"mu\": ..., \"sigma\": ...} or {\"median\": ..., \"sigma\": ...}, got " +
                                   type_name(p));
-    only_keys(p, ppath, {"mu", "median", "sigma"});
+    only_keys(p, ppath, "random.vary.*.lognormal");
     if (p.contains("mu") == p.contains("median"))
       throw InputError(ppath, "give exactly one of `mu` (mean of the log) or `median` (= exp(mu))");
     if (!p.contains("sigma")) throw InputError(ppath + ".sigma", "missing (standard deviation of the log)");

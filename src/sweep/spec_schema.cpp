@@ -69,24 +69,8 @@ json one_key(const std::string& key, const json& value) {
 }
 
 json distribution_schema() {
-  json normal = {{"type", "object"},
-                 {"description", "Normal: mean and standard deviation (> 0), optionally truncated to [low, high]"},
-                 {"properties",
-                  {{"mean", number_or_vector("mean (unit of the parameter)")},
-                   {"std", number_or_vector("standard deviation, > 0 (unit of the parameter)")},
-                   {"truncate", low_high("truncation bounds [low, high], low < high")}}},
-                 {"required", json::array({"mean", "std"})},
-                 {"additionalProperties", false}};
-  json lognormal = {
-      {"type", "object"},
-      {"description", "Lognormal: log(x) is normal with mean mu (or mu = log(median)) and standard deviation sigma > 0"},
-      {"properties",
-       {{"mu", number_or_vector("mean of log(x)")},
-        {"median", number_or_vector("median of x = exp(mu), > 0")},
-        {"sigma", number_or_vector("standard deviation of log(x), > 0")}}},
-      {"required", json::array({"sigma"})},
-      {"oneOf", json::array({{{"required", json::array({"mu"})}}, {{"required", json::array({"median"})}}})},
-      {"additionalProperties", false}};
+  const json normal = sweep_spec_block("random.vary.*.normal").object_schema();
+  const json lognormal = sweep_spec_block("random.vary.*.lognormal").object_schema();
   return {{"description",
            "A distribution, mapped from the design's unit coordinate by its inverse CDF. Vector parameters "
            "take scalar or per-component bounds; each component is one design dimension. Integer parameters "
@@ -132,6 +116,23 @@ void add_output(Table& t) {
   t.add("output", json::object(),
         {{"file", {{"type", "string"}, {"minLength", 1}, {"description", "HDF5 results file (default results/<name>.h5)"}}},
          {"trajectories", t.block("output.trajectories").object_schema()}});
+}
+
+// The distributions whose parameters are an object (design.cpp parses them).
+void add_distributions(Table& t) {
+  t.add("random.vary.*.normal",
+        {{"description", "Normal: mean and standard deviation (> 0), optionally truncated to [low, high]"},
+         {"required", json::array({"mean", "std"})}},
+        {{"mean", number_or_vector("mean (unit of the parameter)")},
+         {"std", number_or_vector("standard deviation, > 0 (unit of the parameter)")},
+         {"truncate", low_high("truncation bounds [low, high], low < high")}});
+  t.add("random.vary.*.lognormal",
+        {{"description", "Lognormal: log(x) is normal with mean mu (or mu = log(median)) and standard deviation sigma > 0"},
+         {"required", json::array({"sigma"})},
+         {"oneOf", json::array({{{"required", json::array({"mu"})}}, {{"required", json::array({"median"})}}})}},
+        {{"mu", number_or_vector("mean of log(x)")},
+         {"median", number_or_vector("median of x = exp(mu), > 0")},
+         {"sigma", number_or_vector("standard deviation of log(x), > 0")}});
 }
 
 void add_random(Table& t) {
@@ -294,6 +295,7 @@ const Table& table() {
   static const Table t = [] {
     Table b;
     add_output(b);
+    add_distributions(b);
     add_random(b);
     add_expectation(b);
     add_tune(b);
