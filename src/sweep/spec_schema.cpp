@@ -86,8 +86,7 @@ json distribution_schema() {
 json path_ref() { return {{"$ref", "#/$defs/parameter_path"}}; }
 
 // The table, children before parents: a parent's key takes its child's object_schema().
-class Table {
- public:
+struct Table {
   std::vector<SpecBlock> blocks;
   void add(std::string path, json schema, std::vector<SpecKey> keys) {
     blocks.push_back({std::move(path), std::move(schema), std::move(keys)});
