@@ -260,16 +260,22 @@ void check_keys(const nlohmann::json& j, const std::string& prefix, std::string_
   }
 }
 
+// A whole number in [min_value, max_value]; max_value 0: no limit of the key's own.
 std::uint64_t get_uint(const nlohmann::json& j, const std::string& path, const std::string& source,
-                       std::uint64_t min_value) {
+                       std::uint64_t min_value, std::uint64_t max_value = 0) {
+  const auto at_most = [&] {
+    fail(source, path, "at most " + std::to_string(max_value) + ", got " + j.dump());
+  };
   if (j.is_number_unsigned()) {
     const auto v = j.get<std::uint64_t>();
     if (v < min_value) fail(source, path, "must be ≥ " + std::to_string(min_value) + ", got " + j.dump());
+    if (max_value && v > max_value) at_most();
     return v;
   }
   if (j.is_number_integer() || (j.is_number_float() && std::floor(j.get<double>()) == j.get<double>())) {
     if (j.get<double>() < static_cast<double>(min_value))
       fail(source, path, "must be ≥ " + std::to_string(min_value) + ", got " + j.dump());
+    if (max_value && j.get<double>() > static_cast<double>(max_value)) at_most();
     if (j.is_number_float() && j.get<double>() > 9.0e15) fail(source, path, "too large: " + j.dump());
     return static_cast<std::uint64_t>(j.get<double>());
   }
@@ -434,6 +440,8 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
   for (auto it = v.begin(); it != v.end(); ++it) {
     const std::string sp = "tune.vary." + it.key();
     const Param p = lookup(it.key(), sp);
+    if (it.key() == "n_uav")
+      fail(sp, "n_uav cannot be a decision variable (the metric columns depend on it); tune one team size per spec");
     for (const auto& u : varied)
       if (nested(u, it.key()))
         fail(sp, quote(it.key()) + " is also varied by the inner design (as " + quote(u) +
@@ -540,8 +548,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
   if (ts.algorithm == "bobyqa" && ts.vary.size() < 2)
     fail("tune.algorithm", "bobyqa needs at least 2 decision variables; use cobyla or sbplx for one");
   if (t.contains("max_evaluations")) {
-    ts.settings.max_evaluations = get_uint(t["max_evaluations"], "tune.max_evaluations", source, 1);
-    if (ts.settings.max_evaluations > 1000000) fail("tune.max_evaluations", "at most 1000000, got " + t["max_evaluations"].dump());
+    ts.settings.max_evaluations = get_uint(t["max_evaluations"], "tune.max_evaluations", source, 1, 1000000);
   }
   if (t.contains("max_seconds")) {
     ts.settings.max_seconds = number(t, "max_seconds", "tune");
@@ -567,7 +574,9 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
     if (!(ts.settings.global_share > 0 && ts.settings.global_share <= 1))
       fail("tune.global_share", "must be in (0, 1], got " + t["global_share"].dump());
   }
-  if (t.contains("population")) ts.settings.population = get_uint(t["population"], "tune.population", source, 1);
+  // NLopt keeps population × variables doubles; far above its default (20 (n + 1)) nothing is gained.
+  if (t.contains("population"))
+    ts.settings.population = get_uint(t["population"], "tune.population", source, 1, 100000);
   if (t.contains("out_of_sample")) {
     const auto& s = t["out_of_sample"];
     if (!s.is_object()) fail("tune.out_of_sample", "expected an object {samples, seed}, got " + json_short(s));
@@ -575,8 +584,7 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
     if (!design) fail("tune.out_of_sample", "needs a `random` design to draw fresh inner runs from");
     if (!s.contains("samples")) fail("tune.out_of_sample.samples", "missing: how many fresh design rows");
     if (!s.contains("seed")) fail("tune.out_of_sample.seed", "missing: the fresh sample's seed (not the spec's)");
-    ts.out_of_sample_samples = get_uint(s["samples"], "tune.out_of_sample.samples", source, 1);
-    if (ts.out_of_sample_samples > 1000000) fail("tune.out_of_sample.samples", "at most 1000000");
+    ts.out_of_sample_samples = get_uint(s["samples"], "tune.out_of_sample.samples", source, 1, 1000000);
     ts.out_of_sample_seed = get_uint(s["seed"], "tune.out_of_sample.seed", source, 0);
     if (ts.out_of_sample_seed == seed)
       fail("tune.out_of_sample.seed", "is the spec's seed: the check needs runs the search has not seen");

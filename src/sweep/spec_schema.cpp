@@ -250,7 +250,7 @@ void add_tune(Table& t) {
          {"penalty", {{"type", "number"}, {"minimum", 0}, {"default", 1000}}},
          {"refine", {{"type", "boolean"}, {"default", true}}},
          {"global_share", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.6}}},
-         {"population", {{"type", "integer"}, {"minimum", 1}}},
+         {"population", {{"type", "integer"}, {"minimum", 1}, {"maximum", 100000}}},
          {"out_of_sample", t.block("tune.out_of_sample").object_schema()}});
 }
 

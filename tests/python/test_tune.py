@@ -189,6 +189,9 @@ def bad(tune_patch):
     ({"vary": {"plant.load.mass": {"bounds": [0.1, 0.3]}}}, "tune.vary.plant.load.mass", "also varied by the inner design"),
     ({"objective": {"metric": "tracking_rms", "statistic": "quantile"}}, "tune.objective.q", "missing"),
     ({"constraints": [{"metric": "tension_max", "statistic": "cvar", "max": 9}]}, "tune.constraints.0.alpha", "missing"),
+    ({"vary": {"n_uav": {"bounds": [2, 4]}}}, "tune.vary.n_uav", "metric columns depend on it"),
+    ({"population": 10 ** 9}, "tune.population", "at most 100000"),
+    ({"max_evaluations": 1e30}, "tune.max_evaluations", "at most 1000000"),
 ])
 def test_bad_tune_blocks_exit_2_naming_the_path(tmp_path, patch, path, hint):
     out = tmp_path / "out.h5"
