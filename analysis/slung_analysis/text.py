@@ -1,0 +1,340 @@
+"""The report's prose and tables, written from the numbers of stats.py, and
+the rendering of the sections to markdown and HTML.
+
+Each section function fills a Section; `figs` names the PNGs the figures
+layer saved for it (None where a figure was not drawn).
+"""
+import base64
+import html
+import os
+
+from . import columns
+from .results import FLIPPED_OK
+from .stats import fmt
+
+
+class Section:
+    def __init__(self, key, title):
+        self.key, self.title = key, title
+        self.blocks = []  # ("p", text) | ("table", header, rows) | ("fig", file, caption)
+        self.skipped = None
+
+    def p(self, text):
+        self.blocks.append(("p", text))
+
+    def table(self, header, rows):
+        self.blocks.append(("table", header, rows))
+
+    def fig(self, name, caption):
+        self.blocks.append(("fig", name, caption))
+
+    def skip(self, reason):
+        self.skipped = reason
+
+
+def _share(n, total):
+    return "%.1f %%" % (100.0 * n / max(total, 1))
+
+
+# ------------------------------------------------------------ sections
+def overview(s, ov):
+    s.p("File `%s`: %d runs of %d UAVs; spec `%s`; design: %s." % (
+        ov.file, ov.n_runs, ov.n_uav, ov.spec_name or "?", ", ".join(ov.design) or "single run"))
+    s.p("Tool %s (git %s), created %s." % ov.tool)
+    if ov.swept:
+        s.table(["swept parameter", "distinct values", "min", "max"],
+                [[lab, n, "" if lo is None else fmt(lo), "" if hi is None else fmt(hi)]
+                 for lab, n, lo, hi in ov.swept])
+    rows = [[columns.MAIN_METRICS[role][1], q["units"], q["column"], q["n"]] +
+            [fmt(q[k]) for k in ("min", "q25", "median", "q75", "max")] for role, q in ov.quantiles.items()]
+    if rows:
+        s.p("Main metrics over the runs with status `ok` (linear-interpolated quantiles):")
+        s.table(["metric", "unit", "column", "n", "min", "25 %", "median", "75 %", "max"], rows)
+    if ov.missing:
+        s.p("Not in this file: %s (see analysis/slung_analysis/columns.py)." % ", ".join(ov.missing))
+    if ov.empty_roles:
+        s.p("No finite value in any run, left out of every figure: %s%s." % (
+            ", ".join(columns.MAIN_METRICS[k][1] for k in ov.empty_roles),
+            " (the scenario has no obstacle)" if "clearance_min" in ov.empty_roles else ""))
+
+
+def tuning(s, t, figs):
+    a, feas, best, oos = t.attrs, t.feasible, t.best, t.oos
+    s.p("%d candidates (%d feasible) x %d inner runs, %s (%d NLopt calls), stopped by: %s. Objective: %s, %s." % (
+        t.objective.size, int(feas.sum()), int(a["inner_runs"]), a["algorithm"], int(a["calls"]),
+        a["stop_reason"], a["objective"], a["sense"]))
+    s.table(["decision variable", "best candidate %d%s" % (best, "" if feas[best] else " (infeasible)")],
+            [[name, fmt(t.x[name][best])] for name in t.names])
+    rows = [[a["objective"], fmt(t.objective[best]), fmt(oos["objective"]) if oos is not None else ""]]
+    for k, c in enumerate(t.constraints):
+        rows.append([c, fmt(t.best_constraints[k]), fmt(oos["constraints"][k]) if oos is not None else ""])
+    s.table(["", "in sample (%d runs)" % int(a["inner_runs"]),
+             "out of sample (%d runs)" % int(oos["runs"]) if oos is not None else "out of sample (none)"], rows)
+    s.fig(figs["tune_progress"],
+          "Left: objective of each candidate, feasible (o) or not (x), and the best feasible so far. "
+          "Right: the path of the decision variables.")
+    if figs.get("tune_candidates"):
+        s.fig(figs["tune_candidates"],
+              "The candidates over the first two decision variables, coloured by the objective.")
+
+
+def _message(f):
+    """A failed run's message; a flipped ok run has none of its own."""
+    i, _cause, flipped, tilt, msg = f
+    if flipped:
+        return ("max tilt %.0f° (status ok)" % tilt) + ("; " + msg if msg else "")
+    return msg
+
+
+def status(s, st, fig, top):
+    s.table(["status", "runs", "share"],
+            [[n, c, _share(c, st.n_runs)] for n, c in st.counts.items() if c or n == "ok"])
+    s.fig(fig, "Runs by status.")
+    if st.n_not_run:
+        s.p("%d runs were not run (an unfinished sweep: `slung run --resume` completes it); "
+            "they are left out of every section." % st.n_not_run)
+    if st.n_flipped_ok:
+        s.p("%d run(s) ended with status `ok` although a UAV had flipped (max tilt > 90°): "
+            "it crashed without leaving divergence_radius or touching anything. They count as "
+            "failed, of kind `%s`, in every section below (and are left out of the "
+            "distributions of `ok` runs)." % (st.n_flipped_ok, FLIPPED_OK))
+    if st.causes:
+        s.p("Failure kinds. `collided` is split by what the metrics say touched: the obstacle "
+            "(clearance of a UAV, the load or a cable < 0), the UAVs each other (inter-agent "
+            "distance < 2·uav_radius), and of those the runs where a UAV had flipped first "
+            "(max tilt > 90°: it lost its attitude; the contact only ended the run). "
+            "`%s`: status `ok`, but a UAV flipped." % FLIPPED_OK)
+        s.table(["failure kind", "runs", "share of all runs"],
+                [[c, n, _share(n, st.n_runs)] for c, n in sorted(st.causes.items(), key=lambda kv: -kv[1])])
+    if st.fails:
+        s.p("First failed runs (run, kind, message):")
+        s.table(["run", "kind", "message"], [[f[0], f[1], _message(f)] for f in st.fails[:top]])
+
+
+def failure_rates(s, fr, fig):
+    if fig is None:
+        # a figure of empty bars says nothing; the tables below still give n per value
+        s.p("No run failed (0 of %d): every value of every swept parameter has failure rate 0."
+            % fr.n_done)
+    else:
+        s.fig(fig, "Share of failed runs per value (or quantile bin) of each swept parameter.")
+    for lab, d in fr.rates.items():
+        s.p("`%s` (%s):" % (lab, d["binning"]))
+        s.table(["value", "runs", "failed", "rate"] + fr.causes,
+                [[row["bin"], row["n"], row["n_failed"],
+                  "%.3f" % row["rate"] if row["rate"] is not None else "–"] +
+                 [row["causes"][kk] for kk in fr.causes] for row in d["bins"]])
+
+
+def distributions_intro(s):
+    s.p("Box plots over runs with status `ok` (box: quartiles, line: median, whiskers: "
+        "1.5 IQR, circles: outliers; n above a box: its runs). Metrics spanning more than two "
+        "decades use a log axis.")
+
+
+def distribution(s, ds, roles, fig, plabel):
+    s.fig(fig, "Main metrics against `%s` (%s)." % (ds.param, ds.kind))
+    if ds.kind == "values":  # few values: the medians are worth reading as numbers
+        s.p("Medians per value of `%s` (runs with status `ok`; n = ok runs):" % ds.param)
+        s.table([plabel(ds.param), "n ok"] + ["%s (%s)" % (roles[ro][2], roles[ro][3]) for ro in ds.rows],
+                [[bl, ds.n_ok[b]] + [fmt(ds.rows[ro][b]["median"]) for ro in ds.rows]
+                 for b, bl in enumerate(ds.labels)])
+
+
+def gain_map(s, gm, fig):
+    ax_names, cells = gm.axes, gm.cells
+    three = cells.z_labels is not None
+    s.p("Median of **%s** over the runs with status `ok` in each cell of `%s` × `%s`%s%s. "
+        "Yellow is better (%s values). Hatched cells had failed runs (the label says how many); "
+        "grey cells with a cross had no run that finished `ok`%s. `--metric` and `--axes` "
+        "(P1,P2 or P1,P2,P3 for one panel per value of P3) choose." % (
+            gm.label, ax_names[0], ax_names[1],
+            ", one panel per value of `%s`" % ax_names[2] if three else "",
+            "; each cell pools the runs over %s" % ", ".join("`%s`" % p for p in gm.pooled)
+            if gm.pooled else "", "lower" if gm.better == "low" else "higher",
+            "; a green frame marks the %d cells where the UUB conditions (MODEL.md §9) hold in "
+            "every run" % len(cells.uub_cells) if cells.uub_cells else
+            "; the UUB conditions (MODEL.md §9) hold in no cell" if gm.uub_marked else ""))
+    s.fig(fig, "Gain map of %s." % gm.label)
+    if cells.failed_cells:
+        s.table(list(ax_names[:3]) + ["runs", "failed"],
+                [[cells.x_labels[c["ix"]], cells.y_labels[c["iy"]]] +
+                 ([cells.z_labels[c["iz"]]] if three else []) + [c["n"], c["n_failed"]]
+                 for c in cells.failed_cells])
+
+
+UUB_CONDITIONS = {"cond_lambda_C": ("λ_min(C) > 0", "λ_min(C)"),
+                  "cond_delta_gt_gamma": ("δ > γ", "δ − γ"),
+                  "cond_k_ge_k_min": ("k ≥ k_min", "k − k_min")}
+UUB_RATIOS = {"e1": "|e1|/B_s", "r": "|r|/B_s", "phi": "|φ|/φ-bound"}
+
+
+def uub(s, u, fig, top):
+    get = u.get
+    crow = [[UUB_CONDITIONS[name][0], nh, u.n_done, UUB_CONDITIONS[name][1], fmt(q["min"], 3),
+             fmt(q["median"], 3), fmt(q["max"], 3)] for name, nh, q in u.conditions]
+    if crow:
+        crow.append(["all three", u.n_hold_done, u.n_done, "", "", "", ""])
+    if u.n_vacuous:
+        s.p("%d of the runs where the conditions hold have no network (m = 0, no bias neuron): "
+            "∇_m = 0 makes γ = 0, so δ > γ holds for free and the bound (B_s up to %s m) says "
+            "nothing about the NN controller." % (u.n_vacuous, fmt(u.vacuous_bmax, 3)))
+    if fig is not None:
+        s.fig(fig, "Bound against measurement, log–log.")
+    bad = u.violations
+    s.p("The three conditions (λ_min(C) > 0, δ > γ, k ≥ k_min) hold in **%d** of %d runs. "
+        "Runs where they hold and a measured settled maximum still exceeds its bound "
+        "(|e1| or |r| > B_s, or |φ| > B_s/σ_min(L̃)) contradict the theory: **%d**."
+        % (u.hold.sum(), u.n_runs, bad.size))
+    if crow:
+        s.p("Each condition, with its margin over the runs (a condition holds where its "
+            "margin is > 0; ≥ 0 for k − k_min):")
+        s.table(["condition", "runs where it holds", "of", "margin", "min", "median", "max"], crow)
+    rq = [(k, u.per[k]["ratio_quantiles"]) for k in ("e1", "r", "phi") if k in u.per]
+    if u.bound_quantiles is not None:
+        s.p("Measured / bound where the conditions hold (median, max): " + "; ".join(
+            "%s %s, %s" % (UUB_RATIOS[k], fmt(q["median"], 3), fmt(q["max"], 3)) for k, q in rq if q["n"]) + ".")
+        qb = u.bound_quantiles
+        s.p("B_s where the conditions hold: min %s, median %s, max %s (it bounds the stacked "
+            "s = (|e1|, |r|, |M̃|), so it is compared with |e1| in m and |r| in m/s alike)."
+            % (fmt(qb["min"], 3), fmt(qb["median"], 3), fmt(qb["max"], 3)))
+    if u.n_no_bound:
+        s.p("%d runs have no finite positive B_s (λ_min(C) ≤ 0: the bound does not exist) "
+            "and are not in the plots." % u.n_no_bound)
+    if fig is None:
+        s.p("No run has a finite bound and a measurement, so there is no figure: the gains "
+            "of this file never satisfy the conditions (see the margins above).")
+    if u.n_violations_b37 is not None:
+        s.p("Against the paper's closed form B_37 (not a valid bound in general, MODEL.md §9): "
+            "%d runs exceed it." % u.n_violations_b37)
+    if bad.size:
+        rows = []
+        for i in bad[:max(top, 50)]:
+            rows.append([int(i), u.status[i]] + [fmt(get[k][i]) if get[k] is not None else "–"
+                                                 for k in ("e1", "r", "phi", "B_s", "phi_bound")])
+        s.table(["run", "status", "|e1|", "|r|", "|φ|", "B_s", "B_s/σ_min(L̃)"], rows)
+        if bad.size > len(rows):
+            s.p("… and %d more (all in summary.json)." % (bad.size - len(rows)))
+
+
+def best_runs(s, b, roles):
+    rows = []
+    for run, vals in zip(b.runs, b.other_values):
+        pv = run["params"]
+        rows.append([run["run"], fmt(run["value"])] +
+                    [fmt(pv[l]) if isinstance(pv[l], float) else pv[l] for l in b.params] +
+                    [fmt(v) for v in vals] +
+                    (["yes" if run["uub_conditions"] else "no"] if b.with_conditions else []))
+    s.p("The %d runs with status `ok` with the %s **%s**%s, with other main metrics%s:" % (
+        len(b.runs), "lowest" if b.better == "low" else "highest", b.label,
+        " (%s)" % b.unit if b.unit else "",
+        " and whether the UUB conditions hold" if b.with_conditions else ""))
+    # headed by the column shown (role "swing_max" is the column swing_max_settled)
+    s.table(["run", b.metric] + b.params +
+            ["%s (%s)" % (str(roles[ro][1]).split("/")[-1], roles[ro][3]) for ro in b.others] +
+            (["UUB conditions"] if b.with_conditions else []), rows)
+
+
+def obstacle(s, ob, fig, n_top_failed):
+    s.fig(fig, "Min clearance vs obstacle position.")
+    sm = ob.summary["obstacle"]
+    s.p("Min clearance over all runs: %s %s; %d runs below 0." % (fmt(sm["min"]), ob.unit, sm["n_negative"]))
+    if sm["n_drawn_at_top"]:
+        s.p("%d runs (%d of them failed) have a clearance above %s m, 1.25 × the largest of the "
+            "runs that finished `ok`, and are drawn as triangles at the top: a failed run keeps "
+            "the clearance of the part it flew, and these mostly ended before they reached "
+            "the obstacle." % (sm["n_drawn_at_top"], n_top_failed, fmt(ob.ytop, 2)))
+    if ob.path_bins is not None:
+        out = ob.path_bins["bins"]
+        s.p("By the distance of the obstacle's centre from the nearest UAV's straight reference "
+            "path (start + Δ_i → goal + Δ_i; the obstacle's radius is not subtracted), %s:"
+            % ob.path_bins["binning"])
+        s.table(["distance (m)", "runs", "failed"] + list(out[0]["causes"]) +
+                ["median clearance of ok runs (%s)" % ob.unit],
+                [[row["bin"], row["n"], row["n_failed"]] + list(row["causes"].values()) +
+                 [fmt(row["clearance_median_ok"])] for row in out])
+
+
+def spearman(s, sp, fig):
+    s.p("Spearman ρ over the runs with status `ok` (|ρ| near 1: the metric rises or falls "
+        "monotonically with the parameter).")
+    s.table(["parameter"] + sp.roles,
+            [[lab] + [fmt(sp.rho[a, b], 2) for b in range(len(sp.roles))] for a, lab in enumerate(sp.params)])
+    s.fig(fig, "Spearman rank correlations.")
+
+
+def sobol(s, sb, fig):
+    s.p("First-order (Saltelli 2010) and total (Jansen) indices with 95 % bootstrap intervals "
+        "over the base samples; base samples with a failed run are dropped.")
+    s.fig(fig, "Sobol indices per metric.")
+    rows = []
+    for role, d_ in sb.summary["sobol"].items():
+        for p, v in d_["params"].items():
+            rows.append([role, p, fmt(v["S1"], 3), "[%s, %s]" % (fmt(v["S1_ci"][0], 3), fmt(v["S1_ci"][1], 3)),
+                         fmt(v["ST"], 3), "[%s, %s]" % (fmt(v["ST_ci"][0], 3), fmt(v["ST_ci"][1], 3)),
+                         d_["n_used"], d_["n_dropped"]])
+    s.table(["metric", "parameter", "S1", "S1 95 % CI", "ST", "ST 95 % CI", "N used", "N dropped"], rows)
+
+
+# ------------------------------------------------------------- render
+def markdown(title, sections):
+    out = ["# " + title, ""]
+    for s in sections:
+        out += ["## " + s.title, ""]
+        if s.skipped:
+            out += ["*Skipped: %s.*" % s.skipped, ""]
+            continue
+        for b in s.blocks:
+            if b[0] == "p":
+                out += [b[1], ""]
+            elif b[0] == "fig":
+                out += ["![%s](%s)" % (b[2], b[1]), ""]
+            else:
+                out.append("| " + " | ".join(str(h) for h in b[1]) + " |")
+                out.append("|" + "---|" * len(b[1]))
+                for row in b[2]:
+                    out.append("| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |")
+                out.append("")
+    return "\n".join(out) + "\n"
+
+
+def _inline(text):
+    t = html.escape(text)
+    parts = t.split("`")
+    t = "".join("<code>%s</code>" % p if k % 2 else p for k, p in enumerate(parts))
+    parts = t.split("**")
+    return "".join("<b>%s</b>" % p if k % 2 else p for k, p in enumerate(parts))
+
+
+def html_page(title, sections, outdir):
+    """Self-contained: the PNGs in `outdir` are embedded as base64."""
+    out = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>%s</title>" % html.escape(title),
+           "<style>body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
+           "table{border-collapse:collapse;margin:0.5em 0;font-size:0.9em}"
+           "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
+           "th{background:#eee}img{max-width:100%%}.skip{color:#777;font-style:italic}"
+           "nav a{margin-right:1em}</style></head><body>",
+           "<h1>%s</h1><nav>" % html.escape(title)]
+    out += ["<a href='#%s'>%s</a>" % (s.key, html.escape(s.title)) for s in sections]
+    out.append("</nav>")
+    for s in sections:
+        out.append("<h2 id='%s'>%s</h2>" % (s.key, html.escape(s.title)))
+        if s.skipped:
+            out.append("<p class='skip'>Skipped: %s.</p>" % html.escape(s.skipped))
+            continue
+        for b in s.blocks:
+            if b[0] == "p":
+                out.append("<p>%s</p>" % _inline(b[1]))
+            elif b[0] == "fig":
+                with open(os.path.join(outdir, b[1]), "rb") as f:
+                    data = base64.b64encode(f.read()).decode()
+                out.append("<figure><img alt='%s' src='data:image/png;base64,%s'>"
+                           "<figcaption>%s (%s)</figcaption></figure>"
+                           % (html.escape(b[2]), data, _inline(b[2]), html.escape(b[1])))
+            else:
+                out.append("<table><tr>%s</tr>" % "".join("<th>%s</th>" % html.escape(str(h)) for h in b[1]))
+                for row in b[2]:
+                    out.append("<tr>%s</tr>" % "".join("<td>%s</td>" % html.escape(str(c)) for c in row))
+                out.append("</table>")
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
