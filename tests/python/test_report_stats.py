@@ -1,0 +1,132 @@
+"""slung_analysis.stats, the report's numbers, on small inputs whose answers
+can be checked by hand (no file, no matplotlib)."""
+import os
+import sys
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+SRC = os.environ.get("SLUNG_SOURCE_DIR", os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..")))
+sys.path.insert(0, os.path.join(SRC, "analysis"))
+from slung_analysis import stats  # noqa: E402
+from slung_analysis.results import InputFileError  # noqa: E402
+
+
+def fake(status, swept=(), roles=None, failed=None, cause=None, tilt=None, messages=None):
+    """A Data over a stand-in for Results: what the section functions read."""
+    status = np.array(status, dtype=object)
+    n = status.size
+    failed = status != "ok" if failed is None else np.asarray(failed, bool)
+    names = ["ok", "diverged", "collided", "not_run"]
+    res = SimpleNamespace(
+        n_runs=n, status=status, status_names=dict(enumerate(names)),
+        done=status != "not_run", failed=failed & (status != "not_run"),
+        ok=~failed & (status == "ok"), flipped_ok=failed & (status == "ok"),
+        messages=messages or [""] * n,
+        metric_names=lambda: ["tilt_max"] if tilt is not None else [],
+        column=lambda name: (np.asarray(tilt, float), "deg"),
+        param_unit=lambda lab: "")
+    cause = np.where(res.failed, status, status) if cause is None else np.array(cause, dtype=object)
+    return stats.Data(res, [(lab, np.asarray(v)) for lab, v in swept], roles or {}, [], cause, None, False)
+
+
+def test_quantiles_are_numpys_linear_ones_over_the_finite_values():
+    q = stats.quantiles([4.0, 1.0, np.nan, 3.0, 2.0, np.inf])
+    assert q == {"n": 4, "min": 1.0, "q25": 1.75, "median": 2.5, "q75": 3.25, "max": 4.0}
+    assert stats.quantiles([np.nan])["n"] == 0 and stats.quantiles([])["median"] is None
+
+
+def test_best_so_far_skips_infeasible_and_follows_the_sense():
+    obj = np.array([5.0, 3.0, 4.0, 1.0, 2.0, np.nan])
+    feas = np.array([False, True, True, False, True, True])
+    got = stats.best_so_far(obj, feas)
+    np.testing.assert_array_equal(got, [np.nan, 3, 3, 3, 2, 2])  # 1.0 is infeasible
+    np.testing.assert_array_equal(stats.best_so_far(obj, feas, "maximize"), [np.nan, 3, 4, 4, 4, 4])
+
+
+def test_failure_share_per_value_of_a_swept_parameter():
+    d = fake(["ok", "diverged", "ok", "ok", "collided", "collided", "not_run"],
+             swept=[("k", [1.0, 1.0, 2.0, 2.0, 2.0, 3.0, 3.0])])
+    fr = stats.failure_rates(d)
+    assert fr.kinds == ["collided", "diverged"] and fr.n_done == 6
+    bins = fr.rates["k"]["bins"]
+    assert fr.rates["k"]["binning"] == "values"
+    assert [b["bin"] for b in bins] == ["1", "2", "3"]
+    assert [b["n"] for b in bins] == [2, 3, 1]  # the run not run is left out
+    assert [b["rate"] for b in bins] == [0.5, pytest.approx(1 / 3), 1.0]
+    assert bins[1]["causes"] == {"collided": 1, "diverged": 0}
+    assert fr.summary == {"failure_rate": fr.rates}
+
+
+def test_status_counts_causes_and_the_flipped_message():
+    d = fake(["ok", "ok", "diverged", "collided", "collided"], failed=[False, True, True, True, True],
+             cause=["ok", "flipped (status ok)", "diverged", "collided: UAVs", "collided: UAVs"],
+             tilt=[10.0, 175.0, 30.0, 20.0, 20.0], messages=["", "", "left the sphere", "", ""])
+    st = stats.status(d)
+    assert st.counts == {"ok": 2, "diverged": 1, "collided": 2, "not_run": 0}
+    assert st.causes == {"flipped (status ok)": 1, "diverged": 1, "collided: UAVs": 2}
+    assert st.n_flipped_ok == 1 and st.n_not_run == 0
+    assert [f[0] for f in st.fails] == [1, 2, 3, 4]
+    assert st.fails[0][2:4] == (True, 175.0) and st.fails[1][2] is False
+    assert list(st.summary) == ["status_counts", "failure_causes", "flipped_ok"]
+
+
+def test_bins_exact_values_then_quantile_bins_then_round_widths():
+    labels, idx, kind = stats.bins_for([0.5, 2.0, 0.5, 1.0])
+    assert (labels, idx.tolist(), kind) == (["0.5", "1", "2"], [0, 2, 0, 1], "values")
+    labels, idx, kind = stats.bins_for(np.arange(12.0))  # 12 values > MAX_CATEGORIES
+    assert kind == "quantile bins" and len(labels) == stats.N_BINS
+    # edges at 11·i/6; a spread of 11 gets one decimal, and 0 is "0"
+    assert labels[0] == "[0, 1.8)" and labels[-1] == "[9.2, 11.0]"
+    assert np.bincount(idx).tolist() == [2, 2, 2, 2, 2, 2]
+    labels, idx, kind = stats.fixed_bins([0.05, 0.3, 1.3])  # 1.3 / 0.1: 13 bins, too many
+    assert kind == "bins of 0.25" and len(labels) == 6 and labels[1] == "[0.25, 0.5)"
+    assert idx.tolist() == [0, 1, 5]
+
+
+def test_gain_cells_medians_failures_and_uub_frames():
+    k = np.array([1.0, 1.0, 2.0, 2.0, 1.0, 2.0])
+    rho = np.array([0.5, 0.5, 0.5, 0.5, 1.0, 1.0])
+    metric = np.array([1.0, 3.0, 10.0, 99.0, 5.0, 7.0])
+    ok = np.array([True, True, True, False, True, True])
+    hold = np.array([True, True, False, False, True, True])
+    c = stats.gain_cells(k, rho, metric, ok, hold=hold)
+    med, n, nf, uub = c.panels[0]
+    np.testing.assert_array_equal(med, [[2.0, 10.0], [5.0, 7.0]])  # [rho][k]; the failed 99 is out
+    assert n.tolist() == [[2, 2], [1, 1]] and nf.tolist() == [[0, 1], [0, 0]]
+    assert c.failed_cells == [{"ix": 1, "iy": 0, "n": 2, "n_failed": 1}]
+    assert c.uub_cells == [{"ix": 0, "iy": 0}, {"ix": 0, "iy": 1}, {"ix": 1, "iy": 1}]
+    assert c.scale == ("linear", 2.0, 10.0) and not c.flat
+    assert c.info()["median"] == [[2.0, 10.0], [5.0, 7.0]]
+    # medians within 2 %: the colour scale is widened to ±5 % around their middle
+    c = stats.gain_cells(k, rho, 100.0 + 0.1 * k, np.ones(6, bool))
+    assert c.flat and c.scale[1:] == (pytest.approx(100.15 * 0.95), pytest.approx(100.15 * 1.05))
+
+
+def test_best_runs_rank_by_the_better_end_and_keep_ties_in_run_order():
+    mv = np.array([0.3, 0.1, np.nan, 0.3, 0.9])
+    roles = {"distance_min": (mv, "metrics/distance_min", "min inter-agent distance", "m", "high")}
+    d = fake(["ok", "ok", "ok", "ok", "diverged"], swept=[("k", [1.0, 2.0, 3.0, 4.0, 5.0])], roles=roles)
+    b, label = stats.best_runs(d, "distance_min", top=3)
+    assert [r["run"] for r in b.runs] == [0, 3, 1]  # 0.9 failed, NaN has no value
+    assert [r["params"]["k"] for r in b.runs] == [1.0, 4.0, 2.0]
+    assert b.better == "high" and label == "min inter-agent distance"
+    d.res.ok[:] = False
+    assert stats.best_runs(d, "distance_min")[0] is None
+
+
+def test_default_metric_without_metrics_is_an_input_error():
+    d = fake(["ok"])
+    with pytest.raises(InputFileError, match="no /metrics"):
+        stats.default_metric(d, None)
+    assert stats.default_metric(d, "effort") == "effort"
+
+
+def test_saltelli_order_is_read_from_which_column_changes():
+    # base sample j: A (block 0), B (block 1), AB_1, AB_2; AB_1 takes column "b" from B
+    sample = [0, 0, 0, 0, 1, 1, 1, 1]
+    block = [0, 1, 2, 3, 0, 1, 2, 3]
+    a = [1.0, 5.0, 1.0, 5.0, 2.0, 6.0, 2.0, 6.0]
+    b = [7.0, 8.0, 8.0, 7.0, 3.0, 4.0, 4.0, 3.0]
+    assert stats.saltelli_param_order([("a", a), ("b", b)], sample, block) == [1, 0]
