@@ -22,8 +22,8 @@ ensure_scientific_python()
 # (slung_analysis.columns.nan_expected), not for the whole process.
 from slung_analysis import columns, figures, stats, text  # noqa: E402
 from slung_analysis.results import InputFileError, Results  # noqa: E402
-# the names tests and scripts reach through this module
-from slung_analysis.stats import N_BINS, bins_for, saltelli_param_order  # noqa: E402,F401
+# tests reach the binning through this module
+from slung_analysis.stats import N_BINS, bins_for  # noqa: E402,F401
 
 
 def gain_map_figure(vx, vy, metric, ok, names, metric_label, done=None, vz=None, better="low",

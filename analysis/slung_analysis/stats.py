@@ -769,7 +769,7 @@ class Sobol:
 
 def sobol(d):
     """(Sobol, None) or (None, reason)."""
-    import sensitivity
+    import sensitivity  # analysis/sensitivity.py, on the path of report.py and the tests
     r = d.res
     if "saltelli" not in r.design_kinds():
         return None, "not a saltelli design"

@@ -1,8 +1,8 @@
 """The report's prose and tables, written from the numbers of stats.py, and
 the rendering of the sections to markdown and HTML.
 
-Each section function fills a Section; `figs` names the PNGs the figures
-layer saved for it (None where a figure was not drawn).
+Each section function fills a Section from its numbers and the names of
+the PNGs saved for it (None where a figure was not drawn).
 """
 import base64
 import html
