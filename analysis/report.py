@@ -56,20 +56,26 @@ class Report:
         self.summary["figures"].append(name)
         return name
 
-    def _add(self, numbers):
+    def _numbers(self, s, numbers):
+        """The section's numbers with their summary entries added, or None
+        with the section marked skipped."""
+        if isinstance(numbers, stats.Skip):
+            s.skip(text.skip_reason(numbers))
+            return None
         self.summary.update(numbers.summary)
         return numbers
 
     # ------------------------------------------------------------ sections
     def overview(self):
-        text.overview(self.section("overview", "Overview"), self._add(stats.overview(self.data)))
+        s = self.section("overview", "Overview")
+        text.overview(s, self._numbers(s, stats.overview(self.data)))
 
     def tuning(self):
         t = stats.tuning(self.data)
-        if t is None:
+        if t is None:  # not a `slung tune` file: no section at all
             return
         s = self.section("tuning", "Tuning")
-        self._add(t)
+        self._numbers(s, t)
         figs = {"tune_progress": self.savefig(figures.tune_progress(t), "tune_progress.png")}
         if len(t.names) >= 2:
             figs["tune_candidates"] = self.savefig(figures.tune_candidates(t), "tune_candidates.png")
@@ -77,87 +83,66 @@ class Report:
 
     def status_counts(self):
         s = self.section("status", "Status counts")
-        st = self._add(stats.status(self.data))
+        st = self._numbers(s, stats.status(self.data))
         text.status(s, st, self.savefig(figures.status_counts(st), "status_counts.png"), self.top)
 
     def failure_rates(self):
         s = self.section("failures", "Failure rate against each swept parameter")
-        if not self.data.swept:
-            s.skip("no parameter is swept")
-            return
-        fr = self._add(stats.failure_rates(self.data))
-        fig = self.savefig(figures.failure_rate(fr, self.data.plabel), "failure_rate.png") if fr.kinds else None
-        text.failure_rates(s, fr, fig)
+        fr = self._numbers(s, stats.failure_rates(self.data))
+        if fr:
+            fig = self.savefig(figures.failure_rate(fr, self.data.plabel), "failure_rate.png") if fr.kinds else None
+            text.failure_rates(s, fr, fig)
 
     def distributions(self):
         s = self.section("distributions", "Distributions of the main metrics against each swept parameter")
-        if not self.data.swept:
-            s.skip("no parameter is swept")
-            return
-        if not self.roles:
-            s.skip("none of the main metrics is in the file")
+        dists = stats.distributions(self.data)
+        if isinstance(dists, stats.Skip):
+            self._numbers(s, dists)
             return
         text.distributions_intro(s)
-        dists = stats.distributions(self.data)
-        for k, ds in enumerate(dists):
+        for k, ds in enumerate(dists.params):
             fig = self.savefig(figures.distribution(ds, self.roles, self.data.plabel), "dist_%02d.png" % k)
             text.distribution(s, ds, self.roles, fig, self.data.plabel)
-        self.summary.update(stats.distributions_summary(dists))
+        self._numbers(s, dists)
 
     def gain_map(self):
         s = self.section("gain_map", "Gain map")
-        gm = stats.gain_map(self.data, self.metric_arg, self.axes_arg)
-        if gm is None:
-            s.skip("needs two swept parameters; this file sweeps %d" % len(self.data.swept))
-            return
-        self._add(gm)
-        fig = figures.gain_map(gm.cells, [self.data.plabel(a) for a in gm.axes],
-                               "%s (%s)" % (gm.label, gm.unit) if gm.unit else gm.label, gm.better)
-        text.gain_map(s, gm, self.savefig(fig, "gain_map.png"))
+        gm = self._numbers(s, stats.gain_map(self.data, self.metric_arg, self.axes_arg))
+        if gm:
+            fig = figures.gain_map(gm.cells, [self.data.plabel(a) for a in gm.axes],
+                                   "%s (%s)" % (gm.label, gm.unit) if gm.unit else gm.label, gm.better)
+            text.gain_map(s, gm, self.savefig(fig, "gain_map.png"))
 
     def uub(self):
         s = self.section("uub", "UUB bound against measurement")
-        u = stats.uub(self.data)
-        if u is None:
-            s.skip("the file has no UUB bound or measured settled maxima (/uub)")
-            return
-        self._add(u)
-        text.uub(s, u, self.savefig(figures.uub(u), "uub.png") if u.plot else None, self.top)
+        u = self._numbers(s, stats.uub(self.data))
+        if u:
+            text.uub(s, u, self.savefig(figures.uub(u), "uub.png") if u.plot else None, self.top)
 
     def best_runs(self):
         s = self.section("best", "Best runs")
-        b, mlab = stats.best_runs(self.data, self.metric_arg, self.top)
-        if b is None:
-            s.skip("no run finished with status ok and a finite %s" % mlab)
-            return
-        text.best_runs(s, self._add(b), self.roles)
+        b = self._numbers(s, stats.best_runs(self.data, self.metric_arg, self.top))
+        if b:
+            text.best_runs(s, b, self.roles)
 
     def obstacle(self):
         s = self.section("obstacle", "Clearance against obstacle position")
-        ob, reason = stats.obstacle(self.data)
-        if ob is None:
-            s.skip(reason)
-            return
-        fig = self.savefig(figures.obstacle_clearance(ob, self.res, self.data.plabel), "obstacle_clearance.png")
-        text.obstacle(s, self._add(ob), fig, stats.n_failed_at_top(self.data, ob))
+        ob = self._numbers(s, stats.obstacle(self.data))
+        if ob:
+            fig = self.savefig(figures.obstacle_clearance(ob, self.data.plabel), "obstacle_clearance.png")
+            text.obstacle(s, ob, fig, stats.n_failed_at_top(self.data, ob))
 
     def spearman(self):
         s = self.section("spearman", "Spearman rank correlation (random designs)")
-        sp, reason = stats.spearman(self.data)
-        if sp is None:
-            s.skip(reason)
-            return
-        self._add(sp)
-        text.spearman(s, sp, self.savefig(figures.spearman(sp), "spearman.png"))
+        sp = self._numbers(s, stats.spearman(self.data))
+        if sp:
+            text.spearman(s, sp, self.savefig(figures.spearman(sp), "spearman.png"))
 
     def sobol(self):
         s = self.section("sobol", "Sobol sensitivity indices (Saltelli design)")
-        sb, reason = stats.sobol(self.data)
-        if sb is None:
-            s.skip(reason)
-            return
-        fig = self.savefig(figures.sobol(sb, self.roles), "sobol.png")
-        text.sobol(s, self._add(sb), fig)
+        sb = self._numbers(s, stats.sobol(self.data))
+        if sb:
+            text.sobol(s, sb, self.savefig(figures.sobol(sb, self.roles), "sobol.png"))
 
     # ------------------------------------------------------------- render
     def build(self):

@@ -268,7 +268,7 @@ def uub(u):
 PATH_DISTANCE_LABEL = "distance of obstacle 0's centre from the nearest UAV's reference path (m)"
 
 
-def obstacle_clearance(ob, res, plabel):
+def obstacle_clearance(ob, plabel):
     """Min clearance against each obstacle position panel; runs above ytop
     are drawn as triangles at the top edge."""
     cv, ytop, kind = ob.clearance, ob.ytop, ob.kind
@@ -279,7 +279,7 @@ def obstacle_clearance(ob, res, plabel):
     fig, axes = plt.subplots(nrow, ncol, figsize=(4.8 * ncol, 4 * nrow), squeeze=False)
     for k, (key, v) in enumerate(ob.panels):
         ax = axes[k // ncol, k % ncol]
-        groups = [(None, np.ones(res.n_runs, bool))] if ob.marker_bins is None else \
+        groups = [(None, np.ones(cv.size, bool))] if ob.marker_bins is None else \
             [(lb, ob.marker_bins[1] == b) for b, lb in enumerate(ob.marker_bins[0])]
         for g, (glab, gm) in enumerate(groups):
             for st in sorted(set(kind.tolist()), key=lambda x: (x != "ok", x)):

@@ -1,12 +1,13 @@
 """The numbers of each report section, computed from a loaded Results.
 
 No matplotlib and no prose: figures.py draws these numbers and text.py
-writes them up. Each section function returns a dataclass (or None when
-the section does not apply, with the reason in `skip`), whose `summary`
-holds the entries of summary.json in the order the report writes them.
+writes them up. Each section function returns a dataclass, whose `summary`
+holds the entries of summary.json in the order the report writes them, or
+a Skip saying why the section does not apply (text.py words it).
 """
 import json
 import os
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +19,10 @@ MAX_CATEGORIES = 10  # a parameter with more distinct values is binned
 N_BINS = 6           # quantile bins for continuous parameters
 MAX_FACETS = 8       # a third gain-map axis with at most this many values: one panel each
 GAIN_ORDER = ["control.nngdac.k", "control.nngdac.rho", "control.nngdac.delta"]  # MODEL.md §4.1
+
+
+# why a section does not apply, and the number or name the sentence needs
+Skip = namedtuple("Skip", "why value", defaults=(None,))
 
 
 # ------------------------------------------------------------------ helpers
@@ -293,6 +298,8 @@ class FailureRates:
 
 
 def failure_rates(d):
+    if not d.swept:
+        return Skip("not_swept")
     r = d.res
     kinds = [n for n in sorted(set(r.status.tolist())) if n not in ("ok", "not_run")]
     causes = sorted(set(d.cause[r.failed].tolist()))
@@ -323,7 +330,17 @@ class Distribution:
     n_ok: list               # ok runs per bin
 
 
+@dataclass
+class Distributions:
+    params: list             # a Distribution per swept parameter
+    summary: dict = field(default_factory=dict)
+
+
 def distributions(d):
+    if not d.swept:
+        return Skip("not_swept")
+    if not d.roles:
+        return Skip("no_main_metric")
     r = d.res
     out = []
     for lab, v in d.swept:
@@ -338,11 +355,7 @@ def distributions(d):
                 rows[role].append(dict(quantiles(x), bin=bl))
         n_ok = [int(np.count_nonzero((idx == b) & r.ok)) for b in range(len(labels))]
         out.append(Distribution(lab, labels, kind, data, rows, n_ok))
-    return out
-
-
-def distributions_summary(dists):
-    return {"distributions": {ds.param: ds.rows for ds in dists}}
+    return Distributions(out, {"distributions": {ds.param: ds.rows for ds in out}})
 
 
 def metric_column(d, name):
@@ -496,11 +509,10 @@ class GainMap:
 
 
 def gain_map(d, metric_arg=None, axes_arg=None):
-    """None if fewer than two parameters are swept."""
     r = d.res
     ax_names = gain_map_axes(d, axes_arg)
     if len(ax_names) < 2:
-        return None
+        return Skip("one_axis", len(d.swept))
     mv, mlab, unit, better, mkey = metric_column(d, default_metric(d, metric_arg))
     swept = dict(d.swept)
     vz = swept[ax_names[2]] if len(ax_names) > 2 else None
@@ -537,11 +549,10 @@ UUB_PAIRS = [("e1", "B_s"), ("r", "B_s"), ("phi", "phi_bound")]
 
 
 def uub(d):
-    """None if the file has no bound or no measured settled maxima."""
     r = d.res
     get = {k: r.role(k)[0] for k in columns.UUB}
     if get["B_s"] is None or (get["e1"] is None and get["r"] is None and get["phi"] is None):
-        return None
+        return Skip("no_uub")
     cond = get["conditions"]
     hold = (cond > 0.5) if cond is not None else np.zeros(r.n_runs, bool)
     done = r.done
@@ -617,12 +628,11 @@ class BestRuns:
 
 
 def best_runs(d, metric_arg=None, top=10):
-    """(BestRuns or None, label of the metric) — None without an ok run with a finite value."""
     r = d.res
     mv, mlab, unit, better, mkey = metric_column(d, default_metric(d, metric_arg))
     sel = np.flatnonzero(r.ok & np.isfinite(mv))
     if sel.size == 0:
-        return None, mlab
+        return Skip("no_ok_value", mlab)
     order = sel[np.argsort(mv[sel] if better == "low" else -mv[sel], kind="stable")][:top]
     cond = r.role("conditions")[0] if d.uub_relevant else None
     # the other main metrics beside the ranked one: a run that tracks best
@@ -637,7 +647,7 @@ def best_runs(d, metric_arg=None, top=10):
         vals.append([d.roles[ro][0][i] for ro in others])
     summary = {"best": {"metric": mkey, "better": better, "runs": out}}
     return BestRuns(mkey, mlab, unit, better, [lab for lab, _ in d.swept], others, out, vals,
-                    cond is not None, summary), mlab
+                    cond is not None, summary)
 
 
 @dataclass
@@ -655,13 +665,12 @@ class Obstacle:
 
 
 def obstacle(d):
-    """(Obstacle, None) or (None, reason)."""
     r = d.res
     obs = [(lab, v) for lab, v in d.swept if lab.startswith("obstacles.")]
     if not obs:
-        return None, "no obstacle parameter is swept"
+        return Skip("no_obstacle_param")
     if "clearance_min" not in d.roles:
-        return None, "the file has no clearance metric"
+        return Skip("no_clearance")
     cv, src, clab, unit, _b = d.roles["clearance_min"]
     # few-valued obstacle parameters (a radius grid) become marker shapes,
     # not a panel of their own (a strip of points over two x values)
@@ -699,7 +708,7 @@ def obstacle(d):
         path = {"binning": bkind, "bins": out}
         summ["path_distance"] = path
     ob = Obstacle(cv, clab, unit, panels, mlab, mval, kind, ytop, path, {"obstacle": summ})
-    return ob, None
+    return ob
 
 
 def n_failed_at_top(d, ob):
@@ -716,14 +725,13 @@ class Spearman:
 
 
 def spearman(d):
-    """(Spearman, None) or (None, reason)."""
     r = d.res
     if "random" not in r.design_kinds():
-        return None, "not a random (monte_carlo / lhs / sobol / halton) design"
+        return Skip("not_random")
     from scipy.stats import spearmanr
     num = [(lab, v.astype(float)) for lab, v in d.swept if v.dtype.kind in "fiub"]
     if not num or not d.roles:
-        return None, "no numeric swept parameter or no main metric"
+        return Skip("no_numeric")
     out = {}
     mat = np.full((len(num), len(d.roles)), np.nan)
     for a, (lab, v) in enumerate(num):
@@ -735,7 +743,7 @@ def spearman(d):
                 rho = float(spearmanr(v[m], mv[m])[0])
             mat[a, b] = rho
             out[lab][role] = jnum(rho)
-    return Spearman([lab for lab, _ in num], list(d.roles), mat, {"spearman": out}), None
+    return Spearman([lab for lab, _ in num], list(d.roles), mat, {"spearman": out})
 
 
 def saltelli_param_order(swept, sample, matrix):
@@ -768,14 +776,13 @@ class Sobol:
 
 
 def sobol(d):
-    """(Sobol, None) or (None, reason)."""
     import sensitivity  # analysis/sensitivity.py, on the path of report.py and the tests
     r = d.res
     if "saltelli" not in r.design_kinds():
-        return None, "not a saltelli design"
+        return Skip("not_saltelli")
     sb = r.saltelli_columns()
     if sb is None:
-        return None, "the file lacks /params/_saltelli.sample and /params/_saltelli.block"
+        return Skip("no_saltelli_columns")
     sample, matrix = sb
     # a grid or zip around the Saltelli design repeats the base samples:
     # each (grid point, j) is a base sample of its own
@@ -786,8 +793,7 @@ def sobol(d):
         sample = np.array([keys.setdefault((int(j),) + tuple(np.asarray(v[i]).tolist() for v in outer),
                                            len(keys)) for i, j in enumerate(sample)])
     if len(set(zip(sample.tolist(), matrix.tolist()))) != len(sample):
-        return None, ("some (base sample, block) pairs occur more than once (replicates?); "
-                      "the estimators need one run each")
+        return Skip("replicates")
     inner = [(lab, v) for lab, v in d.swept if lab.split("[")[0] not in outer_paths]
     order = saltelli_param_order(inner, sample, matrix)
     dim = len(order)
@@ -800,4 +806,4 @@ def sobol(d):
             params[i]: {"S1": jnum(s["S1"][i]), "ST": jnum(s["ST"][i]),
                         "S1_ci": [jnum(x) for x in s["S1_ci"][i]],
                         "ST_ci": [jnum(x) for x in s["ST_ci"][i]]} for i in range(dim)}}
-    return Sobol(params, res, {"sobol": out}), None
+    return Sobol(params, res, {"sobol": out})

@@ -32,6 +32,29 @@ class Section:
         self.skipped = reason
 
 
+SKIPS = {
+    "not_swept": "no parameter is swept",
+    "no_main_metric": "none of the main metrics is in the file",
+    "one_axis": "needs two swept parameters; this file sweeps %d",
+    "no_uub": "the file has no UUB bound or measured settled maxima (/uub)",
+    "no_ok_value": "no run finished with status ok and a finite %s",
+    "no_obstacle_param": "no obstacle parameter is swept",
+    "no_clearance": "the file has no clearance metric",
+    "not_random": "not a random (monte_carlo / lhs / sobol / halton) design",
+    "no_numeric": "no numeric swept parameter or no main metric",
+    "not_saltelli": "not a saltelli design",
+    "no_saltelli_columns": "the file lacks /params/_saltelli.sample and /params/_saltelli.block",
+    "replicates": "some (base sample, block) pairs occur more than once (replicates?); "
+                  "the estimators need one run each",
+}
+
+
+def skip_reason(skip):
+    """The sentence for a stats.Skip."""
+    t = SKIPS[skip.why]
+    return t if skip.value is None else t % skip.value
+
+
 def _share(n, total):
     return "%.1f %%" % (100.0 * n / max(total, 1))
 

@@ -108,12 +108,23 @@ def test_best_runs_rank_by_the_better_end_and_keep_ties_in_run_order():
     mv = np.array([0.3, 0.1, np.nan, 0.3, 0.9])
     roles = {"distance_min": (mv, "metrics/distance_min", "min inter-agent distance", "m", "high")}
     d = fake(["ok", "ok", "ok", "ok", "diverged"], swept=[("k", [1.0, 2.0, 3.0, 4.0, 5.0])], roles=roles)
-    b, label = stats.best_runs(d, "distance_min", top=3)
+    b = stats.best_runs(d, "distance_min", top=3)
     assert [r["run"] for r in b.runs] == [0, 3, 1]  # 0.9 failed, NaN has no value
     assert [r["params"]["k"] for r in b.runs] == [1.0, 4.0, 2.0]
-    assert b.better == "high" and label == "min inter-agent distance"
+    assert b.better == "high" and b.label == "min inter-agent distance"
     d.res.ok[:] = False
-    assert stats.best_runs(d, "distance_min")[0] is None
+    assert stats.best_runs(d, "distance_min") == stats.Skip("no_ok_value", "min inter-agent distance")
+
+
+def test_every_skip_has_its_sentence():
+    import re
+    from slung_analysis import text
+    with open(stats.__file__) as f:
+        whys = set(re.findall(r'Skip\("(\w+)"', f.read()))
+    assert whys and whys == set(text.SKIPS)
+    assert text.skip_reason(stats.Skip("one_axis", 1)) == "needs two swept parameters; this file sweeps 1"
+    d = fake(["ok"])
+    assert stats.failure_rates(d) == stats.distributions(d) == stats.Skip("not_swept")
 
 
 def test_default_metric_without_metrics_is_an_input_error():
