@@ -31,6 +31,12 @@ def save(fig, path):
     plt.close(fig)  # a sweep's report draws dozens: free each one
 
 
+def _hide_unused(axes, n):
+    """Hides the panels after the first n of a grid (its last row may be short)."""
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+
+
 def _tick_labels(ax, labels, kind):
     ax.set_xticks(range(len(labels)))
     ax.set_xticklabels(labels, rotation=30 if kind == "quantile bins" else 0,
@@ -118,8 +124,7 @@ def failure_rate(fr, plabel):
                     va="bottom", fontsize=7)
         if k == 0:
             ax.legend(fontsize=7, title="failure kind", title_fontsize=7, loc="upper left")
-    for k in range(len(params), nrow * ncol):
-        axes[k // ncol, k % ncol].set_visible(False)
+    _hide_unused(axes, len(params))
     # one 5-inch panel cannot hold the title on one line
     fig.suptitle("Failure rate by swept parameter" + ("\n" if ncol == 1 else " ") +
                  "(bars stacked by failure kind; label: failed/runs)")
@@ -152,8 +157,7 @@ def distribution(ds, roles, plabel):
         ax.set_xlabel(plabel(ds.param))
         ax.set_ylabel("%s (%s)" % (mlab, unit) if unit else mlab, fontsize=9)
         ax.grid(alpha=0.3, axis="y")
-    for j in range(n, nrow * ncol):
-        axes[j // ncol, j % ncol].set_visible(False)
+    _hide_unused(axes, n)
     fig.suptitle("Main metrics against %s (runs with status ok)" % ds.param)
     fig.tight_layout()
     return fig
@@ -208,8 +212,7 @@ def gain_map(cells, names, metric_label, better="low"):
         ax.set_ylabel(names[1])
         if zl is not None:
             ax.set_title("%s = %s" % (short(names[2]), zl[c]), fontsize=10)
-    for c in range(nz, nrow * ncol):
-        axs[c // ncol, c % ncol].set_visible(False)
+    _hide_unused(axs, nz)
     if im is not None and cells.scale is not None:
         fig.colorbar(im, ax=axs.ravel().tolist(), label="median " + metric_label, shrink=0.9)
     title = "median %s" % metric_label
@@ -301,8 +304,7 @@ def obstacle_clearance(ob, plabel):
         ax.set_xlabel(PATH_DISTANCE_LABEL if key == "path_distance" else plabel(key), fontsize=9)
         ax.set_ylabel("%s (%s)" % (ob.label, ob.unit))
         ax.grid(alpha=0.3)
-    for k in range(n, nrow * ncol):
-        axes[k // ncol, k % ncol].set_visible(False)
+    _hide_unused(axes, n)
     fig.suptitle("Minimum obstacle clearance (UAVs, load, cables) against obstacle position")
     # one legend below the panels: inside, it hid the points near the contact line
     handles, hl = axes[0, 0].get_legend_handles_labels()
@@ -365,8 +367,7 @@ def sobol(sb, roles):
         ax.axhline(0, color="k", lw=0.5)
         ax.grid(alpha=0.3, axis="y")
         ax.set_ylabel("Sobol index")
-    for j in range(nm, nrow * ncol):
-        axes[j // ncol, j % ncol].set_visible(False)
+    _hide_unused(axes, nm)
     fig.suptitle("Sobol indices per metric (bars: estimate; whiskers: 95 % bootstrap CI)")
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()

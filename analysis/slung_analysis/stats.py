@@ -23,6 +23,8 @@ GAIN_ORDER = ["control.nngdac.k", "control.nngdac.rho", "control.nngdac.delta"] 
 
 # why a section does not apply, and the number or name the sentence needs
 Skip = namedtuple("Skip", "why value", defaults=(None,))
+# a failed run; `flipped`: status ok but a UAV turned past 90° (its tilt in deg)
+Failed = namedtuple("Failed", "run cause flipped tilt message")
 
 
 # ------------------------------------------------------------------ helpers
@@ -268,7 +270,7 @@ class Status:
     n_not_run: int
     causes: dict
     n_flipped_ok: int
-    fails: list              # (run, cause, flipped ok, max tilt or None, message)
+    fails: list              # Failed per failed run, in run order
     summary: dict = field(default_factory=dict)
 
 
@@ -277,8 +279,8 @@ def status(d):
     names = [r.status_names[k] for k in sorted(r.status_names)]
     counts = {n: int(np.count_nonzero(r.status == n)) for n in names}
     tilt = r.column("tilt_max")[0] if "tilt_max" in r.metric_names() else None  # deg
-    fails = [(i, d.cause[i], bool(r.flipped_ok[i] and tilt is not None),
-              tilt[i] if tilt is not None else None, r.messages[i]) for i in np.flatnonzero(r.failed)]
+    fails = [Failed(i, d.cause[i], bool(r.flipped_ok[i] and tilt is not None),
+                    tilt[i] if tilt is not None else None, r.messages[i]) for i in np.flatnonzero(r.failed)]
     causes = {}
     for c in d.cause[r.failed]:
         causes[c] = causes.get(c, 0) + 1

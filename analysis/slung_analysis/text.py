@@ -103,10 +103,9 @@ def tuning(s, t, figs):
 
 def _message(f):
     """A failed run's message; a flipped ok run has none of its own."""
-    i, _cause, flipped, tilt, msg = f
-    if flipped:
-        return ("max tilt %.0f° (status ok)" % tilt) + ("; " + msg if msg else "")
-    return msg
+    if f.flipped:
+        return ("max tilt %.0f° (status ok)" % f.tilt) + ("; " + f.message if f.message else "")
+    return f.message
 
 
 def status(s, st, fig, top):
@@ -131,7 +130,7 @@ def status(s, st, fig, top):
                 [[c, n, _share(n, st.n_runs)] for c, n in sorted(st.causes.items(), key=lambda kv: -kv[1])])
     if st.fails:
         s.p("First failed runs (run, kind, message):")
-        s.table(["run", "kind", "message"], [[f[0], f[1], _message(f)] for f in st.fails[:top]])
+        s.table(["run", "kind", "message"], [[f.run, f.cause, _message(f)] for f in st.fails[:top]])
 
 
 def failure_rates(s, fr, fig):

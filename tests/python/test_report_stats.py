@@ -67,8 +67,9 @@ def test_status_counts_causes_and_the_flipped_message():
     assert st.counts == {"ok": 2, "diverged": 1, "collided": 2, "not_run": 0}
     assert st.causes == {"flipped (status ok)": 1, "diverged": 1, "collided: UAVs": 2}
     assert st.n_flipped_ok == 1 and st.n_not_run == 0
-    assert [f[0] for f in st.fails] == [1, 2, 3, 4]
-    assert st.fails[0][2:4] == (True, 175.0) and st.fails[1][2] is False
+    assert [f.run for f in st.fails] == [1, 2, 3, 4]
+    assert (st.fails[0].flipped, st.fails[0].tilt) == (True, 175.0) and st.fails[1].flipped is False
+    assert st.fails[1].message == "left the sphere"
     assert list(st.summary) == ["status_counts", "failure_causes", "flipped_ok"]
 
 
