@@ -76,9 +76,8 @@ class Report:
             return
         s = self.section("tuning", "Tuning")
         self._numbers(s, t)
-        figs = {"tune_progress": self.savefig(figures.tune_progress(t), "tune_progress.png")}
-        if len(t.names) >= 2:
-            figs["tune_candidates"] = self.savefig(figures.tune_candidates(t), "tune_candidates.png")
+        figs = {"tune_progress": self.savefig(figures.tune_progress(t), "tune_progress.png"),
+                "tune_candidates": self.savefig(figures.tune_candidates(t), "tune_candidates.png")}
         text.tuning(s, t, figs)
 
     def status_counts(self):

@@ -64,23 +64,57 @@ def tune_progress(t):
     return fig
 
 
-def tune_candidates(t):
-    """The candidates over the first two decision variables (needs two)."""
-    obj, feas, names = t.objective, t.feasible, t.names
-    fig, ax = plt.subplots(figsize=(6, 5))
-    a0, a1 = t.x[names[0]], t.x[names[1]]
+def _log_if_wide(ax_set, v):
+    if np.all(v > 0) and np.max(v) / np.min(v) > 10:
+        ax_set("log")
+
+
+def _tune_pair(fig, ax, t, x_name, y_name, colorbar):
+    """The candidates over two decision variables, coloured by the objective."""
+    obj, feas = t.objective, t.feasible
+    a0, a1 = t.x[x_name], t.x[y_name]
     sc = ax.scatter(a0[feas], a1[feas], c=obj[feas], s=20, cmap="viridis", label="feasible")
     ax.scatter(a0[~feas], a1[~feas], c="tab:red", marker="x", s=20, label="infeasible")
     ax.scatter([a0[t.best]], [a1[t.best]], facecolors="none", edgecolors="k", s=120, label="best")
-    if feas.any():
+    if colorbar and feas.any():
         fig.colorbar(sc, ax=ax, label=t.attrs["objective"])
-    for ax_set, name in ((ax.set_xscale, names[0]), (ax.set_yscale, names[1])):
-        v = t.x[name]
-        if np.all(v > 0) and np.max(v) / np.min(v) > 10:
-            ax_set("log")
-    ax.set_xlabel(names[0])
-    ax.set_ylabel(names[1])
-    ax.legend(fontsize=8)
+    _log_if_wide(ax.set_xscale, a0)
+    _log_if_wide(ax.set_yscale, a1)
+    ax.set_xlabel(x_name)
+    ax.set_ylabel(y_name)
+
+
+def tune_candidates(t):
+    """The explored region: with one decision variable the objective against
+    it; with two the candidates over both, coloured by the objective; with
+    more, one such panel per pair of variables (objective colours shared)."""
+    obj, feas, names = t.objective, t.feasible, t.names
+    if len(names) == 1:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        v = t.x[names[0]]
+        ax.plot(v[feas], obj[feas], "o", ms=4, color="tab:blue", label="feasible")
+        ax.plot(v[~feas], obj[~feas], "x", ms=4, color="tab:red", label="infeasible")
+        ax.plot([v[t.best]], [obj[t.best]], "o", ms=12, mfc="none", mec="k", label="best")
+        _log_if_wide(ax.set_xscale, v)
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(t.attrs["objective"])
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        return fig
+    pairs = [(names[a], names[b]) for a in range(len(names)) for b in range(a + 1, len(names))]
+    if len(pairs) == 1:
+        fig, ax = plt.subplots(figsize=(6, 5))
+        _tune_pair(fig, ax, t, *pairs[0], colorbar=True)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        return fig
+    cols = min(3, len(pairs))
+    rows = (len(pairs) + cols - 1) // cols
+    fig, axs = plt.subplots(rows, cols, figsize=(4.5 * cols, 4 * rows), squeeze=False)
+    for k, (x_name, y_name) in enumerate(pairs):
+        _tune_pair(fig, axs[k // cols][k % cols], t, x_name, y_name, colorbar=k == len(pairs) - 1)
+    axs[0][0].legend(fontsize=7)
+    _hide_unused(axs, len(pairs))
     fig.tight_layout()
     return fig
 

@@ -96,9 +96,9 @@ def tuning(s, t, figs):
     s.fig(figs["tune_progress"],
           "Left: objective of each candidate, feasible (o) or not (x), and the best feasible so far. "
           "Right: the path of the decision variables.")
-    if figs.get("tune_candidates"):
-        s.fig(figs["tune_candidates"],
-              "The candidates over the first two decision variables, coloured by the objective.")
+    s.fig(figs["tune_candidates"],
+          "The objective against the decision variable." if len(t.names) == 1 else
+          "The candidates over each pair of decision variables, coloured by the objective (x: infeasible).")
 
 
 def _message(f):

@@ -142,3 +142,26 @@ def test_saltelli_order_is_read_from_which_column_changes():
     a = [1.0, 5.0, 1.0, 5.0, 2.0, 6.0, 2.0, 6.0]
     b = [7.0, 8.0, 8.0, 7.0, 3.0, 4.0, 4.0, 3.0]
     assert stats.saltelli_param_order([("a", a), ("b", b)], sample, block) == [1, 0]
+
+
+@pytest.mark.parametrize("n_vars, panels", [(1, 1), (2, 1), (3, 3), (4, 6)])
+def test_tune_region_figure_has_a_panel_per_pair_of_variables(n_vars, panels):
+    """The explored region is drawn for any number of decision variables:
+    objective against x for one, a panel per pair for more."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from slung_analysis import figures
+
+    rng = np.random.default_rng(1)
+    names = ["v%d" % k for k in range(n_vars)]
+    t = SimpleNamespace(names=names, x={n: rng.uniform(1, 2, 12) for n in names},
+                        objective=rng.uniform(0, 1, 12), feasible=np.arange(12) % 3 != 0, best=4,
+                        attrs={"objective": "tracking_rms"})
+    fig = figures.tune_candidates(t)
+    shown = [ax for ax in fig.axes if ax.get_visible() and ax.get_label() != "<colorbar>"]
+    assert len(shown) == panels
+    labels = {(ax.get_xlabel(), ax.get_ylabel()) for ax in shown}
+    if n_vars == 1:
+        assert labels == {("v0", "tracking_rms")}
+    else:
+        assert labels == {(a, b) for i, a in enumerate(names) for b in names[i + 1:]}
