@@ -63,18 +63,20 @@ if(SLUNG_HAVE_MPI)
   add_test(NAME mpi_executor_instant
     COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} 2 $<TARGET_FILE:test_mpi_executor>
             --instant --gtest_filter=MpiExecutorInstant.*)
-  set_tests_properties(py_test_mpi PROPERTIES ENVIRONMENT
+  set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES ENVIRONMENT
     "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE};${SLUNG_MPI_TEST_ENV}")
+  # With MPI, several tasks of `slung tune` work: the refusal is tested only without it.
+  set_property(TEST py_test_tune APPEND PROPERTY ENVIRONMENT "SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE}")
 else()
   foreach(_t mpi_executor mpi_executor_instant)
     add_test(NAME ${_t} COMMAND sh -c "echo 'skipped: slung was built without MPI (SLUNG_WITH_MPI=OFF or MPI not found)'; exit 77")
   endforeach()
-  set_tests_properties(py_test_mpi PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped in"
+  set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped in"
     ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endif()
 set_tests_properties(mpi_executor mpi_executor_instant PROPERTIES LABELS mpi TIMEOUT 300 SKIP_RETURN_CODE 77
   ENVIRONMENT "${SLUNG_MPI_TEST_ENV}")
-set_tests_properties(py_test_mpi PROPERTIES LABELS mpi)
+set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES LABELS mpi)
 
 # A one-node Slurm started by the test itself (root only; skipped otherwise).
 add_test(NAME cluster_slurm_e2e

@@ -12,6 +12,13 @@
 #include <string>
 #include <vector>
 
+namespace slung::sweep {
+class Executor;
+namespace mpi {
+class Session;
+}
+}  // namespace slung::sweep
+
 namespace slung::cli {
 
 /// A registered subcommand sets `action`; main() runs it after parsing.
@@ -28,6 +35,16 @@ void register_tune(CLI::App& app, Action& action);      ///< tune (cmd_tune.cpp)
 /// Throws InputError when this process is one of several tasks of mpirun or
 /// srun (their environment says so), saying `why` that cannot work.
 void refuse_parallel_launch(const std::string& why);
+
+#ifdef SLUNG_HAVE_MPI
+/// A command under mpirun/srun (docs/DECISIONS.md "MPI and Slurm"): every
+/// rank runs `prepare` (so all fail alike, and one that fails alone stops
+/// the others; false: nothing to run, exit 0); then rank 0 runs `lead` with
+/// the MPI executor (nullptr for one rank) and the others `serve` until rank
+/// 0 releases them with its exit code. Returns this rank's exit code.
+int run_over_mpi(const std::function<bool(bool root)>& prepare, const std::function<int(sweep::Executor*)>& lead,
+                 const std::function<int(const sweep::mpi::Session&)>& serve);
+#endif
 
 /// The first of $SLUNG_PYTHON, python3 on PATH, /usr/bin/python3 that has
 /// all of `modules` (e.g. {"numpy", "h5py"}), or "" (cmd_report.cpp).

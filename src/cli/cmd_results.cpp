@@ -149,18 +149,18 @@ int report_run(const RunOpts& o, const PreparedRun& p, const sweep::SweepSummary
   return verdict;
 }
 
+}  // namespace
+
 #ifdef SLUNG_HAVE_MPI
-// Under mpirun/srun: every rank reads the same spec (so all fail alike, and
-// one that fails alone stops the others); rank 0 runs the sweep and writes,
-// the others serve it until rank 0 releases them with its exit code.
-int cmd_run_mpi(const RunOpts& o) {
+int run_over_mpi(const std::function<bool(bool root)>& prepare, const std::function<int(sweep::Executor*)>& lead,
+                 const std::function<int(const sweep::mpi::Session&)>& serve) {
   sweep::mpi::Session mpi;
   const bool root = mpi.rank() == 0;
-  std::optional<PreparedRun> p;
+  bool go = false;
   std::exception_ptr error;
   int code = 0;
   try {
-    p = prepare_run(o, root);
+    go = prepare(root);
   } catch (const InputError&) {
     error = std::current_exception();
     code = 2;
@@ -173,14 +173,13 @@ int cmd_run_mpi(const RunOpts& o) {
     if (code != 0 && (root || codes[0] == 0)) std::rethrow_exception(error);  // one message, not one per rank
     return worst;
   }
-  if (!p) return 0;  // --dry-run
-  if (mpi.size() == 1) return report_run(o, *p, sweep::run_sweep(p->src, p->ro));
-  if (!root) return sweep::mpi::serve(mpi, p->src, {}, o.threads);
+  if (!go) return 0;
+  if (mpi.size() == 1) return lead(nullptr);
+  if (!root) return serve(mpi);
   sweep::mpi::MpiExecutor executor(mpi);
-  p->ro.executor = &executor;
   int rc = 1;
   try {
-    rc = report_run(o, *p, sweep::run_sweep(p->src, p->ro));
+    rc = lead(&executor);
   } catch (const InputError&) {
     executor.release(2);  // a refusal before any run (output exists, ...): the workers must not wait
     throw;
@@ -190,6 +189,25 @@ int cmd_run_mpi(const RunOpts& o) {
   }
   executor.release(rc);
   return rc;
+}
+
+#endif
+
+namespace {
+
+#ifdef SLUNG_HAVE_MPI
+int cmd_run_mpi(const RunOpts& o) {
+  std::optional<PreparedRun> p;
+  return run_over_mpi(
+      [&](bool root) {
+        p = prepare_run(o, root);
+        return p.has_value();  // not for --dry-run
+      },
+      [&](sweep::Executor* executor) {
+        p->ro.executor = executor;
+        return report_run(o, *p, sweep::run_sweep(p->src, p->ro));
+      },
+      [&](const sweep::mpi::Session& mpi) { return sweep::mpi::serve(mpi, p->src, {}, o.threads); });
 }
 #endif
 

@@ -2,7 +2,9 @@
 //
 // Messages, all MPI_BYTE on MPI_COMM_WORLD:
 //   rank 0 -> worker, tag kDown: one kind byte, then
-//     kWork: the run indices (u64 each) to add to the worker's queue (none: a sweep begins),
+//     kBegin: a sweep begins; the rest is ctx.source_key, which the worker's
+//            SourceOf turns into the sweep's SweepSource (a tuning's candidate),
+//     kWork: the run indices (u64 each) to add to the worker's queue,
 //     kEnd:  no more runs: finish the queue, then report done,
 //     kStop: stop: drop the runs not started, finish those running, report done,
 //     kExit: leave serve() with the i32 exit code that follows.
@@ -37,7 +39,7 @@ namespace slung::sweep::mpi {
 namespace {
 
 constexpr int kDown = 1, kUp = 2;
-enum Kind : std::uint8_t { kWork = 0, kEnd = 1, kStop = 2, kExit = 3 };
+enum Kind : std::uint8_t { kWork = 0, kEnd = 1, kStop = 2, kExit = 3, kBegin = 4 };
 constexpr std::size_t kMaxMessage = std::size_t{64} << 20;  // split bigger batches (MPI counts are int)
 constexpr double kChunkSeconds = 0.02;
 constexpr double kMaxChunk = 4096;
@@ -339,7 +341,7 @@ void MpiExecutor::execute(const std::vector<std::size_t>& todo, const ExecutionC
   } else {
     std::vector<char> ended(static_cast<std::size_t>(size_), 0);
     Outgoing out;
-    for (int w = 1; w <= workers; ++w) out.send(down(kWork), w, kDown);  // a sweep begins
+    for (int w = 1; w <= workers; ++w) out.send(down(kBegin) + ctx.source_key, w, kDown);
     int active = workers;
     bool stop_sent = false;
     Backoff backoff(kSweepPollUs);
@@ -400,6 +402,10 @@ void MpiExecutor::release(int exit_code) {
 }
 
 int serve(const Session& session, const SweepSource& source, const RunFunction& run, int threads) {
+  return serve(session, [&source](const std::string&) -> const SweepSource& { return source; }, run, threads);
+}
+
+int serve(const Session&, const SourceOf& source_of, const RunFunction& run, int threads) {
   IgnoreStopSignals quiet;
   const int t = threads > 0 ? threads : omp_get_max_threads();
   Backoff backoff(kIdlePollUs);
@@ -416,7 +422,7 @@ int serve(const Session& session, const SweepSource& source, const RunFunction& 
       std::size_t pos = 1;
       return get<std::int32_t>(msg, pos);
     }
-    if (kind == kWork) WorkerSweep(source, run, t).run();  // a sweep begins (End/Stop here: stale, ignored)
+    if (kind == kBegin) WorkerSweep(source_of(msg.substr(1)), run, t).run();  // (End/Stop here: stale, ignored)
   }
 }
 

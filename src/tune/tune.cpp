@@ -90,8 +90,8 @@ class InnerRunner {
 
   // Runs journal indices base + j (j < n) that are not in `rows` yet; returns
   // the rows in order, or throws Interrupted.
-  std::vector<io::ResultRow> run(const sweep::SweepSource& src, std::uint64_t base, std::size_t n, double& seconds,
-                                 std::size_t& ran) {
+  std::vector<io::ResultRow> run(const sweep::SweepSource& src, const std::string& key, std::uint64_t base,
+                                 std::size_t n, double& seconds, std::size_t& ran) {
     std::vector<std::size_t> todo;
     for (std::size_t j = 0; j < n; ++j)
       if (!rows_.count(base + j)) todo.push_back(j);
@@ -101,6 +101,7 @@ class InnerRunner {
       sweep::Executor& ex = opt_.executor ? *opt_.executor : local;
       sweep::ExecutionContext ctx;
       ctx.source = &src;
+      ctx.source_key = key;
       ctx.run = &opt_.run;
       ctx.threads = threads_;
       ctx.stop_requested = [] { return sweep::InterruptGuard::requested(); };
@@ -142,6 +143,27 @@ class InnerRunner {
 };
 
 }  // namespace
+
+CandidateSources::CandidateSources(const SweepPlan& plan) : plan_(plan) {}
+
+std::string CandidateSources::key(const std::vector<double>& x, bool out_of_sample) {
+  std::string k(1, out_of_sample ? 'o' : 'c');
+  k.append(reinterpret_cast<const char*>(x.data()), x.size() * sizeof(double));
+  return k;
+}
+
+const sweep::SweepSource& CandidateSources::operator()(const std::string& key) {
+  if (key == key_ && !key_.empty()) return source_;
+  const std::size_t dims = plan_.tune() ? plan_.tune()->vary.size() : 0;
+  if (key.size() != 1 + dims * sizeof(double) || (key[0] != 'c' && key[0] != 'o'))
+    throw std::invalid_argument("not a tuning candidate's key");
+  std::vector<double> x(dims);
+  std::memcpy(x.data(), key.data() + 1, dims * sizeof(double));
+  if (key[0] == 'o' && !oos_plan_) oos_plan_.emplace(SweepPlan::from_json(plan_.out_of_sample_spec(), plan_.source()));
+  source_ = sweep::tuning_source(key[0] == 'o' ? *oos_plan_ : plan_, {x});
+  key_ = key;
+  return source_;
+}
 
 double scaled_violation(const stats::Bound& bound, double value) {
   double v = -std::numeric_limits<double>::infinity();
@@ -229,6 +251,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   sum.threads = threads;
   sweep::InterruptGuard signals;
   InnerRunner inner(*journal, rows, opt, threads);
+  CandidateSources sources(plan);
 
   // ---- the search: one problem call per distinct candidate, in NLopt's order
   std::vector<std::vector<double>> xs;
@@ -240,8 +263,9 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
     const auto t0 = clock_type::now();
     xs.push_back(x);
     const std::size_t ran_before = sum.runs_done;
+    const std::string key = CandidateSources::key(x, false);
     const std::vector<io::ResultRow> cand =
-        inner.run(sweep::tuning_source(plan, {x}), c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
+        inner.run(sources(key), key, c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
     const bool from_journal = sum.runs_done == ran_before;
     sum.resumed_candidates += from_journal;
     figures.push_back(evaluate(t, cand, cols));
@@ -300,8 +324,8 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   if (t.out_of_sample_samples > 0) {
     oos_plan.emplace(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
     try {
-      oos_rows = inner.run(sweep::tuning_source(*oos_plan, {sum.best_x}), kOutOfSampleBase, oos_plan->size(),
-                           sum.run_seconds, sum.runs_done);
+      const std::string key = CandidateSources::key(sum.best_x, true);
+      oos_rows = inner.run(sources(key), key, kOutOfSampleBase, oos_plan->size(), sum.run_seconds, sum.runs_done);
     } catch (const Interrupted&) {
       journal->close();
       sum.interrupted = true;
@@ -387,6 +411,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   io::WriteInput w;
   w.info = sweep::base_file_info(file_src);
   w.info.threads = threads;
+  w.info.ranks = opt.executor ? opt.executor->ranks() : 1;
   w.columns = cols;
   w.rows = &file_rows;
   w.params = [&](std::size_t i) { return sweep::run_params(file_src, i); };

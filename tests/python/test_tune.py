@@ -222,11 +222,12 @@ def test_report_on_a_tune_file(tuned):
     assert "tuning" in summary["sections"]
 
 
-def test_several_tasks_of_mpirun_are_refused(tmp_path):
+@pytest.mark.skipif(bool(os.environ.get("SLUNG_MPIEXEC")), reason="built with MPI: test_mpi_tune.py runs it")
+def test_several_tasks_without_mpi_are_refused(tmp_path):
     env = dict(os.environ, OMPI_COMM_WORLD_SIZE="2")
     p = subprocess.run([SLUNG, "tune", str(write(tmp_path, SPEC)), "-o", str(tmp_path / "o.h5")],
                        capture_output=True, text=True, timeout=60, env=env)
-    assert p.returncode == 2 and "one process" in p.stderr, p.stderr
+    assert p.returncode == 2 and "without MPI" in p.stderr, p.stderr
     assert not (tmp_path / "o.h5.ckpt").exists()
 
 

@@ -23,6 +23,10 @@ struct ExecutionContext {
   const SweepSource* source = nullptr;
   const RunFunction* run = nullptr;  ///< empty function = simulate
   int threads = 1;                   ///< per process
+  /// Names `source` to processes that cannot be handed a pointer (an MPI
+  /// worker turns it back into the SweepSource; mpi.hpp serve()): empty for
+  /// a sweep's one source, a candidate's decision values for a tuning.
+  std::string source_key;
   /// True once the runner wants no more runs started (Ctrl-C, a write
   /// error). Runs in flight may still be delivered; the executor returns
   /// once it has started no new ones and its in-flight runs are delivered

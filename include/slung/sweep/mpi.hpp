@@ -13,6 +13,8 @@
 #include <slung/sweep/executor.hpp>
 
 #include <cstddef>
+#include <functional>
+#include <string>
 #include <vector>
 
 namespace slung::sweep::mpi {
@@ -63,10 +65,18 @@ class MpiExecutor final : public Executor {
   std::vector<std::size_t> runs_by_rank_;
 };
 
+/// A worker's sweep source for each execute() of rank 0: `key` is that
+/// call's ExecutionContext::source_key. The reference must stay valid until
+/// the next call.
+using SourceOf = std::function<const SweepSource&(const std::string& key)>;
+
 /// A worker rank: runs the chunks rank 0 hands out (`threads` of them at a
 /// time; 0 = OpenMP's default) until rank 0 calls release(); returns the code
 /// given there. SIGINT and SIGTERM are ignored meanwhile: rank 0 decides when
 /// to stop, and a launcher forwards them to every rank.
 int serve(const Session& session, const SweepSource& source, const RunFunction& run, int threads);
+/// The same for sweeps whose source changes between execute() calls
+/// (`slung tune`: one per candidate; docs/DECISIONS.md "Tuning").
+int serve(const Session& session, const SourceOf& source_of, const RunFunction& run, int threads);
 
 }  // namespace slung::sweep::mpi

@@ -17,6 +17,7 @@
 
 #include <cstddef>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -73,6 +74,27 @@ struct TuneSummary {
   std::size_t runs_done = 0;   ///< inner runs simulated by this process
   int threads = 1;
   std::string output;
+};
+
+/// The inner runs' SweepSources by key: a candidate's (its decision values)
+/// or the out-of-sample check's (the best candidate's values). Rank 0 and
+/// the MPI workers both build sources through it (ExecutionContext::
+/// source_key, mpi.hpp serve()), so a worker's runs are rank 0's
+/// (docs/DECISIONS.md "Tuning"). Keeps the last source built.
+class CandidateSources {
+ public:
+  explicit CandidateSources(const SweepPlan& plan);
+  /// The key of `x` (the bits of each value), for its inner runs or the
+  /// out-of-sample runs.
+  static std::string key(const std::vector<double>& x, bool out_of_sample);
+  /// Throws std::invalid_argument for a key that key() did not make.
+  const sweep::SweepSource& operator()(const std::string& key);
+
+ private:
+  const SweepPlan& plan_;
+  std::optional<SweepPlan> oos_plan_;
+  std::string key_;
+  sweep::SweepSource source_;
 };
 
 /// Runs the search of `plan.tune()` and writes `options.output`. Throws
