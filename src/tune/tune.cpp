@@ -217,7 +217,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   hdr.n_uav = n_uav;
   hdr.n_metrics = cols.metrics.size();
   hdr.n_uub = cols.uub.size();
-  std::map<std::uint64_t, io::ResultRow> rows;  // journal index → row
+  std::map<std::uint64_t, io::ResultRow> rows;  // journal index → row, until its candidate is in the file
   std::optional<sweep::CheckpointWriter> journal;
   if (opt.resume && ck_exists) {
     sweep::CheckpointContents c = sweep::read_checkpoint(ckpt);
@@ -252,6 +252,19 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   sweep::InterruptGuard signals;
   InnerRunner inner(*journal, rows, opt, threads);
   CandidateSources sources(plan);
+  // Rows go to the file as each candidate finishes (the search visits them
+  // in order), so memory holds one candidate's rows, not the tuning's.
+  std::optional<io::ResultsFileWriter> file;
+  file.emplace(out, cols);
+  const auto append = [&](const std::vector<io::ResultRow>& rs, std::uint64_t first_run) {
+    const auto t0 = clock_type::now();
+    for (const io::ResultRow& r : rs) {
+      io::ResultRow copy = r;
+      copy.run = first_run++;
+      file->append(copy);
+    }
+    sum.write_seconds += seconds_since(t0);
+  };
 
   // ---- the search: one problem call per distinct candidate, in NLopt's order
   std::vector<std::vector<double>> xs;
@@ -267,6 +280,8 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
     const std::vector<io::ResultRow> cand =
         inner.run(sources(key), key, c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
     const bool from_journal = sum.runs_done == ran_before;
+    append(cand, c * n_inner);
+    rows.erase(rows.lower_bound(c * n_inner), rows.lower_bound((c + 1) * n_inner));
     sum.resumed_candidates += from_journal;
     figures.push_back(evaluate(t, cand, cols));
     const Figures& f = figures.back();
@@ -337,15 +352,9 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
     sum.out_of_sample = evaluate(t, oos_rows, cols);
   }
 
-  // ---- the file: candidates' runs in candidate order, then the out-of-sample runs
+  // ---- the file: candidates' runs (appended above), then the out-of-sample runs
   const std::size_t n_cand = xs.size(), n_search = n_cand * n_inner, n_oos = oos_rows.size();
-  std::vector<io::ResultRow> file_rows;
-  file_rows.reserve(n_search + n_oos);
-  for (std::size_t i = 0; i < n_search; ++i) file_rows.push_back(rows.at(i));
-  for (std::size_t k = 0; k < n_oos; ++k) {
-    file_rows.push_back(oos_rows[k]);
-    file_rows.back().run = n_search + k;
-  }
+  append(oos_rows, n_search);
   const sweep::SweepSource file_src = sweep::tuning_source(plan, xs, oos_plan ? &sum.best_x : nullptr);
   std::vector<std::string> decision_paths;
   for (const TuneVariable& v : t.vary) decision_paths.push_back(v.path);
@@ -357,7 +366,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
     objective.push_back(f.objective);
     feasible.push_back(f.feasible);
   }
-  for (std::size_t i = 0; i < file_rows.size(); ++i) {
+  for (std::size_t i = 0; i < n_search + n_oos; ++i) {
     candidate_of_run.push_back(static_cast<double>(i < n_search ? i / n_inner : sum.best));
     sample_of_run.push_back(i < n_search ? 0 : 1);
   }
@@ -408,18 +417,13 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
     groups.push_back(go);
   }
 
-  io::WriteInput w;
-  w.info = sweep::base_file_info(file_src);
-  w.info.threads = threads;
-  w.info.ranks = opt.executor ? opt.executor->ranks() : 1;
-  w.columns = cols;
-  w.rows = &file_rows;
-  w.params = [&](std::size_t i) { return sweep::run_params(file_src, i); };
-  w.extra = std::move(groups);
+  io::FileInfo info = sweep::base_file_info(file_src);
+  info.threads = threads;
+  info.ranks = opt.executor ? opt.executor->ranks() : 1;
   const auto t_write = clock_type::now();
   journal->sync();
-  io::write_results_file(out, w);
-  sum.write_seconds = seconds_since(t_write);
+  file->finish(info, [&](std::size_t i) { return sweep::run_params(file_src, i); }, {}, groups);
+  sum.write_seconds += seconds_since(t_write);
   if (std::remove(ckpt.c_str()) != 0)
     log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';
   journal->release();
