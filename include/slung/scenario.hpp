@@ -267,6 +267,13 @@ Scenario scenario_from_json(const nlohmann::json& user);
 /// `scenario_from_json(scenario_to_json(s))` reproduces `s` exactly.
 nlohmann::json scenario_to_json(const Scenario& s);
 
+/// True if `path` is a scenario key that resolution stores as given and
+/// neither derives another value from nor checks against another key, so
+/// two resolved scenarios that differ there differ only there (the derived
+/// values: MODEL.md §1.2, §3). `slung tune` builds its rows' /params from
+/// that (docs/DECISIONS.md "Tuning").
+bool resolves_independently(const std::string& path);
+
 /// Read a scenario file; errors name the file.
 Scenario load_scenario_file(const std::string& path);
 

@@ -174,6 +174,7 @@ class PerRun {
 };
 
 using ParamsOf = std::function<nlohmann::json(std::size_t row)>;
+using LeavesOf = ResultsFileWriter::LeavesOf;
 using Leaves = std::vector<std::pair<std::string, nlohmann::json>>;
 
 // body(r) for r < count on every OpenMP thread, the first exception rethrown
@@ -196,13 +197,13 @@ void for_rows_in_parallel(std::size_t count, Body&& body) {
 }
 
 // The flattened /params of rows [first, first + count).
-std::vector<Leaves> flatten_block(const ParamsOf& params, std::size_t first, std::size_t count) {
+std::vector<Leaves> flatten_block(const LeavesOf& leaves, std::size_t first, std::size_t count) {
   std::vector<Leaves> out(count);
-  for_rows_in_parallel(count, [&](std::size_t r) { out[r] = flatten_params(params(first + r)); });
+  for_rows_in_parallel(count, [&](std::size_t r) { out[r] = leaves(first + r); });
   return out;
 }
 
-void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, const ParamDocs& param_docs,
+void write_params(const PerRun& pr, const H5::Group& g, const LeavesOf& params, const ParamDocs& param_docs,
                   std::size_t n, const std::function<void(std::uint64_t bytes)>& reserve) {
   std::map<std::string, ParamColumn> cols;  // by path: the datasets' order
   {
@@ -247,7 +248,7 @@ void write_params(const PerRun& pr, const H5::Group& g, const ParamsOf& params, 
     // Buffers start as "missing" (NaN, ""); int64 and uint8 columns are only chosen when every row has the leaf.
     // Rows are independent, so each thread fills its own rows of every column.
     for_rows_in_parallel(count, [&](std::size_t r) {
-      for (const auto& [path, value] : flatten_params(params(r0 + r))) {
+      for (const auto& [path, value] : params(r0 + r)) {
         const auto it = index.find(path);
         if (it != index.end() && !value.is_null()) put(*it->second, r, &value);
       }
@@ -777,6 +778,12 @@ void ResultsFileWriter::append_trajectory(std::uint64_t run, RunStatus status, T
 
 void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const ParamDocs& param_docs,
                                const std::vector<ExtraGroup>& extra) {
+  finish(in, params, params ? LeavesOf([&params](std::size_t r) { return flatten_params(params(r)); }) : LeavesOf(),
+         param_docs, extra);
+}
+
+void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const LeavesOf& leaves,
+                               const ParamDocs& param_docs, const std::vector<ExtraGroup>& extra) {
   Impl& w = *impl_;
   w.submit_block();
   w.behind.drain();
@@ -807,7 +814,7 @@ void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const
     h5::attr_str(w.message, "checksum", w.message_checksum.text());
     const H5::Group group = h5::make_group(root, "params");
     if (params) {
-      write_params(PerRun(w.run), group, params, param_docs, w.n, [&w](std::uint64_t b) { w.reserve(b); });
+      write_params(PerRun(w.run), group, leaves, param_docs, w.n, [&w](std::uint64_t b) { w.reserve(b); });
       // A one-run file (sim, replay) also keeps its resolved scenario as one JSON text: `slung sim` takes it
       // back, so without the design's bookkeeping columns (`_saltelli.*`), which are no scenario keys.
       if (w.n == 1) {

@@ -227,6 +227,18 @@ void check_integration_limits(const IntegrationParams& ip) {
                                num_text(ip.dt) + ")");
 }
 
+bool resolves_independently(const std::string& path) {
+  // What resolve() and check_cross() read or derive: keep in step with them.
+  static const char* const kCoupled[] = {"n_uav", "graph", "formation", "plant.load", "plant.uav.omega_",
+                                         "nominal.uav.omega_", "control.apf", "reference", "integration",
+                                         "obstacles"};
+  for (const char* prefix : kCoupled)
+    if (path.rfind(prefix, 0) == 0) return false;
+  for (const Entry& e : detail::entries())
+    if (e.info.path == path) return e.bind.root == detail::Root::scenario && e.children.empty();
+  return false;
+}
+
 Scenario scenario_from_json(const json& user) {
   const Entry& root = detail::root();
   const Entry& n_entry = *root.child("n_uav");

@@ -50,29 +50,41 @@ SweepSource source_from_file(const io::ResultsReader& reader) {
 
 SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
                           const std::vector<double>* oos_x) {
-  SweepSource s = source_from_plan(plan);
-  const std::size_t inner = plan.size(), n_search = inner * xs.size();
+  std::shared_ptr<const ExpandedPlan> oos;
+  if (oos_x) oos = std::make_shared<ExpandedPlan>(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
+  return tuning_source(std::make_shared<ExpandedPlan>(plan), xs, oos, oos_x);
+}
+
+ExpandedPlan::ExpandedPlan(const SweepPlan& p) : plan(p) {
+  runs.reserve(plan.size());
+  for (std::size_t i = 0; i < plan.size(); ++i) runs.push_back(plan.run(i));
+}
+
+SweepSource tuning_source(std::shared_ptr<const ExpandedPlan> inner, const std::vector<std::vector<double>>& xs,
+                          std::shared_ptr<const ExpandedPlan> oos, const std::vector<double>* oos_x) {
+  SweepSource s = source_from_plan(inner->plan);
+  const std::size_t n_inner = inner->runs.size(), n_search = n_inner * xs.size();
   // Row i → (the plan it comes from, its run there, the decision values).
   struct Rows {
-    SweepPlan plan;
-    std::optional<SweepPlan> oos;
+    std::shared_ptr<const ExpandedPlan> inner, oos;
     std::vector<std::vector<double>> xs;
     std::vector<double> oos_x;
-    std::size_t inner, n_search;
+    std::size_t n_inner, n_search;
+    const PlannedRun& planned(std::size_t i) const {
+      return i < n_search ? inner->runs[i % n_inner] : oos->runs.at(i - n_search);
+    }
     PlannedRun run(std::size_t i) const {
-      return i < n_search ? plan.run_with(i % inner, xs[i / inner]) : oos->run_with(i - n_search, oos_x);
+      return i < n_search ? inner->plan.with_values(planned(i), xs[i / n_inner])
+                          : oos->plan.with_values(planned(i), oos_x);
     }
   };
-  auto rows = std::make_shared<Rows>(Rows{plan, std::nullopt, xs, {}, inner, n_search});
-  if (oos_x) {
-    rows->oos.emplace(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
-    rows->oos_x = *oos_x;
-  }
-  s.size = n_search + (rows->oos ? rows->oos->size() : 0);
+  if (!oos_x) oos = nullptr;
+  auto rows = std::make_shared<Rows>(Rows{inner, oos, xs, oos_x ? *oos_x : std::vector<double>{}, n_inner, n_search});
+  s.size = n_search + (oos ? oos->runs.size() : 0);
   s.scenario = [rows](std::size_t i) { return scenario_from_json(rows->run(i).scenario); };
-  s.seed = [rows](std::size_t i) { return rows->run(i).seed; };
-  s.extra_params = [rows](std::size_t i) { return rows->run(i).varied_object(); };
-  for (const TuneVariable& v : plan.tune()->vary) s.varied.push_back(v.path);
+  s.seed = [rows](std::size_t i) { return rows->planned(i).seed; };
+  s.extra_params = [rows](std::size_t i) { return rows->planned(i).varied_object(); };
+  for (const TuneVariable& v : inner->plan.tune()->vary) s.varied.push_back(v.path);
   return s;
 }
 

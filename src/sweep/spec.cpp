@@ -1014,9 +1014,12 @@ const std::vector<Expectation>& SweepPlan::expectations() const { return impl_->
 const TuneSpec* SweepPlan::tune() const { return impl_->tune ? &*impl_->tune : nullptr; }
 
 PlannedRun SweepPlan::run_with(std::size_t index, const std::vector<double>& values) const {
+  return with_values(run(index), values);
+}
+
+PlannedRun SweepPlan::with_values(PlannedRun r, const std::vector<double>& values) const {
   const Impl& m = *impl_;
   if (!m.tune || values.size() != m.tune->vary.size()) throw std::logic_error("run_with: not one value per decision variable");
-  PlannedRun r = run(index);
   for (std::size_t k = 0; k < values.size(); ++k)
     m.set(r.scenario, m.tune_params[k],
           m.tune->vary[k].integer ? nlohmann::json(std::llround(values[k])) : nlohmann::json(values[k]));

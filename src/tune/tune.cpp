@@ -142,9 +142,92 @@ class InnerRunner {
   clock_type::time_point last_sync_ = clock_type::now();
 };
 
+// The /params of a tuning file's rows without resolving every row's
+// scenario (docs/DECISIONS.md "Tuning"): row (c, j) is row (0, j) with
+// candidate c's values at the decision keys, read from one resolved row of
+// c, and flattened once per inner run, not per row. Exact when every
+// decision key resolves independently (scenario.hpp): then the two rows
+// differ only there. Otherwise, and for rows of a candidate or inner run
+// that does not resolve, the row's scenario is resolved as before.
+class FileParams {
+ public:
+  using Leaves = std::vector<std::pair<std::string, nlohmann::json>>;
+
+  FileParams(const sweep::SweepSource& file, const TuneSpec& t, std::size_t n_cand, std::size_t n_inner)
+      : file_(file), n_search_(n_cand * n_inner), n_inner_(n_inner) {
+    bool independent = true;
+    for (const TuneVariable& v : t.vary) {
+      independent = independent && resolves_independently(v.path);
+      keys_.push_back(v.path);
+    }
+    if (!independent || n_cand < 2) return;
+    first_.resize(n_inner);
+    at_keys_.resize(n_inner);
+    for (std::size_t j = 0; j < n_inner; ++j) {
+      first_[j] = resolved(j);
+      if (!first_[j]) continue;
+      for (std::size_t k = 0; k < first_[j]->size(); ++k)
+        if (is_decision((*first_[j])[k].first)) at_keys_[j].push_back(k);
+    }
+    values_.resize(n_cand);
+#pragma omp parallel for schedule(dynamic, 4)
+    for (long c = 1; c < static_cast<long>(n_cand); ++c) {
+      std::optional<Leaves> row = resolved(static_cast<std::size_t>(c) * n_inner);
+      if (!row) continue;
+      Leaves at_keys;
+      for (auto& leaf : *row)
+        if (is_decision(leaf.first)) at_keys.push_back(std::move(leaf));
+      values_[static_cast<std::size_t>(c)] = std::move(at_keys);
+    }
+  }
+
+  nlohmann::json json(std::size_t i) const { return sweep::run_params(file_, i); }
+
+  Leaves leaves(std::size_t i) const {
+    if (i < n_search_ && !first_.empty()) {
+      const std::size_t c = i / n_inner_, j = i % n_inner_;
+      if (first_[j] && c == 0) return *first_[j];
+      if (first_[j] && values_[c] && values_[c]->size() == at_keys_[j].size()) {
+        Leaves out = *first_[j];
+        bool same_leaves = true;
+        for (std::size_t m = 0; m < at_keys_[j].size(); ++m) {
+          auto& leaf = out[at_keys_[j][m]];
+          same_leaves = same_leaves && leaf.first == (*values_[c])[m].first;
+          leaf.second = (*values_[c])[m].second;
+        }
+        if (same_leaves) return out;
+      }
+    }
+    return io::flatten_params(json(i));
+  }
+
+ private:
+  bool is_decision(const std::string& leaf) const {
+    for (const std::string& k : keys_)
+      if (leaf.compare(0, k.size(), k) == 0 && (leaf.size() == k.size() || leaf[k.size()] == '.')) return true;
+    return false;
+  }
+  // Row i's flattened /params if its scenario resolves.
+  std::optional<Leaves> resolved(std::size_t i) const {
+    try {
+      (void)file_.scenario(i);
+    } catch (const std::exception&) {
+      return std::nullopt;
+    }
+    return io::flatten_params(json(i));
+  }
+
+  const sweep::SweepSource& file_;
+  std::size_t n_search_, n_inner_;
+  std::vector<std::string> keys_;
+  std::vector<std::optional<Leaves>> first_;           // row (0, j)
+  std::vector<std::vector<std::size_t>> at_keys_;      // its leaves at the decision keys
+  std::vector<std::optional<Leaves>> values_;          // candidate c's leaves there
+};
+
 }  // namespace
 
-CandidateSources::CandidateSources(const SweepPlan& plan) : plan_(plan) {}
+CandidateSources::CandidateSources(const SweepPlan& plan) : inner_(std::make_shared<sweep::ExpandedPlan>(plan)) {}
 
 std::string CandidateSources::key(const std::vector<double>& x, bool out_of_sample) {
   std::string k(1, out_of_sample ? 'o' : 'c');
@@ -154,13 +237,15 @@ std::string CandidateSources::key(const std::vector<double>& x, bool out_of_samp
 
 const sweep::SweepSource& CandidateSources::operator()(const std::string& key) {
   if (key == key_ && !key_.empty()) return source_;
-  const std::size_t dims = plan_.tune() ? plan_.tune()->vary.size() : 0;
+  const SweepPlan& plan = inner_->plan;
+  const std::size_t dims = plan.tune() ? plan.tune()->vary.size() : 0;
   if (key.size() != 1 + dims * sizeof(double) || (key[0] != 'c' && key[0] != 'o'))
     throw std::invalid_argument("not a tuning candidate's key");
   std::vector<double> x(dims);
   std::memcpy(x.data(), key.data() + 1, dims * sizeof(double));
-  if (key[0] == 'o' && !oos_plan_) oos_plan_.emplace(SweepPlan::from_json(plan_.out_of_sample_spec(), plan_.source()));
-  source_ = sweep::tuning_source(key[0] == 'o' ? *oos_plan_ : plan_, {x});
+  if (key[0] == 'o' && !oos_)
+    oos_ = std::make_shared<sweep::ExpandedPlan>(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
+  source_ = sweep::tuning_source(key[0] == 'o' ? oos_ : inner_, {x});
   key_ = key;
   return source_;
 }
@@ -334,13 +419,12 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   sum.in_sample = figures[sum.best];
 
   // ---- the out-of-sample check: the best candidate on fresh inner runs
-  std::optional<SweepPlan> oos_plan;
   std::vector<io::ResultRow> oos_rows;
   if (t.out_of_sample_samples > 0) {
-    oos_plan.emplace(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
     try {
       const std::string key = CandidateSources::key(sum.best_x, true);
-      oos_rows = inner.run(sources(key), key, kOutOfSampleBase, oos_plan->size(), sum.run_seconds, sum.runs_done);
+      const sweep::SweepSource& src = sources(key);
+      oos_rows = inner.run(src, key, kOutOfSampleBase, src.size, sum.run_seconds, sum.runs_done);
     } catch (const Interrupted&) {
       journal->close();
       sum.interrupted = true;
@@ -355,7 +439,8 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   // ---- the file: candidates' runs (appended above), then the out-of-sample runs
   const std::size_t n_cand = xs.size(), n_search = n_cand * n_inner, n_oos = oos_rows.size();
   append(oos_rows, n_search);
-  const sweep::SweepSource file_src = sweep::tuning_source(plan, xs, oos_plan ? &sum.best_x : nullptr);
+  const sweep::SweepSource file_src =
+      sweep::tuning_source(sources.inner(), xs, sources.out_of_sample(), sum.has_out_of_sample ? &sum.best_x : nullptr);
   std::vector<std::string> decision_paths;
   for (const TuneVariable& v : t.vary) decision_paths.push_back(v.path);
 
@@ -422,7 +507,9 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   info.ranks = opt.executor ? opt.executor->ranks() : 1;
   const auto t_write = clock_type::now();
   journal->sync();
-  file->finish(info, [&](std::size_t i) { return sweep::run_params(file_src, i); }, {}, groups);
+  const FileParams params(file_src, t, n_cand, n_inner);
+  file->finish(info, [&](std::size_t i) { return params.json(i); }, [&](std::size_t i) { return params.leaves(i); },
+               {}, groups);
   sum.write_seconds += seconds_since(t_write);
   if (std::remove(ckpt.c_str()) != 0)
     log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';

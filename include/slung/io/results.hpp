@@ -133,6 +133,13 @@ class ResultsFileWriter {
   /// syncs and renames. `params` may be empty (an empty /params group).
   void finish(const FileInfo& info, const std::function<nlohmann::json(std::size_t row)>& params,
               const ParamDocs& param_docs = {}, const std::vector<ExtraGroup>& extra = {});
+  /// Row `row`'s /params already flattened (what flatten_params gives).
+  using LeavesOf = std::function<std::vector<std::pair<std::string, nlohmann::json>>(std::size_t row)>;
+  /// finish() for a writer that has each row's /params flattened already
+  /// (`slung tune`, docs/DECISIONS.md "Tuning"): `leaves` writes /params;
+  /// `params` (the same values as JSON) only the one-run file's scenario.
+  void finish(const FileInfo& info, const std::function<nlohmann::json(std::size_t row)>& params,
+              const LeavesOf& leaves, const ParamDocs& param_docs = {}, const std::vector<ExtraGroup>& extra = {});
 
  private:
   void create();

@@ -3,7 +3,7 @@
 /// Who runs a sweep's runs: the runner (runner.hpp) owns the checkpoint, the
 /// reorder window and the HDF5 file; an Executor only runs run indices and
 /// hands back each finished run, in any order, from any thread. The local
-/// executor is OpenMP `schedule(dynamic, 1)` over this process's threads; an
+/// executor runs them over this process's threads, one at a time each; an
 /// MPI executor hands chunks of indices to other ranks. A run's row depends
 /// only on (spec, run index), so the file does not depend on which executor,
 /// how many ranks or threads, or the order runs finish in.
@@ -43,7 +43,8 @@ class Executor {
   virtual int ranks() const { return 1; }
 };
 
-/// OpenMP over this process's threads.
+/// This process's threads (std::threads per execute(), each taking the next
+/// run; docs/DECISIONS.md "Tuning" says why not OpenMP).
 class LocalExecutor final : public Executor {
  public:
   void execute(const std::vector<std::size_t>& todo, const ExecutionContext& ctx, const Deliver& deliver) override;

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -95,7 +96,7 @@ struct RunnerOptions {
   std::string resume_hint;   ///< command printed after Ctrl-C ("slung run SPEC --resume")
   /// Unit and description of each /params path (optional).
   io::ParamDocs param_docs;
-  /// Who runs the runs (executor.hpp); nullptr = OpenMP in this process.
+  /// Who runs the runs (executor.hpp); nullptr = this process's threads.
   Executor* executor = nullptr;
 };
 
@@ -185,6 +186,19 @@ SweepSource source_from_file(const io::ResultsReader& reader);
 /// decision variables are appended to `varied`.
 SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
                           const std::vector<double>* oos_x = nullptr);
+
+/// A plan with its runs expanded once (SweepPlan::run): the sources of a
+/// tuning's candidates share it, so no candidate or row expands a run again
+/// (docs/DECISIONS.md "Tuning").
+struct ExpandedPlan {
+  explicit ExpandedPlan(const SweepPlan& p);
+  SweepPlan plan;
+  std::vector<PlannedRun> runs;
+};
+/// tuning_source over expanded plans: `oos` is the out-of-sample plan
+/// (SweepPlan::out_of_sample_spec), needed with `oos_x`.
+SweepSource tuning_source(std::shared_ptr<const ExpandedPlan> inner, const std::vector<std::vector<double>>& xs,
+                          std::shared_ptr<const ExpandedPlan> oos = nullptr, const std::vector<double>* oos_x = nullptr);
 
 /// Writes the single-row file of one run (`slung sim`, `slung replay`).
 void write_single_run(const std::string& output, const SweepSource& source, const OneRun& run);

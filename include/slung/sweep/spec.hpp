@@ -163,6 +163,9 @@ class SweepPlan {
   const TuneSpec* tune() const;
   /// Run `index` with `values` set at the tune block's paths (one a variable).
   PlannedRun run_with(std::size_t index, const std::vector<double>& values) const;
+  /// `r`, a run of this plan, with `values` set as run_with sets them (a
+  /// tuning expands its inner runs once, not once per candidate).
+  PlannedRun with_values(PlannedRun r, const std::vector<double>& values) const;
   /// The spec text of the out-of-sample check: this spec with the samples and
   /// seed of `tune.out_of_sample` (and without it, or `expect`).
   /// Throws std::logic_error without a tune block or out_of_sample.

@@ -17,7 +17,7 @@
 
 #include <cstddef>
 #include <iosfwd>
-#include <optional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -34,7 +34,7 @@ struct TuneOptions {
   bool overwrite = false;
   std::ostream* log = nullptr;       ///< a line per candidate, then the summary; nullptr = std::cerr
   sweep::RunFunction run;            ///< empty = simulate (tests inject others)
-  sweep::Executor* executor = nullptr;  ///< nullptr = OpenMP in this process
+  sweep::Executor* executor = nullptr;  ///< nullptr = this process's threads (LocalExecutor)
   std::string resume_hint;           ///< command printed when interrupted
 };
 
@@ -80,7 +80,8 @@ struct TuneSummary {
 /// or the out-of-sample check's (the best candidate's values). Rank 0 and
 /// the MPI workers both build sources through it (ExecutionContext::
 /// source_key, mpi.hpp serve()), so a worker's runs are rank 0's
-/// (docs/DECISIONS.md "Tuning"). Keeps the last source built.
+/// (docs/DECISIONS.md "Tuning"). Expands the plans' runs once; keeps the
+/// last source built.
 class CandidateSources {
  public:
   explicit CandidateSources(const SweepPlan& plan);
@@ -89,10 +90,13 @@ class CandidateSources {
   static std::string key(const std::vector<double>& x, bool out_of_sample);
   /// Throws std::invalid_argument for a key that key() did not make.
   const sweep::SweepSource& operator()(const std::string& key);
+  /// The expanded plans: the search's, and the out-of-sample check's once a
+  /// key asked for it (else nullptr).
+  std::shared_ptr<const sweep::ExpandedPlan> inner() const { return inner_; }
+  std::shared_ptr<const sweep::ExpandedPlan> out_of_sample() const { return oos_; }
 
  private:
-  const SweepPlan& plan_;
-  std::optional<SweepPlan> oos_plan_;
+  std::shared_ptr<const sweep::ExpandedPlan> inner_, oos_;  // oos_: once needed
   std::string key_;
   sweep::SweepSource source_;
 };
