@@ -6,6 +6,7 @@
 #include <slung/sweep/mpi.hpp>
 #endif
 
+#include <cmath>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -28,6 +29,7 @@ struct PreparedTune {
 
 // Every rank reads and checks the spec (so all fail alike under MPI).
 std::unique_ptr<PreparedTune> prepare_tune(const TuneOpts& o) {
+  sweep::check_threads(o.threads);
   SweepPlan plan = SweepPlan::from_file(o.spec);
   if (!plan.tune())
     throw InputError("tune", o.spec + ": the spec has no `tune` block: nothing to tune (`slung run` runs its design)",
@@ -53,7 +55,7 @@ int lead_tune(const TuneOpts& o, PreparedTune& p, sweep::Executor* executor) {
   if (s.interrupted) return 130;
   if (s.already_complete) return 0;
   if (!o.quiet) tune::print_summary(std::cerr, p.plan, s);
-  return s.best_feasible ? 0 : 3;
+  return s.best_feasible && std::isfinite(s.in_sample.objective) ? 0 : 3;
 }
 
 int cmd_tune(const TuneOpts& o) {

@@ -289,6 +289,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   sum.inner_runs = n_inner;
 
   // ---- preflight: every refusal before any run
+  sweep::check_threads(opt.threads);
   std::error_code ec;
   if (out.empty()) throw InputError("--output", "no output file given");
   if (fs::is_directory(out, ec)) throw InputError("--output", "cannot write output " + out + ": it is a directory");
@@ -481,7 +482,8 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   for (std::size_t i = 0; i < t.vary.size(); ++i) {
     std::vector<double> v;
     for (const auto& x : xs) v.push_back(x[i]);
-    gx.datasets.push_back({t.vary[i].path, v, t.vary[i].integer, "", "decision variable of each candidate"});
+    gx.datasets.push_back({t.vary[i].path, v, t.vary[i].integer, sweep::param_doc(t.vary[i].path).first,
+                           "decision variable of each candidate: " + sweep::param_doc(t.vary[i].path).second});
   }
   groups.push_back(gx);
   io::ExtraGroup gc{"tune/constraints", {}, {}, {}};
@@ -509,7 +511,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   journal->sync();
   const FileParams params(file_src, t, n_cand, n_inner);
   file->finish(info, [&](std::size_t i) { return params.json(i); }, [&](std::size_t i) { return params.leaves(i); },
-               {}, groups);
+               sweep::param_doc, groups);
   sum.write_seconds += seconds_since(t_write);
   if (std::remove(ckpt.c_str()) != 0)
     log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';
@@ -526,6 +528,9 @@ void print_summary(std::ostream& os, const SweepPlan& plan, const TuneSummary& s
      << " s writing the file, " << s.threads << " threads); stopped by: " << s.stop_reason << '\n';
   os << "  best: candidate " << s.best << " [" << point_text(t, s.best_x) << "]"
      << (s.best_feasible ? "" : " -- NO CANDIDATE MET THE CONSTRAINTS; this one violates them least") << '\n';
+  if (!std::isfinite(s.in_sample.objective))
+    os << "  warning: " << t.objective.name << " is not a number for the best candidate (a metric undefined on "
+       << "these runs?): no usable optimum; exit 3\n";
   const auto figures = [&](const char* label, const Figures& f) {
     os << "  " << label << " (" << f.runs << " runs, " << f.not_ok << " not ok): " << t.objective.name << " = "
        << number(f.objective);

@@ -96,6 +96,12 @@ def test_file_layout_and_objective_recomputed_from_rows(tuned):
         assert t.attrs["best_objective"] == t["objective"][best]
     info = slung("info", out)
     assert info.returncode == 0 and "control.nngdac.k" in info.stdout, info.stdout + info.stderr
+    with h5py.File(out, "r") as f:
+        # /params and /tune/x carry the scenario registry's units and descriptions, as a sweep file's do
+        k = f["params"]["control.nngdac.k"].attrs
+        assert k["units"] == "1/s" and "resolved" not in k["description"], dict(k)
+        assert f["tune"]["x"]["control.nngdac.k"].attrs["units"] == "1/s"
+        assert f["params"]["plant.load.mass"].attrs["units"] == "kg"
     # replay finds any row's scenario: a later candidate's and an out-of-sample run
     for row in (n * inner - 1, n * inner + 2):
         p = slung("replay", out, "--run", row, "-o", out.parent / ("replay%d.h5" % row))
@@ -202,6 +208,20 @@ def test_bad_tune_blocks_exit_2_naming_the_path(tmp_path, patch, path, hint):
     assert not out.exists() and not os.path.exists(str(out) + ".ckpt")
     p = slung("validate", spec)
     assert p.returncode == 2 and f"`{path}`" in p.stderr
+
+
+def test_too_many_threads_exit_2_and_an_undefined_objective_exits_3(tmp_path):
+    p = slung("tune", write(tmp_path, SPEC), "-o", tmp_path / "o.h5", "-j", 100000)
+    assert p.returncode == 2 and "`-j`" in p.stderr and "1024" in p.stderr, p.stderr
+    assert not (tmp_path / "o.h5").exists() and not (tmp_path / "o.h5.ckpt").exists()
+    spec = copy.deepcopy(SPEC)
+    # no obstacle's clearance exists when there are no obstacles: NaN for every run
+    spec["base"]["obstacles"] = []
+    spec["tune"].update({"objective": {"metric": "clearance_min_load", "statistic": "mean"}, "max_evaluations": 3})
+    del spec["tune"]["out_of_sample"]
+    p = slung("tune", write(tmp_path, spec, "nan.json"), "-o", tmp_path / "nan.h5")
+    assert p.returncode == 3 and "not a number" in p.stderr, p.stderr
+    assert (tmp_path / "nan.h5").exists()
 
 
 def test_a_spec_without_tune_is_refused(tmp_path):
