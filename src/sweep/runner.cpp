@@ -543,33 +543,14 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   return sum;
 }
 
-// std::threads, not an OpenMP team: a tuning calls execute() once per
-// candidate, and libgomp's threads spin between teams (~40% of a tuning's
-// own CPU time with near-free runs, bench/README.md), a core taken from the
-// runs. Each thread takes the next run (a dynamic schedule of 1).
 void LocalExecutor::execute(const std::vector<std::size_t>& todo, const ExecutionContext& ctx,
                             const Deliver& deliver) {
-  std::atomic<std::size_t> next{0};
-  std::mutex m;
-  std::exception_ptr error;
-  const auto work = [&] {
-    try {
-      for (std::size_t k; (k = next++) < todo.size();) {
-        if (ctx.stop_requested && ctx.stop_requested()) continue;  // stop launching runs
-        deliver(run_one(*ctx.source, todo[k], *ctx.run));
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lk(m);
-      if (!error) error = std::current_exception();
-      next = todo.size();
-    }
-  };
-  const std::size_t n = std::min<std::size_t>(static_cast<std::size_t>(std::max(1, ctx.threads)), todo.size());
-  std::vector<std::thread> team;
-  for (std::size_t t = 1; t < n; ++t) team.emplace_back(work);
-  work();
-  for (std::thread& t : team) t.join();
-  if (error) std::rethrow_exception(error);
+  const long n_todo = static_cast<long>(todo.size());
+#pragma omp parallel for schedule(dynamic, 1) num_threads(ctx.threads)
+  for (long k = 0; k < n_todo; ++k) {
+    if (ctx.stop_requested && ctx.stop_requested()) continue;  // stop launching runs
+    deliver(run_one(*ctx.source, todo[static_cast<std::size_t>(k)], *ctx.run));
+  }
 }
 
 void print_summary(std::ostream& os, const SweepSummary& s, const std::string& python) {

@@ -53,14 +53,15 @@ def test_sigterm_to_mpirun_then_resume_over_mpi(reference, tmp_path):
     proc = subprocess.Popen(mpi_cmd(2, os.environ["SLUNG_BINARY"], "tune", spec, "-o", out, "-j", 1, "-q"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
-    while time.time() - t0 < 120 and journal_rows(ckpt) < 7 and proc.poll() is None:
+    # past one candidate's 8 inner runs, so the resume takes a whole candidate from the journal
+    while time.time() - t0 < 120 and journal_rows(ckpt) < 9 and proc.poll() is None:
         time.sleep(0.01)
     still_running = proc.poll() is None
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert still_running, "the tuning ended before the signal: the test proved nothing"
     assert proc.returncode != 0 and not out.exists(), err
-    assert journal_rows(ckpt) >= 7
+    assert journal_rows(ckpt) >= 9
     p = mpi_slung(2, "tune", spec, "-o", out, "--resume", "-j", 1)
     assert p.returncode == 0, p.stderr
     assert "resuming" in p.stderr and "| from the checkpoint" in p.stderr, p.stderr

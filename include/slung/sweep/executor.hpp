@@ -43,8 +43,8 @@ class Executor {
   virtual int ranks() const { return 1; }
 };
 
-/// This process's threads (std::threads per execute(), each taking the next
-/// run; docs/DECISIONS.md "Tuning" says why not OpenMP).
+/// OpenMP over this process's threads, `schedule(dynamic, 1)`: runs differ
+/// in cost by 10x (docs/DECISIONS.md "Tuning" on its cost between candidates).
 class LocalExecutor final : public Executor {
  public:
   void execute(const std::vector<std::size_t>& todo, const ExecutionContext& ctx, const Deliver& deliver) override;
