@@ -16,7 +16,7 @@
 
 namespace {
 
-slung::SweepPlan paper_plan(int runs) {
+slung::sweep::SweepPlan paper_plan(int runs) {
   nlohmann::json spec = {{"name", "bench_runner"},
                          {"base_file", "scenarios/paper_obstacle.json"},
                          {"seed", 3},
@@ -24,10 +24,10 @@ slung::SweepPlan paper_plan(int runs) {
                           {{"samples", runs},
                            {"method", "lhs"},
                            {"vary", {{"plant.load.mass", {{"uniform", {0.1, 0.3}}}}}}}}};
-  return slung::SweepPlan::from_json(spec, "bench_runner", SLUNG_SOURCE_DIR "/sweeps");
+  return slung::sweep::SweepPlan::from_json(spec, "bench_runner", SLUNG_SOURCE_DIR "/sweeps");
 }
 
-void run(benchmark::State& st, const slung::SweepPlan& plan, int threads) {
+void run(benchmark::State& st, const slung::sweep::SweepPlan& plan, int threads) {
   const slung::sweep::SweepSource src = slung::sweep::source_from_plan(plan);
   const std::string out = "/tmp/slung_bench_runner_" + std::to_string(::getpid()) + ".h5";
   std::ostringstream log;
@@ -58,7 +58,7 @@ BENCHMARK(BM_RunnerPaperObstacle)->ArgNames({"threads", "runs"})->Args({1, 40})-
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()->Iterations(2);
 
 void BM_RunnerCiSmoke(benchmark::State& st) {
-  run(st, slung::SweepPlan::from_file(SLUNG_SOURCE_DIR "/sweeps/ci_smoke.json"), static_cast<int>(st.range(0)));
+  run(st, slung::sweep::SweepPlan::from_file(SLUNG_SOURCE_DIR "/sweeps/ci_smoke.json"), static_cast<int>(st.range(0)));
 }
 BENCHMARK(BM_RunnerCiSmoke)->ArgName("threads")->Arg(1)->Arg(2)
     ->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()->Iterations(1);

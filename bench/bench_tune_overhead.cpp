@@ -20,7 +20,7 @@ const std::string kSpec = std::string(SLUNG_SOURCE_DIR) + "/sweeps/tune_robust.j
 // One real run's result, returned at once with a tracking error that is a
 // bowl in the gains (so COBYLA spends its whole budget, as on the simulator).
 slung::sweep::RunFunction instant_runs() {
-  const slung::SweepPlan plan = slung::SweepPlan::from_file(kSpec);
+  const slung::sweep::SweepPlan plan = slung::sweep::SweepPlan::from_file(kSpec);
   const slung::RunResult real = slung::simulate(plan.scenario(0));
   std::size_t tracking = 0;
   const auto& cols = slung::metric_columns(plan.scenario(0).n_uav);
@@ -35,7 +35,7 @@ slung::sweep::RunFunction instant_runs() {
 }
 
 void BM_TuneOverhead(benchmark::State& st) {
-  const slung::SweepPlan plan = slung::SweepPlan::from_file(kSpec);
+  const slung::sweep::SweepPlan plan = slung::sweep::SweepPlan::from_file(kSpec);
   slung::tune::TuneOptions opt;
   opt.output = "/tmp/slung_bench_tune_" + std::to_string(::getpid()) + ".h5";
   opt.overwrite = true;

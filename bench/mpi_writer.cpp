@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
   src.spec_hash = "bench_mpi_writer";
   src.spec_name = "bench_mpi_writer";
   src.n_uav = sc.n_uav;
-  src.trajectories.kind = traj ? TrajectorySelection::Kind::all : TrajectorySelection::Kind::none;
+  src.trajectories.kind = traj ? sweep::TrajectorySelection::Kind::all : sweep::TrajectorySelection::Kind::none;
   src.trajectories.every = every;
   const sweep::RunFunction instant = [&result](const Scenario&, const RunOptions& o) {
     RunResult r = result;

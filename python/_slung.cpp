@@ -78,7 +78,7 @@ py::dict simulate_json(const std::string& text, bool keep_trajectory, int every)
 }
 
 // As `slung run` runs a spec, without progress output; returns the file written.
-std::string run_plan(const slung::SweepPlan& plan, const std::string& output, int threads, bool overwrite,
+std::string run_plan(const slung::sweep::SweepPlan& plan, const std::string& output, int threads, bool overwrite,
                      bool resume) {
   plan.validate_all(false);
   const slung::sweep::SweepSource source = slung::sweep::source_from_plan(plan);
@@ -114,7 +114,7 @@ PYBIND11_MODULE(_slung, m) {
   m.def(
       "run_file",
       [](const std::string& path, const std::string& output, int threads, bool overwrite, bool resume) {
-        return run_plan(slung::SweepPlan::from_file(path), output, threads, overwrite, resume);
+        return run_plan(slung::sweep::SweepPlan::from_file(path), output, threads, overwrite, resume);
       },
       py::arg("path"), py::arg("output"), py::arg("threads"), py::arg("overwrite"), py::arg("resume"));
   m.def(
@@ -122,7 +122,7 @@ PYBIND11_MODULE(_slung, m) {
       [](const std::string& text, const std::string& base_dir, const std::string& output, int threads, bool overwrite,
          bool resume) {
         const auto spec = slung::parse_json_text(text, "<spec>");
-        return run_plan(slung::SweepPlan::from_json(spec, "<spec>", base_dir), output, threads, overwrite, resume);
+        return run_plan(slung::sweep::SweepPlan::from_json(spec, "<spec>", base_dir), output, threads, overwrite, resume);
       },
       py::arg("text"), py::arg("base_dir"), py::arg("output"), py::arg("threads"), py::arg("overwrite"),
       py::arg("resume"));

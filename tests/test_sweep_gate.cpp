@@ -76,8 +76,8 @@ std::string write_file(const std::string& name, const FileSpec& s) {
   return path;
 }
 
-slung::Expectation expectation(const std::string& metric, slung::stats::Statistic::Kind kind, double param = 0) {
-  slung::Expectation x;
+slung::sweep::Expectation expectation(const std::string& metric, slung::stats::Statistic::Kind kind, double param = 0) {
+  slung::sweep::Expectation x;
   x.spec_path = "expect.0";
   x.metric = metric;
   x.statistic.kind = kind;

@@ -75,7 +75,7 @@ sweep::RunnerOptions options(const fs::path& out, int threads) {
 }
 
 sweep::SweepSource source(double k_high = 10.0) {
-  return sweep::source_from_plan(SweepPlan::from_json(small_spec(k_high), "test"));
+  return sweep::source_from_plan(sweep::SweepPlan::from_json(small_spec(k_high), "test"));
 }
 
 TEST(SweepRunner, OneAndTwoThreadsGiveIdenticalDatasets) {
@@ -141,7 +141,7 @@ TEST(SweepRunner, MergedSaltelliShardsHaveTheAttributesOfOneMachine) {
   spec["random"] = {{"samples", 2}, {"method", "saltelli"}, {"seed", 5},
                     {"vary", {{"control.nngdac.k", {{"uniform", {6.0, 10.0}}}},
                               {"plant.load.mass", {{"uniform", {0.1, 0.3}}}}}}};
-  const auto src = sweep::source_from_plan(SweepPlan::from_json(spec, "test"));
+  const auto src = sweep::source_from_plan(sweep::SweepPlan::from_json(spec, "test"));
   sweep::run_sweep(src, options(d / "all.h5", 2));
   std::vector<std::string> parts;
   for (std::size_t k = 0; k < 2; ++k) {
@@ -314,7 +314,7 @@ TEST(SweepRunner, ReplayWithSimulateReproducesTheRowExactly) {
   nlohmann::json spec = {{"name", "replay_test"},
                          {"base", {{"integration", {{"t_end", 3.0}}}}},
                          {"grid", {{"plant.load.mass", {0.15, 0.25}}}}};
-  const auto src = sweep::source_from_plan(SweepPlan::from_json(spec, "test"));
+  const auto src = sweep::source_from_plan(sweep::SweepPlan::from_json(spec, "test"));
   auto o = options(d / "sweep.h5", 2);
   o.run = {};  // simulate()
   sweep::run_sweep(src, o);
@@ -350,7 +350,7 @@ TEST(SweepRunner, ReorderWindowStaysBoundedBehindOneSlowRun) {
                                {"random",
                                 {{"samples", 3000}, {"method", "monte_carlo"}, {"seed", 2},
                                  {"vary", {{"plant.load.mass", {{"uniform", {0.1, 0.4}}}}}}}}};
-  const sweep::SweepSource src = sweep::source_from_plan(SweepPlan::from_json(spec, "window_test"));
+  const sweep::SweepSource src = sweep::source_from_plan(sweep::SweepPlan::from_json(spec, "window_test"));
   const double first_mass = src.scenario(0).plant.load.mass;
   auto o = options(d / "slow.h5", 2);
   o.run = [first_mass](const Scenario& s, const RunOptions& ro) {
@@ -379,7 +379,7 @@ TEST(SweepRunner, WritesTheLargestTeamTheSchemaAllows) {
         {"control", {{"apf", {{"rho_obs", 30}}}}},
         {"integration", {{"t_end", 0.1}}}}},
       {"grid", {{"plant.load.mass", {0.2, 0.3}}}}};
-  const sweep::SweepSource src = sweep::source_from_plan(SweepPlan::from_json(spec, "uav64"));
+  const sweep::SweepSource src = sweep::source_from_plan(sweep::SweepPlan::from_json(spec, "uav64"));
   auto o = options(d / "out.h5", 2);
   sweep::run_sweep(src, o);
   io::ResultsReader r((d / "out.h5").string());

@@ -42,7 +42,7 @@ sweep::SweepSource source() {
       {"grid", {{"plant.load.mass", {0.1, 0.2, 0.3, 0.4}}}},
       {"random", {{"samples", 20}, {"method", "lhs"}, {"seed", 9}, {"vary", {{"control.nngdac.k", {{"uniform", {6.0, 10.0}}}}}}}},
       {"output", {{"trajectories", {{"runs", "first:7"}}}}}};
-  return sweep::source_from_plan(SweepPlan::from_json(spec, "kill_test"));
+  return sweep::source_from_plan(sweep::SweepPlan::from_json(spec, "kill_test"));
 }
 
 sweep::RunnerOptions options(const fs::path& out) {

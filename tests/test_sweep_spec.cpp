@@ -17,8 +17,8 @@
 
 using nlohmann::json;
 using slung::InputError;
-using slung::PlannedRun;
-using slung::SweepPlan;
+using slung::sweep::PlannedRun;
+using slung::sweep::SweepPlan;
 
 namespace {
 
@@ -451,9 +451,9 @@ std::string error_with_key(const std::string& block, const std::string& key, con
 // The parser's accepted keys and the schema's properties come from one table;
 // this fails if either side stops following it.
 TEST(SpecKeys, ParserAndEmittedSchemaAcceptTheSameKeysInEveryBlock) {
-  const json schema = slung::sweep_spec_json_schema();
-  ASSERT_EQ(slung::sweep_spec_blocks().size(), block_fixtures().size()) << "a table block without a fixture here";
-  for (const slung::SpecBlock& b : slung::sweep_spec_blocks()) {
+  const json schema = slung::sweep::sweep_spec_json_schema();
+  ASSERT_EQ(slung::sweep::sweep_spec_blocks().size(), block_fixtures().size()) << "a table block without a fixture here";
+  for (const slung::sweep::SpecBlock& b : slung::sweep::sweep_spec_blocks()) {
     SCOPED_TRACE("block `" + b.path + "`");
     ASSERT_TRUE(block_fixtures().count(b.path)) << "no fixture reaches this block";
     const json& s = schema_at(schema, b.path);
@@ -715,7 +715,7 @@ TEST(SpecTune, ParsedWithDefaultsAndRunWithSetsTheDecisionValues) {
              "objective": {"metric": "tracking_settled_max", "statistic": "quantile", "q": 0.9},
              "constraints": [{"metric": "failure_rate", "max": 0}, {"metric": "uub.conditions_hold", "statistic": "min", "min": 1}],
              "max_evaluations": 20, "out_of_sample": {"samples": 12, "seed": 9}}})");
-  const slung::TuneSpec* t = plan.tune();
+  const slung::sweep::TuneSpec* t = plan.tune();
   ASSERT_NE(t, nullptr);
   ASSERT_EQ(t->vary.size(), 2u);
   EXPECT_EQ(t->vary[0].path, "control.nngdac.k");  // sorted keys
@@ -745,7 +745,7 @@ TEST(SpecTune, ParsedWithDefaultsAndRunWithSetsTheDecisionValues) {
   EXPECT_EQ(oos.tune()->out_of_sample_samples, 0u);
   EXPECT_NE(oos.run(0).scenario["plant"]["load"]["mass"], plan.run(0).scenario["plant"]["load"]["mass"]);
   EXPECT_TRUE(json::parse(plan.canonical_text()).contains("tune"));
-  EXPECT_EQ(slung::tune_algorithm_names().size(), 5u);
+  EXPECT_EQ(slung::sweep::tune_algorithm_names().size(), 5u);
 }
 
 TEST(SpecTune, BadTuneBlocksNameTheJsonPath) {

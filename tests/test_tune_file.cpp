@@ -37,7 +37,7 @@ nlohmann::json spec(const nlohmann::json& vary) {
 }
 
 // One real run's result, its tracking error a bowl in the gain k.
-sweep::RunFunction instant(const SweepPlan& plan) {
+sweep::RunFunction instant(const sweep::SweepPlan& plan) {
   const RunResult real = simulate(plan.scenario(0));
   std::size_t tracking = 0;
   const auto& cols = metric_columns(plan.scenario(0).n_uav);
@@ -51,7 +51,7 @@ sweep::RunFunction instant(const SweepPlan& plan) {
 
 void expect_params_as_resolved(const nlohmann::json& vary, bool independent) {
   for (const auto& [path, v] : vary.items()) EXPECT_EQ(resolves_independently(path), independent) << path;
-  const SweepPlan plan = SweepPlan::from_json(spec(vary), "test_tune_file.json");
+  const sweep::SweepPlan plan = sweep::SweepPlan::from_json(spec(vary), "test_tune_file.json");
   const std::string out = testing::TempDir() + "tune_params_" + std::to_string(::getpid()) + ".h5";
   const std::string again = out + ".again.h5";
   tune::TuneOptions opt;

@@ -196,11 +196,11 @@ TEST(TuneFigures, StatisticsOverTheInnerRunsAndTheScaledViolation) {
   slung::io::Columns cols;
   cols.metrics = {{"tracking_settled_max", "m", ""}, {"tension_max", "N", ""}};
   cols.uub = {{"conditions_hold", "1", ""}};
-  slung::TuneSpec t;
+  slung::sweep::TuneSpec t;
   t.objective.metric = "tracking_settled_max";
   t.objective.statistic.kind = slung::stats::Statistic::Kind::max;
   t.objective.ok_runs_only = true;
-  slung::Expectation fr, tension, cond;
+  slung::sweep::Expectation fr, tension, cond;
   fr.metric = "failure_rate";
   fr.bound.max = 0.3;
   tension.metric = "tension_max";

@@ -52,7 +52,7 @@ std::string find_python(const std::vector<std::string>& modules);
 
 /// Evaluates `expectations` on the finished `file`, prints their table and
 /// writes `junit` (when not empty). Returns 0 when all are met, else 3.
-int gate_expectations(const std::vector<Expectation>& expectations, const std::string& file,
+int gate_expectations(const std::vector<sweep::Expectation>& expectations, const std::string& file,
                       const std::string& spec_name, const std::string& junit);
 
 }  // namespace slung::cli

@@ -87,7 +87,7 @@ int report_expectations(const std::vector<sweep::ExpectationResult>& results, co
   std::printf("expectations on %s:\n  %-6s %12s  %-20s %6s  %s\n", file.c_str(), "result", "value", "bound", "runs",
               "expectation");
   for (const sweep::ExpectationResult& r : results) {
-    const Expectation& x = r.expectation;
+    const sweep::Expectation& x = r.expectation;
     failed += !r.passed;
     std::printf("  %-6s %12s  %-20s %6zu  %s\n", r.passed ? "pass" : "FAIL", num(r.value).c_str(),
                 x.bound.text().c_str(), r.runs, x.name.c_str());
@@ -120,8 +120,8 @@ int cmd_check(const CheckOpts& o) {
       throw InputError("", o.file + ": its `spec` attribute is not JSON; give --spec SPEC", InputError::Verbatim{});
     }
   }
-  const SweepPlan plan =
-      o.spec.empty() ? SweepPlan::from_json(stored, o.file + " (stored spec)") : SweepPlan::from_file(o.spec);
+  const sweep::SweepPlan plan =
+      o.spec.empty() ? sweep::SweepPlan::from_json(stored, o.file + " (stored spec)") : sweep::SweepPlan::from_file(o.spec);
   if (plan.expectations().empty())
     throw InputError("expect", (o.spec.empty() ? o.file + ": the stored spec" : o.spec) +
                                    " has no `expect` list: nothing to check (give --spec SPEC with one)",
@@ -218,7 +218,7 @@ int cmd_compare(const CompareOpts& o) {
 
 }  // namespace
 
-int gate_expectations(const std::vector<Expectation>& expectations, const std::string& file,
+int gate_expectations(const std::vector<sweep::Expectation>& expectations, const std::string& file,
                       const std::string& spec_name, const std::string& junit) {
   return report_expectations(sweep::evaluate_expectations(io::ResultsReader(file), expectations), file, spec_name,
                              junit);

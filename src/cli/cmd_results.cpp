@@ -48,7 +48,7 @@ std::string shard_file(const std::string& file, const sweep::Shard& sh) {
 
 // What every rank of a run needs: the plan, its source and the runner's options.
 struct PreparedRun {
-  SweepPlan plan;
+  sweep::SweepPlan plan;
   sweep::SweepSource src;
   sweep::RunnerOptions ro;
 };
@@ -60,8 +60,8 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
   const sweep::Shard shard = o.shard.empty() ? sweep::Shard{} : sweep::parse_shard(o.shard);
   const bool embedded = o.spec.empty();
   const std::string spec_name = embedded ? std::string(kDefaultSpecFile) + " (embedded)" : o.spec;
-  const SweepPlan plan = embedded ? SweepPlan::from_json(nlohmann::json::parse(kDefaultSpec), spec_name)
-                                  : SweepPlan::from_file(o.spec);
+  const sweep::SweepPlan plan = embedded ? sweep::SweepPlan::from_json(nlohmann::json::parse(kDefaultSpec), spec_name)
+                                  : sweep::SweepPlan::from_file(o.spec);
   if (embedded && !o.quiet && speak)
     std::fprintf(stderr, "slung: no spec given: running the default sweep (%s, %zu runs)\n", spec_name.c_str(),
                  plan.size());
@@ -94,13 +94,13 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
     std::size_t ntraj = 0;
     for (std::size_t i = 0; i < src.size; ++i) ntraj += shard.contains(i) && src.trajectories.keeps(i, false);
     std::printf("trajectories kept: %zu%s, every %d sample(s)\n", ntraj,
-                src.trajectories.kind == TrajectorySelection::Kind::failed ? " (plus every failed run)" : "",
+                src.trajectories.kind == sweep::TrajectorySelection::Kind::failed ? " (plus every failed run)" : "",
                 std::max(1, src.trajectories.every));
     std::printf("first runs:\n");
     std::size_t shown = 0;
     for (std::size_t i = 0; i < src.size && shown < 5; ++i) {
       if (!shard.contains(i)) continue;
-      const PlannedRun pr = plan.run(i);
+      const sweep::PlannedRun pr = plan.run(i);
       std::printf("  %zu:", i);
       for (const auto& [path, value] : pr.varied) std::printf(" %s=%s", path.c_str(), value.dump().c_str());
       std::printf("\n");

@@ -50,7 +50,7 @@ int run_sim(const SimOptions& opts) {
                          {"base", scenario_to_json(sc)},
                          {"output",
                           {{"trajectories", {{"runs", o.no_trajectory ? "none" : "all"}, {"every", o.every}}}}}};
-  const SweepPlan plan = SweepPlan::from_json(spec, o.scenario);
+  const sweep::SweepPlan plan = sweep::SweepPlan::from_json(spec, o.scenario);
   const sweep::SweepSource src = sweep::source_from_plan(plan);
 
   const bool keep = !o.no_trajectory;

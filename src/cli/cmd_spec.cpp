@@ -42,21 +42,21 @@ std::string cell(const nlohmann::json& v, bool exact) {
   return v.dump();
 }
 
-std::string trajectories_text(const TrajectorySelection& t) {
+std::string trajectories_text(const sweep::TrajectorySelection& t) {
   std::string s;
   switch (t.kind) {
-    case TrajectorySelection::Kind::none: s = "none"; break;
-    case TrajectorySelection::Kind::failed: s = "failed runs"; break;
-    case TrajectorySelection::Kind::all: s = "all runs"; break;
-    case TrajectorySelection::Kind::first: s = "first " + std::to_string(t.first) + " runs"; break;
-    case TrajectorySelection::Kind::list: s = std::to_string(t.list.size()) + " listed runs"; break;
+    case sweep::TrajectorySelection::Kind::none: s = "none"; break;
+    case sweep::TrajectorySelection::Kind::failed: s = "failed runs"; break;
+    case sweep::TrajectorySelection::Kind::all: s = "all runs"; break;
+    case sweep::TrajectorySelection::Kind::first: s = "first " + std::to_string(t.first) + " runs"; break;
+    case sweep::TrajectorySelection::Kind::list: s = std::to_string(t.list.size()) + " listed runs"; break;
   }
-  if (t.kind != TrajectorySelection::Kind::none && t.every > 1) s += ", every " + std::to_string(t.every) + "th sample";
+  if (t.kind != sweep::TrajectorySelection::Kind::none && t.every > 1) s += ", every " + std::to_string(t.every) + "th sample";
   return s;
 }
 
 int do_validate(const SpecArgs& a) {
-  const SweepPlan plan = SweepPlan::from_file(a.spec);
+  const sweep::SweepPlan plan = sweep::SweepPlan::from_file(a.spec);
   plan.validate_all(a.force);
   std::cout << a.spec << ": valid\n"
             << "  name:        " << plan.name() << '\n';
@@ -75,18 +75,18 @@ int do_validate(const SpecArgs& a) {
             << "  output:      " << plan.output().file << " (trajectories: " << trajectories_text(plan.output().trajectories)
             << ")\n"
             << "  spec hash:   " << plan.hash() << '\n';
-  for (const Expectation& x : plan.expectations())
+  for (const sweep::Expectation& x : plan.expectations())
     std::cout << "  expect:      " << x.name << ": must be " << x.bound.text() << '\n';
-  if (const TuneSpec* t = plan.tune()) {  // slung tune: what it searches, and how much it may cost
+  if (const sweep::TuneSpec* t = plan.tune()) {  // slung tune: what it searches, and how much it may cost
     std::cout << "  tune:        " << (t->objective.maximize ? "maximize " : "minimize ") << t->objective.name << " by "
               << t->algorithm << ", at most " << t->settings.max_evaluations << " evaluations x " << plan.size()
               << " inner runs";
     if (t->out_of_sample_samples) std::cout << " (+ " << t->out_of_sample_samples << " design rows out of sample)";
     std::cout << '\n';
-    for (const TuneVariable& v : t->vary)
+    for (const sweep::TuneVariable& v : t->vary)
       std::cout << "    vary       " << v.path << " in [" << v.lower << ", " << v.upper << "]"
                 << (v.log_scale ? " log" : "") << (v.integer ? " integer" : "") << ", from " << v.start << '\n';
-    for (const Expectation& c : t->constraints)
+    for (const sweep::Expectation& c : t->constraints)
       std::cout << "    subject to " << c.name << " " << c.bound.text() << '\n';
   }
   return 0;
@@ -100,12 +100,12 @@ std::string csv_escape(const std::string& s) {
 }
 
 int do_expand(const SpecArgs& a) {
-  const SweepPlan plan = SweepPlan::from_file(a.spec);
+  const sweep::SweepPlan plan = sweep::SweepPlan::from_file(a.spec);
   const std::size_t n = a.head_set ? std::min(a.head, plan.size()) : plan.size();
   if (a.format == "json") {
     std::cout << "[";
     for (std::size_t i = 0; i < n; ++i) {
-      const PlannedRun r = plan.run(i);
+      const sweep::PlannedRun r = plan.run(i);
       nlohmann::json row = nlohmann::json::object();
       row["run"] = r.index;
       row["seed"] = r.seed;
@@ -122,7 +122,7 @@ int do_expand(const SpecArgs& a) {
     for (const auto& [p, v] : plan.run(0).varied) header.push_back(p);
   std::vector<std::vector<std::string>> rows;
   for (std::size_t i = 0; i < n; ++i) {
-    const PlannedRun r = plan.run(i);
+    const sweep::PlannedRun r = plan.run(i);
     std::vector<std::string> row = {std::to_string(r.index), std::to_string(r.seed)};
     for (const auto& [p, v] : r.varied) row.push_back(cell(v, a.format == "csv"));
     rows.push_back(std::move(row));
@@ -155,7 +155,7 @@ int do_expand(const SpecArgs& a) {
 }
 
 int do_schema(const SpecArgs& a) {
-  const std::string text = sweep_spec_json_schema().dump(2) + "\n";
+  const std::string text = sweep::sweep_spec_json_schema().dump(2) + "\n";
   if (a.out.empty() || a.out == "-") {
     std::cout << text;
     return 0;

@@ -22,7 +22,7 @@ struct TuneOpts {
 };
 
 struct PreparedTune {
-  SweepPlan plan;
+  sweep::SweepPlan plan;
   tune::TuneOptions to;
   std::ostringstream quiet_log;
 };
@@ -30,7 +30,7 @@ struct PreparedTune {
 // Every rank reads and checks the spec (so all fail alike under MPI).
 std::unique_ptr<PreparedTune> prepare_tune(const TuneOpts& o) {
   sweep::check_threads(o.threads);
-  SweepPlan plan = SweepPlan::from_file(o.spec);
+  sweep::SweepPlan plan = sweep::SweepPlan::from_file(o.spec);
   if (!plan.tune())
     throw InputError("tune", o.spec + ": the spec has no `tune` block: nothing to tune (`slung run` runs its design)",
                      InputError::Verbatim{});

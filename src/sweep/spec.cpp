@@ -18,7 +18,7 @@
 #include <sstream>
 #include <string_view>
 
-namespace slung {
+namespace slung::sweep {
 
 namespace {
 
@@ -179,7 +179,7 @@ struct SweepPlan::Impl {
   std::string canonical, hash;
 
   [[noreturn]] void fail(const std::string& path, const std::string& msg) const {
-    slung::fail(source, path, msg);
+    sweep::fail(source, path, msg);
   }
   Param lookup(const std::string& path, const std::string& spec_path) const;
   void set(nlohmann::json& scenario, const Param& p, const nlohmann::json& value) const;
@@ -1057,4 +1057,4 @@ std::string SweepPlan::design_method() const {
   return impl_->design ? sweep::to_string(impl_->design->method()) : "";
 }
 
-}  // namespace slung
+}  // namespace slung::sweep

@@ -7,7 +7,7 @@
 
 #include <stdexcept>
 
-namespace slung {
+namespace slung::sweep {
 
 namespace {
 
@@ -341,4 +341,4 @@ nlohmann::json sweep_spec_json_schema() {
   return s;
 }
 
-}  // namespace slung
+}  // namespace slung::sweep

@@ -67,15 +67,15 @@ double statistic_of(const std::string& metric, const stats::Statistic& st, bool 
   return st(column(metric, rows, cols, ok_only));
 }
 
-std::string point_text(const TuneSpec& t, const std::vector<double>& x) {
+std::string point_text(const sweep::TuneSpec& t, const std::vector<double>& x) {
   std::string s;
   for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + t.vary[i].path + " = " + number(x[i]);
   return s;
 }
 
-Options optimizer_options(const TuneSpec& t) {
+Options optimizer_options(const sweep::TuneSpec& t) {
   Options o;
-  static_cast<TuneSettings&>(o) = t.settings;
+  static_cast<sweep::TuneSettings&>(o) = t.settings;
   if (!algorithm_from_string(t.algorithm, o.algorithm)) throw std::logic_error("unknown algorithm " + t.algorithm);
   return o;
 }
@@ -153,10 +153,10 @@ class FileParams {
  public:
   using Leaves = std::vector<std::pair<std::string, nlohmann::json>>;
 
-  FileParams(const sweep::SweepSource& file, const TuneSpec& t, std::size_t n_cand, std::size_t n_inner)
+  FileParams(const sweep::SweepSource& file, const sweep::TuneSpec& t, std::size_t n_cand, std::size_t n_inner)
       : file_(file), n_search_(n_cand * n_inner), n_inner_(n_inner) {
     bool independent = true;
-    for (const TuneVariable& v : t.vary) {
+    for (const sweep::TuneVariable& v : t.vary) {
       independent = independent && resolves_independently(v.path);
       keys_.push_back(v.path);
     }
@@ -227,7 +227,7 @@ class FileParams {
 
 }  // namespace
 
-CandidateSources::CandidateSources(const SweepPlan& plan) : inner_(std::make_shared<sweep::ExpandedPlan>(plan)) {}
+CandidateSources::CandidateSources(const sweep::SweepPlan& plan) : inner_(std::make_shared<sweep::ExpandedPlan>(plan)) {}
 
 std::string CandidateSources::key(const std::vector<double>& x, bool out_of_sample) {
   std::string k(1, out_of_sample ? 'o' : 'c');
@@ -237,14 +237,14 @@ std::string CandidateSources::key(const std::vector<double>& x, bool out_of_samp
 
 const sweep::SweepSource& CandidateSources::operator()(const std::string& key) {
   if (key == key_ && !key_.empty()) return source_;
-  const SweepPlan& plan = inner_->plan;
+  const sweep::SweepPlan& plan = inner_->plan;
   const std::size_t dims = plan.tune() ? plan.tune()->vary.size() : 0;
   if (key.size() != 1 + dims * sizeof(double) || (key[0] != 'c' && key[0] != 'o'))
     throw std::invalid_argument("not a tuning candidate's key");
   std::vector<double> x(dims);
   std::memcpy(x.data(), key.data() + 1, dims * sizeof(double));
   if (key[0] == 'o' && !oos_)
-    oos_ = std::make_shared<sweep::ExpandedPlan>(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
+    oos_ = std::make_shared<sweep::ExpandedPlan>(sweep::SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
   source_ = sweep::tuning_source(key[0] == 'o' ? oos_ : inner_, {x});
   key_ = key;
   return source_;
@@ -257,24 +257,24 @@ double scaled_violation(const stats::Bound& bound, double value) {
   return std::isnan(value) ? value : v;
 }
 
-Figures evaluate(const TuneSpec& t, const std::vector<io::ResultRow>& rows, const io::Columns& cols) {
+Figures evaluate(const sweep::TuneSpec& t, const std::vector<io::ResultRow>& rows, const io::Columns& cols) {
   Figures f;
   f.runs = rows.size();
   for (const io::ResultRow& r : rows) f.not_ok += r.status != RunStatus::ok;
   f.objective = statistic_of(t.objective.metric, t.objective.statistic, t.objective.ok_runs_only, rows, cols);
   f.feasible = true;
-  for (const Expectation& c : t.constraints) {
+  for (const sweep::Expectation& c : t.constraints) {
     f.constraints.push_back(statistic_of(c.metric, c.statistic, c.ok_runs_only, rows, cols));
     f.feasible = f.feasible && c.bound.holds(f.constraints.back());
   }
   return f;
 }
 
-TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
+TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   const auto t_start = clock_type::now();
-  const TuneSpec* tp = plan.tune();
+  const sweep::TuneSpec* tp = plan.tune();
   if (!tp) throw InputError("tune", plan.source() + ": the spec has no `tune` block: nothing to tune (slung run runs it)");
-  const TuneSpec& t = *tp;
+  const sweep::TuneSpec& t = *tp;
   std::ostream& log = opt.log ? *opt.log : std::cerr;
   const sweep::SweepSource plan_src = sweep::source_from_plan(plan);
   const int n_uav = plan_src.n_uav;
@@ -443,7 +443,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   const sweep::SweepSource file_src =
       sweep::tuning_source(sources.inner(), xs, sources.out_of_sample(), sum.has_out_of_sample ? &sum.best_x : nullptr);
   std::vector<std::string> decision_paths;
-  for (const TuneVariable& v : t.vary) decision_paths.push_back(v.path);
+  for (const sweep::TuneVariable& v : t.vary) decision_paths.push_back(v.path);
 
   std::vector<io::ExtraGroup> groups;
   io::ExtraGroup g{"tune", {}, {}, {}};
@@ -463,7 +463,7 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   g.datasets.push_back({"candidate", candidate_of_run, true, "", "candidate of each row (the best one for the out-of-sample rows)"});
   g.datasets.push_back({"sample", sample_of_run, true, "", "0: the search's inner runs, 1: the out-of-sample check"});
   nlohmann::json names = nlohmann::json::array();
-  for (const Expectation& c : t.constraints) names.push_back(c.name + " " + c.bound.text());
+  for (const sweep::Expectation& c : t.constraints) names.push_back(c.name + " " + c.bound.text());
   g.text = {{"algorithm", t.algorithm},
             {"objective", t.objective.name},
             {"sense", t.objective.maximize ? "maximize" : "minimize"},
@@ -520,8 +520,8 @@ TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& opt) {
   return sum;
 }
 
-void print_summary(std::ostream& os, const SweepPlan& plan, const TuneSummary& s) {
-  const TuneSpec& t = *plan.tune();
+void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSummary& s) {
+  const sweep::TuneSpec& t = *plan.tune();
   os << "slung: tuned " << s.candidates << " candidates x " << s.inner_runs << " inner runs";
   if (s.resumed_candidates) os << " (" << s.resumed_candidates << " from the checkpoint)";
   os << " in " << number(s.wall_seconds) << " s (" << number(s.run_seconds) << " s running, " << number(s.write_seconds)

@@ -15,7 +15,7 @@ namespace {
 
 void spec(const nlohmann::json& j) {
   // base_file resolves against the shipped sweeps (scenarios/paper.json).
-  const slung::SweepPlan plan = slung::SweepPlan::from_json(j, "fuzz.json", SLUNG_SWEEPS_DIR);
+  const slung::sweep::SweepPlan plan = slung::sweep::SweepPlan::from_json(j, "fuzz.json", SLUNG_SWEEPS_DIR);
   (void)plan.canonical_text();
   // The first runs and the last, not all: a valid spec may have 10^12.
   const std::size_t n = plan.size();

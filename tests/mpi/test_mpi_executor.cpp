@@ -43,7 +43,7 @@ sweep::SweepSource source() {
        {{"samples", g_instant ? 5000 : 20}, {"method", "monte_carlo"}, {"seed", 5},
         {"vary", {{"control.nngdac.k", {{"uniform", {6.0, 12.0}}}}}}}},
       {"output", {{"trajectories", {{"runs", "failed"}, {"every", 2}}}}}};
-  return sweep::source_from_plan(SweepPlan::from_json(spec, "mpi_test"));
+  return sweep::source_from_plan(sweep::SweepPlan::from_json(spec, "mpi_test"));
 }
 
 // A stand-in for simulate(): deterministic in the scenario, 10x cost spread

@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-namespace slung {
+namespace slung::sweep {
 
 /// Which runs keep their trajectory (spec `output.trajectories.runs`):
 /// "none" (default), "failed", "all", "first:K", or a list of run indices.
@@ -192,4 +192,4 @@ class SweepPlan {
 /// writes it; sweeps/schema.json is its committed output.
 nlohmann::json sweep_spec_json_schema();
 
-}  // namespace slung
+}  // namespace slung::sweep

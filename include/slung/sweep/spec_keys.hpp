@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-namespace slung {
+namespace slung::sweep {
 
 /// One key of a spec object and its schema (its entry under "properties").
 struct SpecKey {
@@ -42,4 +42,4 @@ const std::vector<SpecBlock>& sweep_spec_blocks();
 /// The block at `path`; std::logic_error when the table has none.
 const SpecBlock& sweep_spec_block(std::string_view path);
 
-}  // namespace slung
+}  // namespace slung::sweep

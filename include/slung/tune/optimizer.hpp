@@ -18,8 +18,8 @@
 
 namespace slung::tune {
 
-using slung::TuneSettings;
-using slung::TuneVariable;
+using slung::sweep::TuneSettings;
+using slung::sweep::TuneVariable;
 
 /// A decision variable: bounds, scale, integer, start (spec.hpp).
 using Variable = TuneVariable;

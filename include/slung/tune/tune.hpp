@@ -48,7 +48,7 @@ struct Figures {
 
 /// The objective and constraints of `tune` over `rows` (metric and uub
 /// values aligned with `columns`).
-Figures evaluate(const TuneSpec& tune, const std::vector<io::ResultRow>& rows, const io::Columns& columns);
+Figures evaluate(const sweep::TuneSpec& tune, const std::vector<io::ResultRow>& rows, const io::Columns& columns);
 
 /// What the optimiser minimises as constraint k (feasible ≤ 0): the bound's
 /// excess over the statistic, scaled by max(1, |bound|).
@@ -84,7 +84,7 @@ struct TuneSummary {
 /// last source built.
 class CandidateSources {
  public:
-  explicit CandidateSources(const SweepPlan& plan);
+  explicit CandidateSources(const sweep::SweepPlan& plan);
   /// The key of `x` (the bits of each value), for its inner runs or the
   /// out-of-sample runs.
   static std::string key(const std::vector<double>& x, bool out_of_sample);
@@ -105,8 +105,8 @@ class CandidateSources {
 /// InputError (exit 2) before any run for a plan without a tune block, an
 /// existing output without --overwrite/--resume, a journal without
 /// --resume, or resuming another spec's journal.
-TuneSummary run_tune(const SweepPlan& plan, const TuneOptions& options);
+TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& options);
 
-void print_summary(std::ostream& os, const SweepPlan& plan, const TuneSummary& s);
+void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSummary& s);
 
 }  // namespace slung::tune
