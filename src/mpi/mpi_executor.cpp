@@ -25,6 +25,7 @@
 #include <condition_variable>
 #include <csignal>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <deque>
@@ -286,8 +287,8 @@ bool launched() {
   const char* tasks = std::getenv("SLURM_STEP_NUM_TASKS");
   if (tasks != nullptr && std::atoi(tasks) > 1)
     throw InputError("srun", std::string("srun started ") + tasks +
-                                 " tasks without MPI: each would run the whole sweep into the same file; use "
-                                 "`srun --mpi=pmix slung run ...` (or mpirun inside the allocation)");
+                                 " tasks without MPI: each would do all the work into the same file; use "
+                                 "`srun --mpi=pmix slung ...` (or mpirun inside the allocation)");
   return false;
 }
 
@@ -405,7 +406,7 @@ int serve(const Session& session, const SweepSource& source, const RunFunction& 
   return serve(session, [&source](const std::string&) -> const SweepSource& { return source; }, run, threads);
 }
 
-int serve(const Session&, const SourceOf& source_of, const RunFunction& run, int threads) {
+int serve(const Session& session, const SourceOf& source_of, const RunFunction& run, int threads) {
   IgnoreStopSignals quiet;
   const int t = threads > 0 ? threads : omp_get_max_threads();
   Backoff backoff(kIdlePollUs);
@@ -422,7 +423,15 @@ int serve(const Session&, const SourceOf& source_of, const RunFunction& run, int
       std::size_t pos = 1;
       return get<std::int32_t>(msg, pos);
     }
-    if (kind == kBegin) WorkerSweep(source_of(msg.substr(1)), run, t).run();  // (End/Stop here: stale, ignored)
+    if (kind != kBegin) continue;  // End/Stop here: stale, ignored
+    // A run's own failure is its row's; one here (the sweep's source, its
+    // threads) would leave rank 0 waiting for this rank forever.
+    try {
+      WorkerSweep(source_of(msg.substr(1)), run, t).run();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "slung: error on MPI rank %d: %s; aborting the job\n", session.rank(), e.what());
+      MPI_Abort(MPI_COMM_WORLD, 1);
+    }
   }
 }
 

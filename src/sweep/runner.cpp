@@ -283,9 +283,10 @@ OneRun run_one(const SweepSource& src, std::size_t run, const RunFunction& fn, b
 }
 
 void check_threads(int threads) {
-  if (threads < 0 || threads > kMaxThreads)
-    throw InputError("-j", std::to_string(threads) + " threads: must be between 1 and " +
-                               std::to_string(kMaxThreads) + " (omit it for one per core)");
+  if (threads < 0) throw InputError("-j", "must be >= 1 (omit it, or 0, for one per core), got " + std::to_string(threads));
+  if (threads > kMaxThreads)
+    throw InputError("-j", std::to_string(threads) + " threads: at most " + std::to_string(kMaxThreads) +
+                               " (omit it, or 0, for one per core)");
 }
 
 SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {

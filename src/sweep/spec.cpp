@@ -585,6 +585,12 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
     if (!s.contains("samples")) fail("tune.out_of_sample.samples", "missing: how many fresh design rows");
     if (!s.contains("seed")) fail("tune.out_of_sample.seed", "missing: the fresh sample's seed (not the spec's)");
     ts.out_of_sample_samples = get_uint(s["samples"], "tune.out_of_sample.samples", source, 1, 1000000);
+    // The check runs the whole design with the fresh sample: grid, zip and replicates multiply it.
+    const double check_runs = double(size) / double(design->samples()) * double(ts.out_of_sample_samples);
+    if (check_runs > double(kMaxRunsWithoutForce))
+      fail("tune.out_of_sample.samples", "the check would run " + json_short(nlohmann::json(check_runs)) +
+                                             " runs (the design's other factors x samples), more than " +
+                                             std::to_string(kMaxRunsWithoutForce));
     ts.out_of_sample_seed = get_uint(s["seed"], "tune.out_of_sample.seed", source, 0);
     if (ts.out_of_sample_seed == seed)
       fail("tune.out_of_sample.seed", "is the spec's seed: the check needs runs the search has not seen");

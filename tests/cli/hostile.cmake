@@ -79,7 +79,7 @@ slung_expect(long_value_shortened EXIT 2 MATCH "got the string \"y+…" ARGS val
 slung_expect(long_key_shortened EXIT 2 MATCH "`grid.y+…`: `y+…` names no scenario key" ARGS validate ${_h}/long_key.json)
 slung_expect(run_output_trailing_slash EXIT 0 CLEAN ${_h}/run_dir EXISTS ${_h}/run_dir/tiny.h5
              ARGS run ${_h}/tiny.json -o ${_h}/run_dir/ --quiet)
-slung_expect(threads_too_many EXIT 2 MATCH "`-j`: 100000 threads: must be between 1 and 1024"
+slung_expect(threads_too_many EXIT 2 MATCH "`-j`: 100000 threads: at most 1024"
              ABSENT ${_h}/threads.h5 ARGS run ${_h}/tiny.json -o ${_h}/threads.h5 -j 100000 --quiet)
 slung_expect(sim_output_trailing_slash EXIT 0 MATCH "wrote .*sim_dir/short.h5" CLEAN ${_h}/sim_dir
              EXISTS ${_h}/sim_dir/short.h5 ARGS sim ${_h}/short.json -o ${_h}/sim_dir/)

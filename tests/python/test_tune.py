@@ -224,6 +224,14 @@ def test_too_many_threads_exit_2_and_an_undefined_objective_exits_3(tmp_path):
     assert (tmp_path / "nan.h5").exists()
 
 
+def test_an_out_of_sample_check_too_large_with_the_grid_exits_2(tmp_path):
+    spec = copy.deepcopy(SPEC)
+    spec["grid"] = {"plant.inertia_scale": [0.9, 1.1]}  # doubles the check: 2 x 600,000 runs
+    spec["tune"]["out_of_sample"] = {"samples": 600000, "seed": 9}
+    p = slung("validate", write(tmp_path, spec))
+    assert p.returncode == 2 and "`tune.out_of_sample.samples`" in p.stderr and "more than 1000000" in p.stderr, p.stderr
+
+
 def test_a_spec_without_tune_is_refused(tmp_path):
     spec = copy.deepcopy(SPEC)
     del spec["tune"]
