@@ -213,6 +213,10 @@ struct IntegrationParams {
   double dt = 1e-3;                ///< rk4 step (s)
   double abs_tol = 1e-6;           ///< dopri5, ark4
   double rel_tol = 1e-6;           ///< dopri5, ark4
+  /// dopri5: both tolerances × this for the attitude rates ξ̇ and ẋ_c alone
+  /// (MODEL.md §7): they bind 92% of its steps and carry 10× the error the
+  /// accuracy checks need.
+  double rate_tol_scale = 10.0;
   double dt_out = 0.01;            ///< observer period (s)
   double t_end = 40.0;             ///< horizon (s)
   double divergence_radius = 1e3;  ///< m from the reference

@@ -359,6 +359,9 @@ Table build_table() {
   t.add(T::number, "integration.dt", "s", ">0", "rk4 step (<= dt_out)", S(integration.dt));
   t.add(T::number, "integration.abs_tol", "", ">0", "dopri5/ark4 absolute tolerance", S(integration.abs_tol));
   t.add(T::number, "integration.rel_tol", "", ">0", "dopri5/ark4 relative tolerance", S(integration.rel_tol));
+  t.add(T::number, "integration.rate_tol_scale", "1", ">0",
+        "dopri5: abs_tol and rel_tol times this for the attitude rates (Euler rates, command filter rates) only",
+        S(integration.rate_tol_scale));
   t.add(T::number, "integration.dt_out", "s", ">0", "observer period (metrics, trajectories; <= t_end)",
         S(integration.dt_out));
   t.add(T::number, "integration.t_end", "s", ">0", "horizon", S(integration.t_end));

@@ -171,8 +171,20 @@ void check_integration(const IntegrationParams& p) {
   if (p.stepper != StepperKind::rk4) {
     positive(p.abs_tol, "integration.abs_tol");
     positive(p.rel_tol, "integration.rel_tol");
+    positive(p.rate_tol_scale, "integration.rate_tol_scale");
   }
   check_integration_limits(p);
+}
+
+// dopri5's error weights (MODEL.md §7): 1 / rate_tol_scale on each UAV's
+// Euler rates and command-filter rates, 1 elsewhere; none when the scale is 1.
+std::optional<StageState> rate_weights(const StateLayout& l, double rate_tol_scale) {
+  if (rate_tol_scale == 1.0) return std::nullopt;
+  StageState w = StageState::Ones(l.size());
+  for (int i = 0; i < l.n_uav; ++i)
+    for (int field : {StateLayout::kEulerRate, StateLayout::kFilterRate})
+      w.segment(l.uav_offset(i) + field, 3).setConstant(1.0 / rate_tol_scale);
+  return w;
 }
 
 }  // namespace
@@ -243,7 +255,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         }
       };
       if (ip.stepper == StepperKind::dopri5) {
-        auto stepper = make_dopri5_dense(ip.abs_tol, ip.rel_tol, &control_rejections);
+        const std::optional<StageState> weights = rate_weights(cl.layout(), ip.rate_tol_scale);
+        auto stepper = make_dopri5_dense(ip.abs_tol, ip.rel_tol, weights ? &*weights : nullptr, &control_rejections);
         integrate(stepper, [&] { stepper.do_step(std::ref(sys)); });
       } else {
         ImexArk43<SplitSystem> stepper(split, ip.abs_tol, ip.rel_tol);

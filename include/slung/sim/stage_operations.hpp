@@ -100,15 +100,40 @@ class CountingStepAdjuster : public boost::numeric::odeint::default_step_adjuste
   long* rejections_;
 };
 
+/// odeint's default error checker (the max over states of the error over
+/// its tolerance) with each state's error weighted: a weight 1/s is a
+/// tolerance s times looser for that state alone (MODEL.md §7). Weights of
+/// 1 give odeint's checker bit for bit.
+class WeightedErrorChecker {
+ public:
+  using value_type = double;
+  using algebra_type = StageAlgebra;
+  using operations_type = StageOperations;
+  WeightedErrorChecker(double eps_abs, double eps_rel, const StageState* weights)
+      : eps_abs_(eps_abs), eps_rel_(eps_rel), weights_(weights) {}
+  template <class State, class Deriv, class Err, class Time>
+  double error(algebra_type& algebra, const State& x_old, const Deriv& dxdt_old, Err& x_err, Time dt) const {
+    algebra.for_each3(x_err, x_old, dxdt_old,
+                      operations_type::rel_error<double>(eps_abs_, eps_rel_, 1.0, std::abs(dt)));
+    if (weights_) x_err.array() *= weights_->array();
+    return algebra.norm_inf(x_err);
+  }
+
+ private:
+  double eps_abs_, eps_rel_;
+  const StageState* weights_;
+};
+
 /// Dense-output dopri5 as make_dense_output(abs, rel, Dopri5Stepper()) builds
-/// it, with the rejections counted into `*rejections`.
-using Dopri5Controller = boost::numeric::odeint::controlled_runge_kutta<
-    Dopri5Stepper, boost::numeric::odeint::default_error_checker<double, StageAlgebra, StageOperations>,
-    CountingStepAdjuster>;
+/// it, with the state weights of WeightedErrorChecker (nullptr: none) and the
+/// rejections counted into `*rejections`.
+using Dopri5Controller =
+    boost::numeric::odeint::controlled_runge_kutta<Dopri5Stepper, WeightedErrorChecker, CountingStepAdjuster>;
 using Dopri5DenseStepper = boost::numeric::odeint::dense_output_runge_kutta<Dopri5Controller>;
-inline Dopri5DenseStepper make_dopri5_dense(double abs_tol, double rel_tol, long* rejections) {
-  return Dopri5DenseStepper(Dopri5Controller(Dopri5Controller::error_checker_type(abs_tol, rel_tol),
-                                             CountingStepAdjuster(rejections)));
+inline Dopri5DenseStepper make_dopri5_dense(double abs_tol, double rel_tol, const StageState* weights,
+                                            long* rejections) {
+  return Dopri5DenseStepper(
+      Dopri5Controller(WeightedErrorChecker(abs_tol, rel_tol, weights), CountingStepAdjuster(rejections)));
 }
 
 }  // namespace slung
