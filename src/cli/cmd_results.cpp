@@ -10,6 +10,7 @@
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
 #include <slung/sweep/statistics.hpp>
+#include <slung/tune/tune.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -281,11 +282,13 @@ int info_checkpoint(const std::string& path) {
   const sweep::CheckpointContents c = sweep::read_checkpoint(path);
   std::vector<std::size_t> counts(all_statuses().size(), 0);
   for (const io::ResultRow& r : c.rows) ++counts[static_cast<std::size_t>(r.status)];
-  if (c.header.spec_hash.rfind("tune:", 0) == 0) {  // slung tune's journal (tune.hpp): inner runs of candidates
+  const bool tuning = tune::is_tuning_journal(c.header.spec_hash);
+  if (tuning) {
     const std::size_t inner = std::max<std::size_t>(1, c.header.n_runs_total);
     std::size_t search_runs = 0;
-    for (const io::ResultRow& r : c.rows) search_runs += r.run < (std::uint64_t(1) << 48);
-    std::printf("%s: checkpoint of an unfinished tuning (spec hash %s)\n", path.c_str(), c.header.spec_hash.c_str() + 5);
+    for (const io::ResultRow& r : c.rows) search_runs += r.run < tune::kOutOfSampleBase;
+    std::printf("%s: checkpoint of an unfinished tuning (spec hash %s)\n", path.c_str(),
+                c.header.spec_hash.c_str() + sizeof tune::kJournalHashPrefix - 1);
     std::printf("inner runs done: %zu (%zu candidates of %zu runs; %zu out-of-sample runs)%s\n", c.rows.size(),
                 search_runs / inner, inner, c.rows.size() - search_runs,
                 c.torn_tail ? " (a torn last record will be dropped)" : "");
@@ -299,7 +302,7 @@ int info_checkpoint(const std::string& path) {
   for (std::size_t k = 0; k < counts.size(); ++k)
     if (counts[k]) std::printf("  %-20s %zu\n", to_string(all_statuses()[k]), counts[k]);
   std::printf("finish it with: slung %s SPEC.json --resume (the spec it was made from)\n",
-              c.header.spec_hash.rfind("tune:", 0) == 0 ? "tune" : "run");
+              tuning ? "tune" : "run");
   return 0;
 }
 

@@ -202,7 +202,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   StageState x = Eigen::Map<const StageState>(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
   CountingSystem sys{&cl};
   SplitSystem split{&cl};
-  long step_calls = 0;         // adaptive steppers: steps their error control accepted
+  long step_calls = 0;          // steps taken (for the adaptive steppers: accepted by their error control)
   long control_rejections = 0;  // adaptive steppers: attempts their error control rejected
   Observer obs(cl, s, opt, start, static_cast<std::size_t>(n_out + 1));
   RunCost cost;
@@ -221,6 +221,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         for (long j = 0; j < n_sub; ++j) {
           t_stepper = t0 + static_cast<double>(j) * h;
           rk.do_step(std::ref(sys), x, t_stepper, h);
+          ++step_calls;
           ++cost.steps_accepted;
           if ((j & 1023) == 1023) obs.check_wall(t_stepper);
         }
@@ -321,7 +322,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   res.trajectory = obs.take_trajectory();
   cost.rhs_evaluations = sys.evals + split.evals;
   // A step kept by error control but discarded by the switch locator counts as rejected.
-  if (ip.stepper != StepperKind::rk4) cost.steps_rejected = control_rejections + step_calls - cost.steps_accepted;
+  cost.steps_rejected = control_rejections + step_calls - cost.steps_accepted;
   cost.wall_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   res.metrics = m.values(cost);
   return res;

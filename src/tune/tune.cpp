@@ -27,9 +27,6 @@ using clock_type = std::chrono::steady_clock;
 
 namespace {
 
-// Journal indices of the out-of-sample runs (candidates' runs lie below).
-constexpr std::uint64_t kOutOfSampleBase = std::uint64_t(1) << 48;
-
 struct Interrupted {};
 
 double seconds_since(clock_type::time_point t) { return std::chrono::duration<double>(clock_type::now() - t).count(); }
@@ -282,7 +279,7 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   const std::size_t n_inner = plan.size();
   const std::string& out = opt.output;
   const std::string ckpt = sweep::checkpoint_path(out);
-  const std::string hash = "tune:" + plan.hash();  // not a sweep's journal of the same spec
+  const std::string hash = kJournalHashPrefix + plan.hash();
 
   TuneSummary sum;
   sum.output = out;

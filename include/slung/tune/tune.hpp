@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <iosfwd>
 #include <memory>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,13 @@ class Executor;
 }
 
 namespace slung::tune {
+
+/// A tuning's checkpoint journal: its spec hash is the prefix + the spec's
+/// hash (so a sweep's journal of the same spec is refused), inner run j of
+/// candidate c is record c·R + j, out-of-sample run j is kOutOfSampleBase + j.
+inline constexpr char kJournalHashPrefix[] = "tune:";
+inline constexpr std::uint64_t kOutOfSampleBase = std::uint64_t(1) << 48;
+inline bool is_tuning_journal(const std::string& spec_hash) { return spec_hash.rfind(kJournalHashPrefix, 0) == 0; }
 
 struct TuneOptions {
   std::string output;  ///< the .h5 file; the journal is output + ".ckpt"
