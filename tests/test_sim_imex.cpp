@@ -36,6 +36,7 @@ struct Oscillator {
     f[2] = s[1] + std::sin(x[1]) + std::cos(t);
   }
   const std::vector<int>& mechanical() const { return mech; }
+  static int mechanical_dimension() { return 1; }
 };
 
 const Eigen::Vector3d kStart(0.2, 1.0, -0.3);

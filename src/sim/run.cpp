@@ -83,6 +83,7 @@ struct SplitSystem {
   }
   void stiff(const double* x, double* f) const { cl->plant().stiff_derivative(x, f); }
   const std::vector<int>& mechanical() const { return cl->plant().mechanical_indices(); }
+  static int mechanical_dimension() { return 3; }  // p(3) v(3) per body (Plant::mechanical_indices)
 };
 
 std::string fmt(double v) {

@@ -15,7 +15,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <vector>
+#include <cstdio>
+#include <cstdlib>
 
 namespace slung {
 
@@ -24,15 +27,19 @@ namespace slung {
 /// an L-stable, stiffly accurate ESDIRK (γ = 1/4) whose first stage is
 /// explicit. Each stage costs one evaluation of the whole right-hand side;
 /// the implicit stage equations involve only the stiff part, on the
-/// mechanical entries (18 for N = 2), solved by simplified Newton with a
-/// difference-quotient Jacobian of the stiff part. The state between steps is
+/// mechanical entries (18 for N = 2). They come in one block per body, its
+/// d positions then their d velocities (d = 3 for the plant), with ṗ = v in
+/// the stiff part, so each stage equation reduces to the velocities alone
+/// (p = r_p + hγ v; 9 unknowns for N = 2), solved by simplified Newton with a
+/// difference-quotient Jacobian of the stiff part and Hairer & Wanner's
+/// convergence-rate stop (Solving ODEs II, §IV.8). The state between steps is
 /// the cubic Hermite interpolant of the step's ends and derivatives (order 3;
 /// the derivative at the end is the next step's first stage).
 ///
 /// System: `void full(const double* x, double* f, double t)` (the whole
 /// derivative), `void stiff(const double* x, double* f_mech)` (the stiff part
-/// at the entries of `mechanical()`, reading only those) and `const
-/// std::vector<int>& mechanical()`. The interface follows odeint's dense
+/// at the entries of `mechanical()`, reading only those), `const
+/// std::vector<int>& mechanical()` and `int mechanical_dimension()` (d). The interface follows odeint's dense
 /// output steppers as SwitchLocator (switch_locator.hpp) uses them.
 template <class System>
 class ImexArk43 {
@@ -40,7 +47,11 @@ class ImexArk43 {
   using State = Eigen::VectorXd;
 
   ImexArk43(System& sys, double abs_tol, double rel_tol)
-      : sys_(sys), abs_(abs_tol), rel_(rel_tol), mech_(sys.mechanical()), n_(0), m_(static_cast<int>(mech_.size())) {}
+      : sys_(sys), abs_(abs_tol), rel_(rel_tol), mech_(sys.mechanical()), n_(0), m_(static_cast<int>(mech_.size())),
+        q_(m_ / 2), dim_(sys.mechanical_dimension()) {
+    if (dim_ < 1 || m_ % (2 * dim_) != 0)
+      throw std::invalid_argument("ark4: the mechanical entries must come in blocks of d positions and d velocities");
+  }
 
   /// Fixed steps of the given size, every step accepted (convergence tests);
   /// 0 restores step control.
@@ -140,16 +151,17 @@ class ImexArk43 {
     zp_.resize(m_);
     gp_.resize(m_);
     J_.resize(m_, m_);
-    iteration_.resize(m_, m_);
-    res_.resize(m_);
-    inverse_.resize(m_, m_);
-    dz_.resize(m_);
+    iteration_.resize(q_, q_);
+    res_.resize(q_);
+    inverse_.resize(q_, q_);
+    dz_.resize(q_);
     weight_.resize(m_);
     jacobian_age_ = kJacobianMaxAge;
   }
 
   // Difference-quotient Jacobian of the stiff part at y_ (mechanical entries only).
-  void form_jacobian() {
+  public: long n_jac=0,n_fact=0,n_newton=0,n_solve=0,n_attempt=0; ~ImexArk43(){ if(getenv("ARK_STATS")) fprintf(stderr,"jac %ld fact %ld newton %ld solves %ld attempts %ld acc %ld rej %ld\n",n_jac,n_fact,n_newton,n_solve,n_attempt,accepted_,rejected_);} private:
+  void form_jacobian() { ++n_jac;
     for (int a = 0; a < m_; ++a) z_[a] = y_[mech_[a]];
     stiff_at(z_, g_);
     for (int b = 0; b < m_; ++b) {
@@ -169,42 +181,63 @@ class ImexArk43 {
     sys_.stiff(stage_.data(), out.data());
   }
 
-  // Solve z = r + hγ f_I(z) from the guess in z_ (simplified Newton), plain loops: m_ is small.
+  // Mechanical entry of velocity unknown j (body j / d, axis j % d), and of the matching position.
+  int position_entry(int j) const { return 2 * dim_ * (j / dim_) + j % dim_; }
+  int velocity_entry(int j) const { return position_entry(j) + dim_; }
+
+  // Solve z = r + hγ f_I(z) from the guess in z_ (simplified Newton) on the velocities u: with
+  // p = r_p + hγ u the residual is u − r_v − hγ a(r_p + hγ u, u). Plain loops: q_ is small.
   bool solve_stage(double h) {
     const double hg = h * kGamma;
     double *z = z_.data(), *res = res_.data(), *d = dz_.data(), *w = weight_.data();
     const double *r = r_.data(), *g = g_.data(), *inv = inverse_.data();
     for (int a = 0; a < m_; ++a) w[a] = 1.0 / (abs_ + rel_ * std::abs(r[a]));  // the tolerance's scale
+    for (int j = 0; j < q_; ++j) z[position_entry(j)] = r[position_entry(j)] + hg * z[velocity_entry(j)];
+    eta_ = std::pow(std::max(eta_, 1e-16), 0.8);
+    double norm_prev = 0.0;
+    ++n_solve;
     for (int it = 0; it < kNewtonMaxIter; ++it) {
-      stiff_at(z_, g_);
-      for (int a = 0; a < m_; ++a) {
-        res[a] = z[a] - r[a] - hg * g[a];
-        d[a] = 0.0;
+      stiff_at(z_, g_); ++n_newton;
+      for (int j = 0; j < q_; ++j) {
+        const int v = velocity_entry(j);
+        res[j] = z[v] - r[v] - hg * g[v];
       }
-      for (int b = 0; b < m_; ++b) {  // d = inverse · res by columns (contiguous, vectorised)
-        const double* col = inv + static_cast<std::ptrdiff_t>(b) * m_;
-        const double rb = res[b];
-        for (int a = 0; a < m_; ++a) d[a] += col[a] * rb;
+      for (int j = 0; j < q_; ++j) {  // d = inverse · res, each entry summed in a register
+        double dj = 0.0;
+        for (int b = 0; b < q_; ++b) dj += inv[static_cast<std::ptrdiff_t>(b) * q_ + j] * res[b];
+        d[j] = dj;
       }
       double norm = 0.0;
-      for (int a = 0; a < m_; ++a) {
-        z[a] -= d[a];
-        norm = std::max(norm, std::abs(d[a]) * w[a]);
+      for (int j = 0; j < q_; ++j) {
+        const int v = velocity_entry(j), p = position_entry(j);
+        z[v] -= d[j];
+        z[p] -= hg * d[j];
+        norm = std::max({norm, std::abs(d[j]) * w[v], hg * std::abs(d[j]) * w[p]});
       }
       if (!std::isfinite(norm)) return false;
-      if (norm <= kNewtonTol) return true;
+      if (it > 0) {
+        const double theta = norm / norm_prev;
+        if (theta >= 0.99) return false;
+        eta_ = theta / (1.0 - theta);
+      }
+      if (eta_ * norm <= kNewtonTol || norm <= 1e-3 * kNewtonTol) return true;
+      norm_prev = norm;
     }
     return false;
   }
 
-  bool attempt(double h, double& err) {
+  bool attempt(double h, double& err) { ++n_attempt;
     if (jacobian_age_ >= kJacobianMaxAge) form_jacobian();
     // Simplified Newton: the iteration matrix is kept while h stays within 20% of the h it was formed for.
     if (!(std::abs(h - factored_h_) <= 0.2 * factored_h_)) {
-      iteration_.noalias() = -(h * kGamma) * J_;
-      iteration_.diagonal().array() += 1.0;
-      // m_ is a few dozen at most: with the inverse each solve is one matrix–vector product.
-      inverse_ = iteration_.partialPivLu().inverse();
+      // d(residual)/du = I − hγ (hγ ∂a/∂p + ∂a/∂v), from the velocity rows of J_.
+      const double hg = h * kGamma;
+      for (int k = 0; k < q_; ++k)
+        for (int j = 0; j < q_; ++j)
+          iteration_(j, k) = (j == k ? 1.0 : 0.0) - hg * (hg * J_(velocity_entry(j), position_entry(k)) +
+                                                        J_(velocity_entry(j), velocity_entry(k)));
+      // q_ is a dozen at most: with the inverse each solve is one matrix–vector product.
+      inverse_ = iteration_.partialPivLu().inverse(); ++n_fact;
       factored_h_ = h;
     }
     // Stage 1: y_n itself (explicit).
@@ -289,13 +322,14 @@ class ImexArk43 {
   System& sys_;
   double abs_, rel_;
   const std::vector<int>& mech_;
-  int n_, m_;
+  int n_, m_, q_, dim_;  // state size, mechanical entries, velocity unknowns, positions per body
   State y_, y_old_, y_new_, f_, f_old_, stage_, err_;
   State ke_[kStages];
   Eigen::VectorXd ki_[kStages], z_, r_, g_, dz_, zp_, gp_, res_, weight_;
   Eigen::MatrixXd J_, iteration_, inverse_;
   double t_ = 0.0, t_old_ = 0.0, dt_ = 0.0, factored_h_ = -1.0;
   bool have_f_ = false;
+  double eta_ = 1.0;
   double fixed_ = 0.0;
   int jacobian_age_ = kJacobianMaxAge;
   long accepted_ = 0, rejected_ = 0;
