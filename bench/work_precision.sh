@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# The work-precision diagram: bench/work_precision on the paper obstacle
+# scenario (40 s) and on a hover-heavy one (80 s, 60 s of it hover), CSV and
+# Markdown per scenario in OUT_DIR, and the PNG of both.
+#
+#   bench/work_precision.sh [BUILD_DIR] [OUT_DIR] [REPS]
+#   (defaults build/perf, /tmp/slung_work_precision, 3; the PNG goes to OUT_DIR/work_precision.png)
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+build="${1:-$here/../build/perf}"
+out="${2:-/tmp/slung_work_precision}"
+reps="${3:-3}"
+exe="$build/bench/work_precision"
+[ -x "$exe" ] || { echo "work_precision.sh: $exe not found (configure with -DSLUNG_BUILD_BENCH=ON)" >&2; exit 2; }
+mkdir -p "$out"
+for t_end in 40 80; do
+  "$exe" --t-end "$t_end" --reps "$reps" --csv "$out/t$t_end.csv" | tee "$out/t$t_end.md"
+done
+python3 "$here/work_precision_plot.py" "$out/work_precision.png" "$out/t40.csv" "$out/t80.csv"
+echo "wrote $out/work_precision.png"
