@@ -17,8 +17,6 @@
 #include <cmath>
 #include <stdexcept>
 #include <vector>
-#include <cstdio>
-#include <cstdlib>
 
 namespace slung {
 
@@ -51,6 +49,7 @@ class ImexArk43 {
         q_(m_ / 2), dim_(sys.mechanical_dimension()) {
     if (dim_ < 1 || m_ % (2 * dim_) != 0)
       throw std::invalid_argument("ark4: the mechanical entries must come in blocks of d positions and d velocities");
+    for (int j = 0; j < q_; ++j) pos_.push_back(2 * dim_ * (j / dim_) + j % dim_);
   }
 
   /// Fixed steps of the given size, every step accepted (convergence tests);
@@ -160,8 +159,7 @@ class ImexArk43 {
   }
 
   // Difference-quotient Jacobian of the stiff part at y_ (mechanical entries only).
-  public: long n_jac=0,n_fact=0,n_newton=0,n_solve=0,n_attempt=0; ~ImexArk43(){ if(getenv("ARK_STATS")) fprintf(stderr,"jac %ld fact %ld newton %ld solves %ld attempts %ld acc %ld rej %ld\n",n_jac,n_fact,n_newton,n_solve,n_attempt,accepted_,rejected_);} private:
-  void form_jacobian() { ++n_jac;
+  void form_jacobian() {
     for (int a = 0; a < m_; ++a) z_[a] = y_[mech_[a]];
     stiff_at(z_, g_);
     for (int b = 0; b < m_; ++b) {
@@ -182,31 +180,26 @@ class ImexArk43 {
   }
 
   // Mechanical entry of velocity unknown j (body j / d, axis j % d), and of the matching position.
-  int position_entry(int j) const { return 2 * dim_ * (j / dim_) + j % dim_; }
-  int velocity_entry(int j) const { return position_entry(j) + dim_; }
+  int position_entry(int j) const { return pos_[j]; }
+  int velocity_entry(int j) const { return pos_[j] + dim_; }
 
   // Solve z = r + hγ f_I(z) from the guess in z_ (simplified Newton) on the velocities u: with
-  // p = r_p + hγ u the residual is u − r_v − hγ a(r_p + hγ u, u). Plain loops: q_ is small.
+  // p = r_p + hγ u the residual is u − r_v − hγ a(r_p + hγ u, u).
   bool solve_stage(double h) {
     const double hg = h * kGamma;
-    double *z = z_.data(), *res = res_.data(), *d = dz_.data(), *w = weight_.data();
-    const double *r = r_.data(), *g = g_.data(), *inv = inverse_.data();
+    double *z = z_.data(), *res = res_.data(), *w = weight_.data();
+    const double *r = r_.data(), *g = g_.data(), *d = dz_.data();
     for (int a = 0; a < m_; ++a) w[a] = 1.0 / (abs_ + rel_ * std::abs(r[a]));  // the tolerance's scale
     for (int j = 0; j < q_; ++j) z[position_entry(j)] = r[position_entry(j)] + hg * z[velocity_entry(j)];
     eta_ = std::pow(std::max(eta_, 1e-16), 0.8);
     double norm_prev = 0.0;
-    ++n_solve;
     for (int it = 0; it < kNewtonMaxIter; ++it) {
-      stiff_at(z_, g_); ++n_newton;
+      stiff_at(z_, g_);
       for (int j = 0; j < q_; ++j) {
         const int v = velocity_entry(j);
         res[j] = z[v] - r[v] - hg * g[v];
       }
-      for (int j = 0; j < q_; ++j) {  // d = inverse · res, each entry summed in a register
-        double dj = 0.0;
-        for (int b = 0; b < q_; ++b) dj += inv[static_cast<std::ptrdiff_t>(b) * q_ + j] * res[b];
-        d[j] = dj;
-      }
+      dz_.noalias() = inverse_ * res_;
       double norm = 0.0;
       for (int j = 0; j < q_; ++j) {
         const int v = velocity_entry(j), p = position_entry(j);
@@ -226,7 +219,7 @@ class ImexArk43 {
     return false;
   }
 
-  bool attempt(double h, double& err) { ++n_attempt;
+  bool attempt(double h, double& err) {
     if (jacobian_age_ >= kJacobianMaxAge) form_jacobian();
     // Simplified Newton: the iteration matrix is kept while h stays within 20% of the h it was formed for.
     if (!(std::abs(h - factored_h_) <= 0.2 * factored_h_)) {
@@ -237,7 +230,7 @@ class ImexArk43 {
           iteration_(j, k) = (j == k ? 1.0 : 0.0) - hg * (hg * J_(velocity_entry(j), position_entry(k)) +
                                                         J_(velocity_entry(j), velocity_entry(k)));
       // q_ is a dozen at most: with the inverse each solve is one matrix–vector product.
-      inverse_ = iteration_.partialPivLu().inverse(); ++n_fact;
+      inverse_ = iteration_.partialPivLu().inverse();
       factored_h_ = h;
     }
     // Stage 1: y_n itself (explicit).
@@ -252,11 +245,8 @@ class ImexArk43 {
         coef[j + 1] = h * kAE[i][j];
       }
       linear_combination(stage_.data(), n_, i + 1, terms, coef);
-      for (int a = 0; a < m_; ++a) {
-        double r = stage_[mech_[a]];
-        for (int j = 0; j < i; ++j) r += h * kAI[i][j] * ki_[j][a];
-        r_[a] = r;
-      }
+      for (int a = 0; a < m_; ++a) r_[a] = stage_[mech_[a]];
+      for (int j = 0; j < i; ++j) r_ += (h * kAI[i][j]) * ki_[j];
       z_ = r_ + (h * kGamma) * ki_[i - 1];
       if (!solve_stage(h)) return false;
       // The stage's stiff derivative from its equation, z = r + hγ f_I(z) (no further evaluation).
@@ -323,6 +313,7 @@ class ImexArk43 {
   double abs_, rel_;
   const std::vector<int>& mech_;
   int n_, m_, q_, dim_;  // state size, mechanical entries, velocity unknowns, positions per body
+  std::vector<int> pos_;  // mechanical entry of each velocity unknown's position
   State y_, y_old_, y_new_, f_, f_old_, stage_, err_;
   State ke_[kStages];
   Eigen::VectorXd ki_[kStages], z_, r_, g_, dz_, zp_, gp_, res_, weight_;
