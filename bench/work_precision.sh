@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The work-precision diagram: bench/work_precision on the paper obstacle
-# scenario (40 s) and on a hover-heavy one (80 s, 60 s of it hover), CSV and
-# Markdown per scenario in OUT_DIR, and the PNG of both.
+# scenario (40 s), on a hover-heavy one (80 s, 60 s of it hover) and with
+# cables 100 times stiffer (40 s), CSV and Markdown per scenario in OUT_DIR,
+# and the PNG of all three.
 #
 #   bench/work_precision.sh [BUILD_DIR] [OUT_DIR] [REPS]
 #   (defaults build/perf, /tmp/slung_work_precision, 3; the PNG goes to OUT_DIR/work_precision.png)
@@ -16,5 +17,6 @@ mkdir -p "$out"
 for t_end in 40 80; do
   "$exe" --t-end "$t_end" --reps "$reps" --csv "$out/t$t_end.csv" | tee "$out/t$t_end.md"
 done
-python3 "$here/work_precision_plot.py" "$out/work_precision.png" "$out/t40.csv" "$out/t80.csv"
+"$exe" --stiffness 100 --reps "$reps" --csv "$out/stiff100.csv" | tee "$out/stiff100.md"
+python3 "$here/work_precision_plot.py" "$out/work_precision.png" "$out/t40.csv" "$out/t80.csv" "$out/stiff100.csv"
 echo "wrote $out/work_precision.png"
