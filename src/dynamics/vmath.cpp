@@ -48,7 +48,10 @@ bool sincos3_avx2(const double* x, double* s, double* c) {
 }
 
 void sincos3(const double* x, double* s, double* c) {
-  if (!sincos3_avx2(x, s, c)) sincos3_std(x, s, c);
+#ifdef SLUNG_HAVE_AVX2
+  if (cpu_has_avx2_fma()) return simd::sincos3_avx2(x, s, c);  // one call less on the RHS path
+#endif
+  sincos3_std(x, s, c);
 }
 
 namespace {

@@ -40,7 +40,9 @@ struct StateView {
   using W = Eigen::Map<std::conditional_t<std::is_const_v<Scalar>,
                                           const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>,
                                           Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>>;
-  const StateLayout& layout;
+  // A copy, not a reference: a store through data could alias a referenced
+  // layout, and every field access would reload it and redo the offset.
+  StateLayout layout;
   Scalar* data;
 
   V3 at(int i, int field) const { return V3(data + layout.uav_offset(i) + field); }
