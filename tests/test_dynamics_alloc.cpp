@@ -89,6 +89,38 @@ TEST(DynamicsAlloc, PureFunctionAndSameCodePathAsEvaluate) {
   EXPECT_EQ(diag.a_obs[0], diag.a_obs[1]);  // share = sum
 }
 
+// evaluate() without dxdt skips the work only ẋ needs; the diagnostics must
+// be the same bits as with it.
+TEST(DynamicsAlloc, DiagnosticsAloneEqualThoseWithTheDerivative) {
+  for (LoadModel model : {LoadModel::dynamic, LoadModel::quasi_static}) {
+    const ClosedLoop cl(busy_scenario(model));
+    const State x = busy_state(cl);
+    State dxdt(x.size());
+    Diagnostics with = cl.make_diagnostics(), alone = cl.make_diagnostics();
+    cl.evaluate(x, 2.0, &dxdt, with);
+    cl.evaluate(x, 2.0, nullptr, alone);
+    const int n = cl.layout().n_uav;
+    for (int i = 0; i < n; ++i) {
+      EXPECT_EQ(with.u_cmd[i], alone.u_cmd[i]);
+      EXPECT_EQ(with.a_obs[i], alone.a_obs[i]);
+      EXPECT_EQ(with.euler_des[i], alone.euler_des[i]);
+      EXPECT_EQ(with.u_applied[i], alone.u_applied[i]);
+      EXPECT_EQ(with.rotor_w[i], alone.rotor_w[i]);
+      EXPECT_EQ(with.rotor_saturated[i], alone.rotor_saturated[i]);
+      EXPECT_EQ(with.tension[i], alone.tension[i]);
+      EXPECT_EQ(with.cable_force[i], alone.cable_force[i]);
+      EXPECT_EQ(with.e1[i], alone.e1[i]);
+      EXPECT_EQ(with.e2[i], alone.e2[i]);
+      EXPECT_EQ(with.r[i], alone.r[i]);
+    }
+    EXPECT_EQ(with.ref.p, alone.ref.p);
+    EXPECT_EQ(with.p_load, alone.p_load);
+    EXPECT_EQ(with.v_load, alone.v_load);
+    EXPECT_EQ(with.load_on_ground, alone.load_on_ground);
+    EXPECT_EQ(with.cable_overstretched, alone.cable_overstretched);
+  }
+}
+
 TEST(DynamicsAlloc, StateSizeMatchesModel) {
   Scenario s = test::hover_scenario();
   EXPECT_EQ(ClosedLoop(s).layout().size(), 204);  // MODEL.md §6

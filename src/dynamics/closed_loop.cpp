@@ -34,10 +34,12 @@ struct ClosedLoop::Impl {
   mutable Eigen::VectorXd phi;
   mutable std::vector<Vec3> e_apf;
   mutable std::vector<UavInput> inputs;
-  mutable State scratch;
   mutable long evals = 0;
 
   explicit Impl(const Scenario& s);
+  // rates = false (diagnostics only, dxdt unused): the work that only ẋ needs
+  // is skipped. A template, so that the stepper's path has no test for it.
+  template <bool rates>
   void eval(const double* x, double t, double* dxdt, Diagnostics* diag) const;
 };
 
@@ -92,9 +94,9 @@ ClosedLoop::Impl::Impl(const Scenario& s)
   phi.setZero(rbf.size());
   e_apf.assign(n, Vec3::Zero());
   inputs.assign(n, UavInput{});
-  scratch.assign(layout.size(), 0.0);
 }
 
+template <bool rates>
 void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics* diag) const {
   const int n = layout.n_uav;
   const ReferenceSample ref = evaluate_reference(sc.reference, t);
@@ -135,7 +137,8 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     const double cr[3] = {c_phi * r[0], c_phi * r[1], c_phi * r[2]};
     Vec3 h_hat;
     rbf_output_and_rate(phi.data(), layout.n_basis, x + layout.uav_offset(i) + StateLayout::kWeights,
-                        dxdt + layout.uav_offset(i) + StateLayout::kWeights, cr, c_leak, h_hat.data());
+                        rates ? dxdt + layout.uav_offset(i) + StateLayout::kWeights : nullptr, cr, c_leak,
+                        h_hat.data());
     Vec3 a_obs = Vec3::Zero();
     if (apf_on) a_obs = sc.control.apf.share == ApfShare::sum ? e_sum : e_apf[i];
     const Vec3 u = k * r - h_hat + (rho / deg_pin[i]) * e2 + a_obs;
@@ -145,12 +148,14 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     const double u1 = thrust.map(u, xi_des);
     const Vec3 xc = xv.filter(i), xc_rate = xv.filter_rate(i);
     const Vec3 xc_acc = filter.acceleration(xi_des, xc, xc_rate);
-    dv.filter(i) = xc_rate;
-    dv.filter_rate(i) = xc_acc;
     Vec3 chi_rate;
     const Vec3 tau = afbl.torque(xv.euler(i), xv.euler_rate(i), xc, xc_rate, xc_acc,
                                  xv.chi_hat(i), chi_rate);
-    dv.chi_hat(i) = chi_rate;
+    if constexpr (rates) {
+      dv.filter(i) = xc_rate;
+      dv.filter_rate(i) = xc_acc;
+      dv.chi_hat(i) = chi_rate;
+    }
 
     // Mixer (§1.1).
     const MixerOutput mix = mixer.apply(Eigen::Vector4d(u1, tau[0], tau[1], tau[2]));
@@ -217,7 +222,7 @@ void ClosedLoop::operator()(const State& x, State& dxdt, double t) const { (*thi
 
 void ClosedLoop::operator()(const double* x, double* dxdt, double t) const {
   ++impl_->evals;
-  impl_->eval(x, t, dxdt, nullptr);
+  impl_->eval<true>(x, t, dxdt, nullptr);
 }
 
 Diagnostics ClosedLoop::make_diagnostics() const {
@@ -239,12 +244,11 @@ Diagnostics ClosedLoop::make_diagnostics() const {
 
 void ClosedLoop::evaluate(const State& x, double t, State* dxdt, Diagnostics& diag) const {
   if (static_cast<int>(diag.tension.size()) != impl_->layout.n_uav) diag = make_diagnostics();
-  double* out = dxdt ? dxdt->data() : impl_->scratch.data();
-  if (dxdt && static_cast<int>(dxdt->size()) != impl_->layout.size()) {
-    dxdt->resize(impl_->layout.size());
-    out = dxdt->data();
-  }
-  impl_->eval(x.data(), t, out, &diag);
+  if (dxdt && static_cast<int>(dxdt->size()) != impl_->layout.size()) dxdt->resize(impl_->layout.size());
+  if (dxdt)
+    impl_->eval<true>(x.data(), t, dxdt->data(), &diag);
+  else
+    impl_->eval<false>(x.data(), t, nullptr, &diag);
 }
 
 }  // namespace slung

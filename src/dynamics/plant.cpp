@@ -186,9 +186,18 @@ Vec3 Plant::wind(double t) const {
 
 void Plant::derivative(const double* x, double t, const UavInput* in, double* dxdt,
                        Diagnostics* diag) const {
+  if (dxdt)
+    derivative<true>(x, t, in, dxdt, diag);
+  else
+    derivative<false>(x, t, in, nullptr, diag);
+}
+
+template <bool rates>
+void Plant::derivative(const double* x, double t, const UavInput* in, double* dxdt,
+                       Diagnostics* diag) const {
   const auto xv = view(layout_, x);
   const auto dv = view(layout_, dxdt);
-  const Vec3 w = air_on_ ? wind(t) : Vec3::Zero();
+  const Vec3 w = rates && air_on_ ? wind(t) : Vec3::Zero();  // only the drag needs it
   QuasiStaticLoad qs;
   Vec3 p_l = Vec3::Zero(), v_l = Vec3::Zero(), f_load = Vec3::Zero();
   if (quasi_static_) {
@@ -233,6 +242,7 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
       diag->tension[i] = T;
       diag->cable_force[i] = F;
     }
+    if constexpr (!rates) continue;  // diagnostics only
     if (ground_) F += ground_force(contact_uav_, p, v);
     if (air_on_) F -= air_.drag_uav * (v - w);
     dv.uav_position(i) = v;
@@ -240,7 +250,7 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
     dv.euler(i) = xi_rate;
     dv.euler_rate(i) = rot_.acceleration(xi_rate, in[i].u.tail<3>(), in[i].omega_residual);
   }
-  if (!quasi_static_) {
+  if (rates && !quasi_static_) {
     f_load[2] -= m_l_ * kGravity;
     if (ground_) f_load += ground_force(contact_load_, p_l, v_l);
     if (air_on_) f_load -= air_.drag_load * (v_l - w);

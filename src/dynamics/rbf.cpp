@@ -57,6 +57,8 @@ namespace {
 
 // rbf_output_and_rate, four weight rows (12 doubles, three vectors) at a time:
 // the activations are spread over the rows' x, y, z lanes by permutes.
+// rates = false: h alone (the same bits), no dw.
+template <bool rates>
 __attribute__((target("avx2,fma"))) int rbf_rows_avx2(const double* phi, int nb, const double* w, double* dw,
                                                       const double* cr, double c_leak, double* h) {
   const __m256d c0 = _mm256_setr_pd(cr[0], cr[1], cr[2], cr[0]);
@@ -71,11 +73,12 @@ __attribute__((target("avx2,fma"))) int rbf_rows_avx2(const double* phi, int nb,
     const __m256d p1 = _mm256_permute4x64_pd(f, _MM_SHUFFLE(2, 2, 1, 1));  // f1 f1 f2 f2
     const __m256d p2 = _mm256_permute4x64_pd(f, _MM_SHUFFLE(3, 3, 3, 2));  // f2 f3 f3 f3
     const double* wk = w + 3 * k;
-    double* dk = dw + 3 * k;
     const __m256d w0 = _mm256_loadu_pd(wk), w1 = _mm256_loadu_pd(wk + 4), w2 = _mm256_loadu_pd(wk + 8);
     a0 = _mm256_fmadd_pd(p0, w0, a0);
     a1 = _mm256_fmadd_pd(p1, w1, a1);
     a2 = _mm256_fmadd_pd(p2, w2, a2);
+    if (!rates) continue;
+    double* dk = dw + 3 * k;
     _mm256_storeu_pd(dk, _mm256_fmadd_pd(c0, p0, _mm256_mul_pd(leak, w0)));
     _mm256_storeu_pd(dk + 4, _mm256_fmadd_pd(c1, p1, _mm256_mul_pd(leak, w1)));
     _mm256_storeu_pd(dk + 8, _mm256_fmadd_pd(c2, p2, _mm256_mul_pd(leak, w2)));
@@ -114,8 +117,14 @@ void rbf_output_and_rate(const double* phi, int nb, const double* w, double* dw,
   int k = 0;
   h[0] = h[1] = h[2] = 0.0;
 #ifdef SLUNG_HAVE_AVX2
-  if (cpu_has_avx2_fma()) k = rbf_rows_avx2(phi, nb, w, dw, cr, c_leak, h);
+  if (cpu_has_avx2_fma())
+    k = dw ? rbf_rows_avx2<true>(phi, nb, w, dw, cr, c_leak, h) : rbf_rows_avx2<false>(phi, nb, w, dw, cr, c_leak, h);
 #endif
+  if (!dw) {
+    for (; k < nb; ++k)
+      for (int a = 0; a < 3; ++a) h[a] += phi[k] * w[3 * k + a];
+    return;
+  }
   for (; k < nb; ++k) {
     const double f = phi[k];
     const double* wk = w + 3 * k;

@@ -97,7 +97,7 @@ class Observer {
   Observer(const ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
            std::size_t expected)
       : cl_(cl), s_(s), start_(start), diag_(cl.make_diagnostics()),
-        scratch_(cl.layout().size()), metrics_(s, cl.layout()) {
+        metrics_(s, cl.layout()) {
     if (opt.keep_trajectory) traj_.emplace(cl.layout(), opt.trajectory_every, expected);
   }
 
@@ -105,7 +105,7 @@ class Observer {
     last_t_ = t;
     for (double v : x)
       if (!std::isfinite(v)) throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
-    cl_.evaluate(x, t, &scratch_, diag_);
+    cl_.evaluate(x, t, nullptr, diag_);  // the diagnostics alone: ẋ is not needed here
     const SampleEvents ev = metrics_.observe(t, x, diag_);
     if (traj_) traj_->observe(index_, t, x, diag_);
     ++index_;
@@ -148,7 +148,6 @@ class Observer {
   const Scenario& s_;
   Clock::time_point start_;
   Diagnostics diag_;
-  State scratch_;
   MetricAccumulator metrics_;
   std::optional<TrajectoryRecorder> traj_;
   long index_ = 0;

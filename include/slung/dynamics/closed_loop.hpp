@@ -43,7 +43,9 @@ class ClosedLoop {
   /// The same on raw arrays of layout().size() entries (other state types).
   void operator()(const double* x, double* dxdt, double t) const;
 
-  /// Same evaluation, also filling diagnostics (may be slower).
+  /// Same evaluation, also filling diagnostics (may be slower). dxdt null:
+  /// the diagnostics alone (the same values), without the work only ẋ needs
+  /// (weight rates, thrust direction, rotational and load accelerations).
   void evaluate(const State& x, double t, State* dxdt, Diagnostics& diag) const;
 
   /// Diagnostics sized for this scenario (allocate once, reuse).

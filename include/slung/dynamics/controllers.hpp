@@ -100,7 +100,9 @@ class Afbl {
 
 /// One obstacle's APF term E = E_rep + E_vir for a UAV at p whose formation
 /// goal is p_goal = p_r + Δ_i (MODEL.md §5). Zero outside ρ_obs.
-inline Vec3 apf_field(const ApfParams& a, const Vec3& p, const Vec3& p_goal, const Obstacle& o) {
+/// Always inlined, like Mixer::apply (RHS path).
+[[gnu::always_inline]] inline Vec3 apf_field(const ApfParams& a, const Vec3& p, const Vec3& p_goal,
+                                             const Obstacle& o) {
   const Vec3 d = p - o.center;
   const double dist = d.norm();
   const double rho_raw = dist - o.radius;

@@ -46,7 +46,8 @@ class Mixer {
     return A;
   }
 
-  MixerOutput apply(const Eigen::Vector4d& u_wanted) const {
+  // Always inlined: on the RHS path, out of line it costs ≈ 2% of an evaluation.
+  [[gnu::always_inline]] MixerOutput apply(const Eigen::Vector4d& u_wanted) const {
     MixerOutput out;
     out.w.noalias() = inv_nominal_ * u_wanted;
     out.saturated = false;

@@ -89,7 +89,8 @@ class Plant {
   /// Writes the plant rows of dxdt (p, v, ξ, ξ̇ of each UAV; p_l, v_l in the
   /// dynamic model) from the applied inputs in[0..N-1]; leaves the controller
   /// rows untouched. diag (optional) receives tensions, cable forces and the
-  /// load's position/velocity/ground/overstretch flags.
+  /// load's position/velocity/ground/overstretch flags; with dxdt null it
+  /// does only that.
   void derivative(const double* x, double t, const UavInput* in, double* dxdt,
                   Diagnostics* diag) const;
 
@@ -131,6 +132,9 @@ class Plant {
   const RotationalModel& rotational() const { return rot_; }
 
  private:
+  /// derivative(); rates = false: diagnostics only (dxdt unused).
+  template <bool rates>
+  void derivative(const double* x, double t, const UavInput* in, double* dxdt, Diagnostics* diag) const;
   /// Penalty ground force (N) on a body of the given ground coefficients.
   struct Contact { double k = 0, c = 0, ct = 0; };
   static Vec3 ground_force(const Contact& c, const Vec3& p, const Vec3& v) {

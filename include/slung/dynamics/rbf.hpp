@@ -29,6 +29,7 @@ bool gaussians_avx2(const double* centres, int m, const double* z, double scale,
 /// one pass over the nb × 3 row-major weights w: h = wᵀ φ and
 /// dw_k = cr φ_k + c_leak w_k per row k, with cr = −η (d_i + b_i) r (3 values)
 /// and c_leak = −δ η. AVX2+FMA where the CPU has it (see gaussians()).
+/// dw null: h alone, the same bits (what diagnostics need).
 void rbf_output_and_rate(const double* phi, int nb, const double* w, double* dw, const double* cr, double c_leak,
                          double* h);
 
