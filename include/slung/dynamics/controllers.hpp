@@ -31,7 +31,9 @@ class ThrustMapping {
     const double along = u[0] * cy_ + u[1] * sy_;
     const double norm = std::sqrt(u[0] * u[0] + u[1] * u[1] + az * az);
     const double s_phi = std::clamp((u[0] * sy_ - u[1] * cy_) / norm, -1.0, 1.0);
-    double theta = std::atan2(along, az), phi = std::asin(s_phi);
+    // atan2(along, a_z) of MODEL.md §4.2 as atan(along / a_z): the same angle,
+    // a_z ≥ f_min g > 0; glibc's atan costs less than half its atan2.
+    double theta = std::atan(along / az), phi = std::asin(s_phi);
     // cos of the unclamped angles in closed form (saves two cos calls).
     double c_theta = az / std::sqrt(along * along + az * az);
     double c_phi = std::sqrt(1.0 - s_phi * s_phi);
