@@ -43,11 +43,17 @@ void gaussians_avx2(const double* c, int m, const double* z, double scale, doubl
 }
 
 void sincos3_avx2(const double* x, double* s, double* c) {
-  // Three lanes in and out (the fourth is 0 and dropped), no copies through the stack.
-  const __m256i three = _mm256_setr_epi64x(-1, -1, -1, 0);
-  const Sleef___m256d_2 sc = Sleef_sincosd4_u10avx2(_mm256_maskload_pd(x, three));
-  _mm256_maskstore_pd(s, three, sc.x);
-  _mm256_maskstore_pd(c, three, sc.y);
+  const Sleef___m256d_2 sc = Sleef_sincosd4_u10avx2(_mm256_setr_pd(x[0], x[1], x[2], 0.0));
+  // Through the stack, not masked loads and stores: fewer instructions, but
+  // the caller's loads of s and c then wait for the masked stores (no store
+  // forwarding; measured +5% per RHS on AMD EPYC).
+  alignas(32) double ss[4], cc[4];
+  _mm256_store_pd(ss, sc.x);
+  _mm256_store_pd(cc, sc.y);
+  for (int k = 0; k < 3; ++k) {
+    s[k] = ss[k];
+    c[k] = cc[k];
+  }
 }
 
 }  // namespace slung::simd
