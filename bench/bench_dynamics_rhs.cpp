@@ -74,15 +74,15 @@ BENCHMARK(BM_Rhs)->ArgNames({"N", "m", "t"})
     ->Args({2, 9, 10})->Args({2, 25, 10})->Args({2, 49, 10})->Args({4, 25, 10})
     ->Args({2, 25, 35})->Args({2, 25, 0});
 
-// The observer's evaluation with diagnostics (one per dt_out sample).
+// The observer's evaluation with diagnostics (one per dt_out sample), as
+// the run's observer calls it: without ẋ.
 void BM_RhsDiagnostics(benchmark::State& st) {
   const slung::ClosedLoop cl(scenario(static_cast<int>(st.range(0)), static_cast<int>(st.range(1))));
   const slung::State x = state_at(cl, 10.0);
-  slung::State dx(x.size());
   slung::Diagnostics diag = cl.make_diagnostics();
   for (auto _ : st) {
-    cl.evaluate(x, 10.0, &dx, diag);
-    benchmark::DoNotOptimize(dx.data());
+    cl.evaluate(x, 10.0, nullptr, diag);
+    benchmark::DoNotOptimize(diag.u_cmd.data());
     benchmark::ClobberMemory();
   }
   st.SetItemsProcessed(st.iterations());

@@ -163,16 +163,16 @@ void BM_ReplayRunRhs(benchmark::State& st) {
 }
 BENCHMARK(BM_ReplayRunRhs)->Unit(benchmark::kMillisecond);
 
-// The observer's diagnostics evaluations of one run (one per sample), alone.
+// The observer's diagnostics evaluations of one run (one per sample), alone,
+// as the run's observer calls them: without ẋ.
 void BM_ReplayRunObserverEvals(benchmark::State& st) {
   const Recorded& rec = recorded();
   const slung::ClosedLoop cl(paper_obstacle());
-  slung::State dx(rec.xs[0].size());
   slung::Diagnostics diag = cl.make_diagnostics();
   for (auto _ : st) {
     for (std::size_t k = 0; k < rec.samples.size(); ++k) {
-      cl.evaluate(rec.samples[k], rec.sample_t[k], &dx, diag);
-      benchmark::DoNotOptimize(dx.data());
+      cl.evaluate(rec.samples[k], rec.sample_t[k], nullptr, diag);
+      benchmark::DoNotOptimize(diag.u_cmd.data());
     }
   }
   st.counters["samples"] = static_cast<double>(rec.samples.size());
