@@ -354,7 +354,8 @@ Table build_table() {
 
   t.group("integration", "time integration with Boost.Odeint (MODEL.md §7)");
   t.add(T::enumeration, "integration.stepper", "", "",
-        "rk4 (fixed dt), dopri5 (adaptive, explicit) or ark4 (adaptive, cables and ground implicit)",
+        "rk4 (fixed dt), dopri5 (adaptive, explicit) or ark4 (adaptive, cables and ground implicit: "
+        "for stiff cables)",
         S(integration.stepper)).info.choices = {"rk4", "dopri5", "ark4"};
   t.add(T::number, "integration.dt", "s", ">0", "rk4 step (<= dt_out)", S(integration.dt));
   t.add(T::number, "integration.abs_tol", "", ">0", "dopri5/ark4 absolute tolerance", S(integration.abs_tol));
