@@ -15,13 +15,15 @@ from test_mpi import every_rank_exit_code, mpi_cmd, mpi_slung, slung
 from test_resume_kill import contents, journal_rows
 from test_tune import SPEC, write
 
-# test_tune's search with 8 inner runs of 8 s at tolerance 1e-6, at most 24
-# candidates, 6 out of sample: about 3 s, so a signal lands mid-search
+# test_tune's search with 8 inner runs of 30 s at tolerance 1e-6, at most 40
+# candidates, 6 out of sample: about 4 s on 2 ranks. mpirun passes SIGTERM on
+# about 1 s late (measured: rows kept coming for 1 s), so the search must
+# outlast that for the signal to land mid-search (8 s runs took 1.2 s in all)
 MPI_SPEC = copy.deepcopy(SPEC)
 MPI_SPEC["name"] = "py_mpi_tune"
-MPI_SPEC["base"]["integration"].update({"t_end": 8, "abs_tol": 1e-6, "rel_tol": 1e-6})
+MPI_SPEC["base"]["integration"].update({"t_end": 30, "abs_tol": 1e-6, "rel_tol": 1e-6})
 MPI_SPEC["random"]["samples"] = 8
-MPI_SPEC["tune"]["max_evaluations"] = 24
+MPI_SPEC["tune"]["max_evaluations"] = 40
 
 
 @pytest.fixture(scope="module")
