@@ -120,18 +120,12 @@ void rbf_output_and_rate(const double* phi, int nb, const double* w, double* dw,
   if (cpu_has_avx2_fma())
     k = dw ? rbf_rows_avx2<true>(phi, nb, w, dw, cr, c_leak, h) : rbf_rows_avx2<false>(phi, nb, w, dw, cr, c_leak, h);
 #endif
-  if (!dw) {
-    for (; k < nb; ++k)
-      for (int a = 0; a < 3; ++a) h[a] += phi[k] * w[3 * k + a];
-    return;
-  }
-  for (; k < nb; ++k) {
+  for (; k < nb; ++k) {  // the rows the kernel left (all of them without AVX2)
     const double f = phi[k];
     const double* wk = w + 3 * k;
-    double* dk = dw + 3 * k;
     for (int a = 0; a < 3; ++a) {
       h[a] += f * wk[a];
-      dk[a] = cr[a] * f + c_leak * wk[a];
+      if (dw) dw[3 * k + a] = cr[a] * f + c_leak * wk[a];
     }
   }
 }

@@ -36,20 +36,10 @@ bool cpu_has_avx2_fma() {
 #endif
 }
 
-bool sincos3_avx2(const double* x, double* s, double* c) {
-#ifdef SLUNG_HAVE_AVX2
-  if (!cpu_has_avx2_fma()) return false;
-  simd::sincos3_avx2(x, s, c);  // any argument: SLEEF reduces huge ones exactly, NaN/Inf give NaN
-  return true;
-#else
-  (void)x, (void)s, (void)c;
-  return false;
-#endif
-}
-
 void sincos3(const double* x, double* s, double* c) {
 #ifdef SLUNG_HAVE_AVX2
-  if (cpu_has_avx2_fma()) return simd::sincos3_avx2(x, s, c);  // one call less on the RHS path
+  // Any argument: SLEEF reduces huge ones exactly, NaN/Inf give NaN.
+  if (cpu_has_avx2_fma()) return simd::sincos3_avx2(x, s, c);
 #endif
   sincos3_std(x, s, c);
 }

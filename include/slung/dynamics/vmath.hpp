@@ -18,8 +18,6 @@ void sincos3(const double* x, double* s, double* c);
 
 /// The portable path (std::sin / std::cos), for tests.
 void sincos3_std(const double* x, double* s, double* c);
-/// The AVX2 path; returns false (and does nothing) without AVX2/FMA.
-bool sincos3_avx2(const double* x, double* s, double* c);
 
 /// out[i] = a[0]·x[0][i] + a[1]·x[1][i] + … + a[n−1]·x[n−1][i] for i < size,
 /// 1 ≤ n ≤ 8, summed left to right with separate multiplies and adds (no
