@@ -206,6 +206,12 @@ nlohmann::json run_params(const SweepSource& source, std::size_t run) {
   return j;
 }
 
+nlohmann::json run_params(const SweepSource& source, std::size_t run, const Scenario& scenario) {
+  nlohmann::json j = scenario_to_json(scenario);
+  if (source.extra_params) merge_extra_params(j, source.extra_params(run));
+  return j;
+}
+
 SweepSource source_from_plan(const SweepPlan& plan) {
   SweepSource s;
   s.size = plan.size();

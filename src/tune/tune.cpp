@@ -85,8 +85,9 @@ class InnerRunner {
               int threads)
       : journal_(journal), rows_(rows), opt_(opt), threads_(threads) {}
 
-  // Runs journal indices base + j (j < n) that are not in `rows` yet; returns
-  // the rows in order, or throws Interrupted.
+  // Runs journal indices base + j (j < n) that are not in `rows` yet; moves
+  // the rows out of `rows` in order (each is needed once), or throws
+  // Interrupted with `rows` as it was plus the runs done.
   std::vector<io::ResultRow> run(const sweep::SweepSource& src, const std::string& key, std::uint64_t base,
                                  std::size_t n, double& seconds, std::size_t& ran) {
     std::vector<std::size_t> todo;
@@ -122,12 +123,11 @@ class InnerRunner {
         last_sync_ = clock_type::now();
       }
     }
+    for (std::size_t j = 0; j < n; ++j)
+      if (!rows_.count(base + j)) throw Interrupted{};
     std::vector<io::ResultRow> out;
-    for (std::size_t j = 0; j < n; ++j) {
-      const auto it = rows_.find(base + j);
-      if (it == rows_.end()) throw Interrupted{};
-      out.push_back(it->second);
-    }
+    out.reserve(n);
+    for (std::size_t j = 0; j < n; ++j) out.push_back(std::move(rows_.extract(base + j).mapped()));
     return out;
   }
 
@@ -206,12 +206,13 @@ class FileParams {
   }
   // Row i's flattened /params if its scenario resolves.
   std::optional<Leaves> resolved(std::size_t i) const {
+    std::optional<Scenario> s;
     try {
-      (void)file_.scenario(i);
+      s = file_.scenario(i);
     } catch (const std::exception&) {
       return std::nullopt;
     }
-    return io::flatten_params(json(i));
+    return io::flatten_params(sweep::run_params(file_, i, *s));
   }
 
   const sweep::SweepSource& file_;
@@ -337,15 +338,10 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   CandidateSources sources(plan);
   // Rows go to the file as each candidate finishes (the search visits them
   // in order), so memory holds one candidate's rows, not the tuning's.
-  std::optional<io::ResultsFileWriter> file;
-  file.emplace(out, cols);
-  const auto append = [&](const std::vector<io::ResultRow>& rs, std::uint64_t first_run) {
+  io::ResultsFileWriter file(out, cols);
+  const auto append = [&](const std::vector<io::ResultRow>& rs) {
     const auto t0 = clock_type::now();
-    for (const io::ResultRow& r : rs) {
-      io::ResultRow copy = r;
-      copy.run = first_run++;
-      file->append(copy);
-    }
+    for (const io::ResultRow& r : rs) file.append(r);
     sum.write_seconds += seconds_since(t0);
   };
 
@@ -363,8 +359,7 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
     const std::vector<io::ResultRow> cand =
         inner.run(sources(key), key, c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
     const bool from_journal = sum.runs_done == ran_before;
-    append(cand, c * n_inner);
-    rows.erase(rows.lower_bound(c * n_inner), rows.lower_bound((c + 1) * n_inner));
+    append(cand);  // numbered c n_inner + j already, as journaled
     sum.resumed_candidates += from_journal;
     figures.push_back(evaluate(t, cand, cols));
     const Figures& f = figures.back();
@@ -436,7 +431,8 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
 
   // ---- the file: candidates' runs (appended above), then the out-of-sample runs
   const std::size_t n_cand = xs.size(), n_search = n_cand * n_inner, n_oos = oos_rows.size();
-  append(oos_rows, n_search);
+  for (std::size_t k = 0; k < n_oos; ++k) oos_rows[k].run = n_search + k;  // journaled from kOutOfSampleBase
+  append(oos_rows);
   const sweep::SweepSource file_src =
       sweep::tuning_source(sources.inner(), xs, sources.out_of_sample(), sum.has_out_of_sample ? &sum.best_x : nullptr);
   std::vector<std::string> decision_paths;
@@ -507,7 +503,7 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   const auto t_write = clock_type::now();
   journal->sync();
   const FileParams params(file_src, t, n_cand, n_inner);
-  file->finish(info, [&](std::size_t i) { return params.json(i); }, [&](std::size_t i) { return params.leaves(i); },
+  file.finish(info, [&](std::size_t i) { return params.json(i); }, [&](std::size_t i) { return params.leaves(i); },
                sweep::param_doc, groups);
   sum.write_seconds += seconds_since(t_write);
   if (std::remove(ckpt.c_str()) != 0)

@@ -59,6 +59,8 @@ struct SweepSource {
 /// the scenario cannot be built) with `extra_params` merged in as described
 /// there. What every writer of a results file stores (run, merge, replay).
 nlohmann::json run_params(const SweepSource& source, std::size_t run);
+/// The same from the run's scenario, already resolved.
+nlohmann::json run_params(const SweepSource& source, std::size_t run, const Scenario& scenario);
 
 /// The SweepSource of a plan (n_uav from run 0). Throws InputError if the
 /// plan varies n_uav (one file holds one team size).
