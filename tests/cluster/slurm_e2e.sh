@@ -152,8 +152,11 @@ echo "ok: the merged shards${mpi_job:+ and the MPI job} equal the single-machine
 # ---- (c) the time limit: SIGTERM to the job's steps, as --signal=TERM@120
 # does; the job must stop cleanly, requeue itself and finish with --resume.
 [ "$with_mpi" = mpi ] || exit 0
-"$python" -c 'import json, sys; s = json.load(open(sys.argv[1])); s["random"]["samples"] = 1500
-s["name"] = "ci_smoke_long"; json.dump(s, open(sys.argv[2], "w"))' "$spec" "$tmp/long.json"  # 4,500 runs
+# 12,000 runs (≈ 20 s on 2 ranks): with 4,500 (≈ 7 s) the journal reached the
+# size below and the signal reached the ranks (about 1 s later) only after
+# the last run, so the job completed instead of requeueing (seen in CI).
+"$python" -c 'import json, sys; s = json.load(open(sys.argv[1])); s["random"]["samples"] = 4000
+s["name"] = "ci_smoke_long"; json.dump(s, open(sys.argv[2], "w"))' "$spec" "$tmp/long.json"
 "$slung" run "$tmp/long.json" -j 2 -o "$tmp/long_ref.h5" --quiet || fail "the long reference sweep failed"
 long_job=$(sbatch --parsable "${one[@]}" --ntasks=2 --ntasks-per-node=2 -o "$tmp/jobs/long.out" \
   "$src/cluster/slurm/mpi.sbatch" "$tmp/long.json" -o "$tmp/long.h5" --quiet) || fail "sbatch the long job"
