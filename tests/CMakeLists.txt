@@ -14,6 +14,16 @@ foreach(src ${test_srcs})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
+# The kernels' narrower paths on a CPU that has the wider ones: SLUNG_SIMD
+# caps the level (vmath.hpp), so AVX2 and the portable code stay tested on an
+# AVX-512 machine.
+foreach(level avx2 portable)
+  foreach(t test_dynamics_vmath test_dynamics_exp)
+    add_test(NAME ${t}_simd_${level} COMMAND ${t})
+    set_tests_properties(${t}_simd_${level} PROPERTIES ENVIRONMENT "SLUNG_SIMD=${level}" TIMEOUT 120)
+  endforeach()
+endforeach()
+
 # CLI and Python tests are CMake scripts / pytest files in their own file.
 file(GLOB cli_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cmake)
 foreach(f ${cli_tests})

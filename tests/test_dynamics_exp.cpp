@@ -1,6 +1,6 @@
 // The batched exponential and Gaussian kernels of the RBF network (rbf.hpp,
-// MODEL.md §4.1) against std::exp: every code path (SSE2, AVX2+FMA where the
-// CPU has it) within 1 ulp on the exponential, and the Gaussians within a few
+// MODEL.md §4.1) against std::exp: every code path (SSE2, AVX2+FMA and
+// AVX-512F where the CPU has them; AVX-512 bit for bit as AVX2) within 1 ulp on the exponential, and the Gaussians within a few
 // ulp of the written-out formula, for every neuron count's tail handling.
 #include <slung/dynamics/rbf.hpp>
 
@@ -62,7 +62,7 @@ TEST(GaussianKernels, MatchTheFormulaForEveryTail) {
       double z[6];
       for (double& v : z) v = u(gen);
       const double scale = -2.0;  // σ = 0.5
-      std::vector<double> want(m), tol(m), sse(m + 3, -1.0), avx(m + 3, -1.0);
+      std::vector<double> want(m), tol(m), sse(m + 3, -1.0), avx(m + 3, -1.0), avx512(m + 3, -1.0);
       for (int k = 0; k < m; ++k) {
         double d2 = 0.0;
         for (int j = 0; j < 6; ++j) d2 += (c(k, j) - z[j]) * (c(k, j) - z[j]);
@@ -73,10 +73,14 @@ TEST(GaussianKernels, MatchTheFormulaForEveryTail) {
       }
       gaussians_sse2(c.data(), m, z, scale, sse.data());
       const bool has_avx2 = gaussians_avx2(c.data(), m, z, scale, avx.data());
+      const bool has_avx512 = gaussians_avx512(c.data(), m, z, scale, avx512.data());
       for (int k = 0; k < m; ++k) {
         EXPECT_NEAR(sse[k], want[k], tol[k]) << "m " << m << " k " << k;
         if (has_avx2) {
           EXPECT_NEAR(avx[k], want[k], tol[k]) << "m " << m << " k " << k;
+        }
+        if (has_avx512) {  // the same bits as AVX2, so a run does not depend on which of the two it ran on
+          EXPECT_EQ(avx512[k], avx[k]) << "m " << m << " k " << k;
         }
       }
       for (int k = m; k < m + 3; ++k) {
@@ -84,8 +88,31 @@ TEST(GaussianKernels, MatchTheFormulaForEveryTail) {
         if (has_avx2) {
           EXPECT_EQ(avx[k], -1.0);
         }
+        if (has_avx512) {
+          EXPECT_EQ(avx512[k], -1.0);
+        }
       }
     }
+  }
+}
+
+// Far from every centre the Gaussians are 0 (argument below −700), and a NaN
+// input gives NaN, on every path (the observer reports a NaN state).
+TEST(GaussianKernels, UnderflowAndNaNOnEveryPath) {
+  const int m = 25;
+  const Eigen::Matrix<double, Eigen::Dynamic, 6> c = halton_centres(m);
+  const double far[6] = {30, 0, 0, 0, 0, 0}, nan_z[6] = {std::numeric_limits<double>::quiet_NaN(), 0, 0, 0, 0, 0};
+  using Kernel = bool (*)(const double*, int, const double*, double, double*);
+  const Kernel sse2 = [](const double* centres, int n, const double* z, double s, double* phi) {
+    gaussians_sse2(centres, n, z, s, phi);
+    return true;
+  };
+  for (const Kernel kernel : {sse2, &gaussians_avx2, &gaussians_avx512}) {
+    std::vector<double> phi(m, -1.0);
+    if (!kernel(c.data(), m, far, -2.0, phi.data())) continue;  // not on this CPU
+    for (double v : phi) EXPECT_EQ(v, 0.0);
+    kernel(c.data(), m, nan_z, -2.0, phi.data());
+    for (double v : phi) EXPECT_TRUE(std::isnan(v));
   }
 }
 

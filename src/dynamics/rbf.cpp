@@ -108,8 +108,20 @@ bool gaussians_avx2(const double* c, int m, const double* z, double scale, doubl
 #endif
 }
 
+bool gaussians_avx512(const double* c, int m, const double* z, double scale, double* phi) {
+#ifdef SLUNG_HAVE_AVX2
+  if (simd_level() != SimdLevel::avx512) return false;
+  simd::gaussians_avx512(c, m, z, scale, phi);
+  return true;
+#else
+  (void)c, (void)m, (void)z, (void)scale, (void)phi;
+  return false;
+#endif
+}
+
 void gaussians(const double* c, int m, const double* z, double scale, double* phi) {
-  if (!gaussians_avx2(c, m, z, scale, phi)) gaussians_sse2(c, m, z, scale, phi);
+  if (!gaussians_avx512(c, m, z, scale, phi) && !gaussians_avx2(c, m, z, scale, phi))
+    gaussians_sse2(c, m, z, scale, phi);
 }
 
 void rbf_output_and_rate(const double* phi, int nb, const double* w, double* dw, const double* cr, double c_leak,

@@ -20,7 +20,7 @@ inline void gaussians4(const double* c, int m, int k, const __m256d* zj, __m256d
     d2 = _mm256_fmadd_pd(d, d, d2);
   }
   const __m256d x = _mm256_mul_pd(d2, s);
-  const __m256d y = Sleef_expd4_u10avx2(x);
+  const __m256d y = Sleef_finz_expd4_u10avx2(x);  // deterministic: the bits of the AVX-512 kernel
   const __m256d keep = _mm256_cmp_pd(x, _mm256_set1_pd(-700.0), _CMP_GE_OQ);  // false below −700 and for NaN
   const __m256d nan = _mm256_cmp_pd(x, x, _CMP_UNORD_Q);
   const __m256d out = _mm256_or_pd(_mm256_and_pd(keep, y), _mm256_and_pd(nan, x));

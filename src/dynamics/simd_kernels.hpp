@@ -1,12 +1,16 @@
 #pragma once
-// AVX2+FMA kernels of the RHS (src/dynamics/simd_avx2.cpp, compiled with
-// -mavx2 -mfma). Call them only where cpu_has_avx2_fma() (vmath.hpp) is true.
-// The math functions are SLEEF's (libsleef, 1.0-ulp variants).
+// AVX2+FMA and AVX-512F kernels of the RHS (src/dynamics/simd_avx2.cpp and
+// simd_avx512.cpp, compiled with -mavx2 -mfma and -mavx512f -mfma). Call them
+// only where simd_level() (vmath.hpp) allows. The math functions are SLEEF's
+// (libsleef, 1.0-ulp variants; the exponential its deterministic one, the
+// same bits at either width).
 namespace slung::simd {
 
 /// phi[k] = exp(scale · |z − c_k|²), k < m (centres column-major, m × 6);
 /// 0 where the argument is below −700, NaN stays NaN (rbf.hpp).
 void gaussians_avx2(const double* centres, int m, const double* z, double scale, double* phi);
+/// The same, eight neurons at a time: the same bits as gaussians_avx2.
+void gaussians_avx512(const double* centres, int m, const double* z, double scale, double* phi);
 
 /// sin and cos of x[0..3) (any finite or non-finite x).
 void sincos3_avx2(const double* x, double* s, double* c);

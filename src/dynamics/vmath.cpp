@@ -12,7 +12,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace slung {
@@ -24,17 +26,35 @@ void sincos3_std(const double* x, double* s, double* c) {
   }
 }
 
-bool cpu_has_avx2_fma() {
+namespace {
+
+SimdLevel detect_simd_level() {
 #ifdef SLUNG_HAVE_AVX2
-  static const bool ok = [] {
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  }();
-  return ok;
+  __builtin_cpu_init();
+  SimdLevel level = SimdLevel::portable;
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
+    level = __builtin_cpu_supports("avx512f") ? SimdLevel::avx512 : SimdLevel::avx2;
+  if (const char* cap = std::getenv("SLUNG_SIMD")) {
+    const std::string c = cap;
+    const SimdLevel most = c == "portable" ? SimdLevel::portable
+                           : c == "avx2"   ? SimdLevel::avx2
+                                           : SimdLevel::avx512;
+    level = std::min(level, most);
+  }
+  return level;
 #else
-  return false;
+  return SimdLevel::portable;
 #endif
 }
+
+}  // namespace
+
+SimdLevel simd_level() {
+  static const SimdLevel level = detect_simd_level();
+  return level;
+}
+
+bool cpu_has_avx2_fma() { return simd_level() >= SimdLevel::avx2; }
 
 void sincos3(const double* x, double* s, double* c) {
 #ifdef SLUNG_HAVE_AVX2
@@ -77,6 +97,14 @@ template <int N>
 __attribute__((target("avx2"))) void combine_avx2(double* out, long size, const double* const* x, const double* a) {
   combine<N>(out, size, x, a);
 }
+// avx512f brings FMA instructions: this file is compiled with -ffp-contract=off
+// (CMakeLists.txt) so that a·x + acc stays a multiply and an add; the tests
+// compare bits with the portable path.
+template <int N>
+__attribute__((target("avx512f"))) void combine_avx512(double* out, long size, const double* const* x,
+                                                       const double* a) {
+  combine<N>(out, size, x, a);
+}
 #endif
 
 using CombineFn = void (*)(double*, long, const double* const*, const double*);
@@ -84,7 +112,9 @@ using CombineFn = void (*)(double*, long, const double* const*, const double*);
 template <int... N>
 const CombineFn* combine_table(std::integer_sequence<int, N...>, bool avx2_if_present) {
 #ifdef SLUNG_HAVE_AVX2
+  static const CombineFn avx512[] = {combine_avx512<N + 1>...};
   static const CombineFn avx2[] = {combine_avx2<N + 1>...};
+  if (avx2_if_present && simd_level() == SimdLevel::avx512) return avx512;
   if (avx2_if_present && cpu_has_avx2_fma()) return avx2;
 #else
   (void)avx2_if_present;
@@ -105,6 +135,11 @@ constexpr int kMaxTerms = 8;
 #ifdef SLUNG_HAVE_AVX2
 __attribute__((target("avx2"))) void scaled_error_avx2(double* err, long size, const double* x, const double* dxdt,
                                                        double eps_abs, double eps_rel, double a_x, double a_dxdt) {
+  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
+}
+__attribute__((target("avx512f"))) void scaled_error_avx512(double* err, long size, const double* x,
+                                                           const double* dxdt, double eps_abs, double eps_rel,
+                                                           double a_x, double a_dxdt) {
   scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
 }
 #endif
@@ -133,6 +168,23 @@ __attribute__((target("avx2"))) double max_abs_avx2(const double* x, long size) 
   double m = max_abs_scalar(lanes, 8);
   return std::max(m, max_abs_scalar(x + i, size - i));
 }
+
+__attribute__((target("avx512f"))) double max_abs_avx512(const double* x, long size) {
+  __m512d m0 = _mm512_setzero_pd(), m1 = _mm512_setzero_pd();
+  long i = 0;
+  // As in max_abs_avx2: max_pd(a, m) keeps m where a is NaN. (The maskz forms
+  // with every lane set: GCC 12's plain _mm512_max_pd trips -Wmaybe-uninitialized.)
+  const __mmask8 all = 0xFF;
+  for (; i + 16 <= size; i += 16) {
+    m0 = _mm512_maskz_max_pd(all, _mm512_abs_pd(_mm512_loadu_pd(x + i)), m0);
+    m1 = _mm512_maskz_max_pd(all, _mm512_abs_pd(_mm512_loadu_pd(x + i + 8)), m1);
+  }
+  alignas(64) double lanes[16];
+  _mm512_store_pd(lanes, m0);
+  _mm512_store_pd(lanes + 8, m1);
+  double m = max_abs_scalar(lanes, 16);
+  return std::max(m, max_abs_scalar(x + i, size - i));
+}
 #endif
 
 void check_terms(int n) {
@@ -156,6 +208,8 @@ void linear_combination_portable(double* out, long size, int n, const double* co
 void relative_error(double* err, long size, const double* x, const double* dxdt, double eps_abs, double eps_rel,
                     double a_x, double a_dxdt) {
 #ifdef SLUNG_HAVE_AVX2
+  if (simd_level() == SimdLevel::avx512)
+    return scaled_error_avx512(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
   if (cpu_has_avx2_fma()) return scaled_error_avx2(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
 #endif
   scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
@@ -168,6 +222,7 @@ void relative_error_portable(double* err, long size, const double* x, const doub
 
 double max_abs(const double* x, long size) {
 #ifdef SLUNG_HAVE_AVX2
+  if (simd_level() == SimdLevel::avx512) return max_abs_avx512(x, size);
   if (cpu_has_avx2_fma()) return max_abs_avx2(x, size);
 #endif
   return max_abs_scalar(x, size);

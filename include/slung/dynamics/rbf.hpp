@@ -15,8 +15,8 @@
 namespace slung {
 
 /// The m Gaussians exp(scale · |z − c_k|²) (scale = −1/(2σ²)) into phi[0..m),
-/// centres column-major (m × 6). AVX2+FMA where the CPU has it (checked once,
-/// cached), else SSE2 (or scalar); the exponential is SLEEF's 1.0-ulp exp.
+/// centres column-major (m × 6). AVX-512F or AVX2+FMA where the CPU has them
+/// (simd_level(), vmath.hpp), else SSE2 (or scalar); the exponential is SLEEF's 1.0-ulp exp.
 /// The AVX2 path forms |z − c_k|² with FMA, so the two paths may differ by a
 /// few ulp of the argument times |argument| — a run is bit-identical across
 /// thread counts on one machine, not across CPUs with and without AVX2.
@@ -24,6 +24,9 @@ void gaussians(const double* centres, int m, const double* z, double scale, doub
 void gaussians_sse2(const double* centres, int m, const double* z, double scale, double* phi);
 /// Returns false (and does nothing) where the CPU lacks AVX2/FMA.
 bool gaussians_avx2(const double* centres, int m, const double* z, double scale, double* phi);
+/// Eight neurons at a time, the same bits as gaussians_avx2; false (and
+/// nothing done) below simd_level() avx512 (vmath.hpp).
+bool gaussians_avx512(const double* centres, int m, const double* z, double scale, double* phi);
 
 /// The network's output and weight rate (MODEL.md §4.1, paper eqs. 13–14) in
 /// one pass over the nb × 3 row-major weights w: h = wᵀ φ and

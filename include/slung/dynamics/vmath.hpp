@@ -10,7 +10,15 @@
 
 namespace slung {
 
-/// Whether this CPU runs the AVX2+FMA kernels (vmath, rbf); asked once.
+/// The widest kernels this process runs (vmath, rbf): AVX-512F where the CPU
+/// has it and AVX2+FMA, else AVX2+FMA, else the portable SSE2 code; detected
+/// once. The environment variable SLUNG_SIMD (`portable`, `avx2`, `avx512`)
+/// caps it, read at the first call; any other value leaves it uncapped. The
+/// stepper algebra gives the same bits on every level, the RBF kernels the
+/// same bits at avx2 and avx512.
+enum class SimdLevel { portable = 0, avx2 = 1, avx512 = 2 };
+SimdLevel simd_level();
+/// simd_level() ≥ avx2.
 bool cpu_has_avx2_fma();
 
 /// s[k] = sin(x[k]), c[k] = cos(x[k]) for k = 0, 1, 2.
