@@ -104,7 +104,7 @@ TEST(SimFailures, CollisionIsFlaggedWhenNotStopping) {
 
 TEST(SimFailures, TinyWallBudgetTimesOut) {
   Scenario s = paper();
-  s.integration.max_wall_seconds = 1e-3;  // a paper run needs > 20 ms
+  s.integration.max_wall_seconds = 1e-3;  // a paper run needs ≈ 10 ms or more
   const RunResult r = slung::simulate(s);
   EXPECT_EQ(r.status, RunStatus::timeout);
   expect_partial_metrics(r, s);

@@ -104,8 +104,10 @@ class Observer {
 
   void operator()(const State& x, double t) {
     last_t_ = t;
-    for (double v : x)
-      if (!std::isfinite(v)) throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
+    // One test per entry and no early exit, so that the compiler vectorises it.
+    bool finite = true;
+    for (double v : x) finite &= std::abs(v) <= std::numeric_limits<double>::max();
+    if (!finite) throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
     cl_.evaluate(x, t, nullptr, diag_);  // the diagnostics alone: ẋ is not needed here
     const SampleEvents ev = metrics_.observe(t, x, diag_);
     if (traj_) traj_->observe(index_, t, x, diag_);
@@ -131,7 +133,9 @@ class Observer {
                                  : "UAVs " + fmt(ev.min_pair_distance) + " m apart < 2 uav_radius = " + fmt(two_r) + " m";
       throw StopRun{RunStatus::collided, "collision at t = " + fmt(t) + " s (" + what + ")"};
     }
-    check_wall(t);
+    // The clock every 16th sample: it costs ≈ 1% of a run at every one, and
+    // the stepping loop checks it between samples too.
+    if ((index_ & 15) == 0) check_wall(t);
   }
 
   void check_wall(double t) const {
