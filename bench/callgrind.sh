@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Instruction counts (valgrind --tool=callgrind) of one default run of the
+# Instruction counts (valgrind --tool=callgrind; valgrind has no AVX-512, so
+# this counts the AVX2 path) of one default run of the
 # paper obstacle scenario, split into the stepper's RHS evaluations, the
 # observer's diagnostics evaluations, the metrics, and the rest (stepper
 # algebra, dense output, driver, UUB). Repeatable whatever else the machine
