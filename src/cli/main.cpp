@@ -1,5 +1,6 @@
 // slung: batch parameter sweeps of multi-UAV slung-load teams (README.md).
 #include "cli.hpp"
+#include <slung/dynamics/vmath.hpp>
 #include <slung/io/results.hpp>
 #include <slung/scenario.hpp>
 #include <slung/version.hpp>
@@ -9,7 +10,10 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"slung: parameter sweeps and Monte Carlo runs of quadrotor teams carrying a slung load"};
-  app.set_version_flag("--version", std::string(slung::kVersion) + " (" + slung::kGitSha + ")");
+  // The vector kernels too: results are the same at avx2 and avx512, not always at portable.
+  const slung::SimdLevel simd = slung::simd_level();
+  const char* kernels = simd == slung::SimdLevel::avx512 ? "avx512" : simd == slung::SimdLevel::avx2 ? "avx2" : "portable";
+  app.set_version_flag("--version", std::string(slung::kVersion) + " (" + slung::kGitSha + "), kernels " + kernels);
   app.require_subcommand(1);
   app.footer("Exit codes: 0 success, 1 error, 2 bad input (nothing ran), 3 expectations or tolerances not met\n"
              "(run, check, compare), or no feasible candidate (tune), 130 interrupted.");
