@@ -99,15 +99,15 @@ target_link_libraries(slung_scenario PUBLIC Eigen3::Eigen nlohmann_json::nlohman
 
 slung_module(slung_dynamics dynamics)
 target_link_libraries(slung_dynamics PUBLIC slung_scenario Eigen3::Eigen PRIVATE PkgConfig::SLEEF Boost::headers)
+# The stage sums must stay one multiply and one add per term on every path (vmath.hpp);
+# GCC contracts them to FMA wherever the target has it (avx512f does, aarch64 always) unless told not to.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/dynamics/vmath.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 # The AVX2 kernels (SLEEF's exp, sincos) are called only after a run-time CPU check (vmath.hpp),
 # so the rest of the build stays generic x86-64.
 string(TOLOWER "${CMAKE_SYSTEM_PROCESSOR}" slung_cpu)
 if(slung_cpu MATCHES "^(x86_64|amd64)$")
   set_source_files_properties(${CMAKE_SOURCE_DIR}/src/dynamics/simd_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
   set_source_files_properties(${CMAKE_SOURCE_DIR}/src/dynamics/simd_avx512.cpp PROPERTIES COMPILE_OPTIONS "-mavx512f;-mfma")
-  # The stage sums must stay one multiply and one add per term on every path (vmath.hpp);
-  # GCC contracts them to FMA wherever the target has it (avx512f does) unless told not to.
-  set_source_files_properties(${CMAKE_SOURCE_DIR}/src/dynamics/vmath.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
   target_compile_definitions(slung_dynamics PRIVATE SLUNG_HAVE_AVX2=1)  # the one switch the sources test
 else()
   set_source_files_properties(${CMAKE_SOURCE_DIR}/src/dynamics/simd_avx2.cpp ${CMAKE_SOURCE_DIR}/src/dynamics/simd_avx512.cpp

@@ -1,6 +1,12 @@
 # cmake -DSLUNG=… -DSCENARIO=… -DDIR=… -P simd_same_run.cmake (registered by cli/simd.cmake)
 file(REMOVE_RECURSE ${DIR})
 file(MAKE_DIRECTORY ${DIR})
+# A value the tool does not know is bad input: exit 2, the variable named.
+set(ENV{SLUNG_SIMD} AVX2)
+execute_process(COMMAND ${SLUNG} --version RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 2 OR NOT err MATCHES "SLUNG_SIMD=\"AVX2\": must be portable, avx2 or avx512")
+  message(FATAL_ERROR "SLUNG_SIMD=AVX2: expected exit 2 naming the variable, got ${rc}:\n${out}\n${err}")
+endif()
 foreach(level widest avx2)
   if(level STREQUAL "avx2")
     set(ENV{SLUNG_SIMD} avx2)

@@ -62,7 +62,7 @@ TEST(GaussianKernels, MatchTheFormulaForEveryTail) {
       double z[6];
       for (double& v : z) v = u(gen);
       const double scale = -2.0;  // σ = 0.5
-      std::vector<double> want(m), tol(m), sse(m + 3, -1.0), avx(m + 3, -1.0), avx512(m + 3, -1.0);
+      std::vector<double> want(m), tol(m), sse(m + 7, -1.0), avx(m + 7, -1.0), avx512(m + 7, -1.0);
       for (int k = 0; k < m; ++k) {
         double d2 = 0.0;
         for (int j = 0; j < 6; ++j) d2 += (c(k, j) - z[j]) * (c(k, j) - z[j]);
@@ -83,7 +83,7 @@ TEST(GaussianKernels, MatchTheFormulaForEveryTail) {
           EXPECT_EQ(avx512[k], avx[k]) << "m " << m << " k " << k;
         }
       }
-      for (int k = m; k < m + 3; ++k) {
+      for (int k = m; k < m + 7; ++k) {  // a tail of up to 7 lanes at AVX-512
         EXPECT_EQ(sse[k], -1.0);
         if (has_avx2) {
           EXPECT_EQ(avx[k], -1.0);

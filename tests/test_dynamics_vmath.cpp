@@ -7,10 +7,13 @@
 #include <boost/numeric/odeint/algebra/detail/norm_inf.hpp>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 namespace slung {
@@ -75,6 +78,58 @@ TEST(Sincos3, HugeAndNonFiniteAngles) {
   double s2[3], c2[3];
   sincos3_std(y, s2, c2);
   for (int k = 0; k < 3; ++k) EXPECT_EQ(s2[k], std::sin(y[k]));
+}
+
+// Two UAVs' angles at once (one AVX-512 call where the CPU has it): the bits
+// of two sincos3 calls, for ordinary, huge and non-finite angles, and nothing
+// written past the six outputs.
+TEST(Sincos3x2, EqualsTwoSincos3CallsBitForBit) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-4.0, 4.0);
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  for (int trial = 0; trial < 20000; ++trial) {
+    double a[3], b[3];
+    for (int k = 0; k < 3; ++k) {
+      a[k] = trial % 97 == 0 ? 1e300 : u(rng);
+      b[k] = trial % 89 == 0 ? (k == 0 ? nan : -inf) : u(rng) * (trial % 7 == 0 ? 1e5 : 1.0);
+    }
+    double s[8], c[8], s_want[6], c_want[6];
+    for (int k = 0; k < 8; ++k) s[k] = c[k] = 42.0;
+    sincos3x2(a, b, s, c);
+    sincos3(a, s_want, c_want);
+    sincos3(b, s_want + 3, c_want + 3);
+    for (int k = 0; k < 6; ++k) {
+      if (std::isnan(s_want[k])) {
+        EXPECT_TRUE(std::isnan(s[k]) && std::isnan(c[k])) << trial << " " << k;
+      } else {
+        ASSERT_EQ(s[k], s_want[k]) << trial << " " << k;
+        ASSERT_EQ(c[k], c_want[k]) << trial << " " << k;
+      }
+    }
+    EXPECT_EQ(s[6], 42.0);
+    EXPECT_EQ(c[7], 42.0);
+  }
+}
+
+// The detection picks the widest level the CPU has, capped only by
+// SLUNG_SIMD: otherwise the wider kernels' tests above would pass without
+// running them. Skipped (after the check) where AVX-512 is not there.
+TEST(SimdLevel, IsTheWidestTheCpuHasUnlessCapped) {
+#if defined(__x86_64__)
+  __builtin_cpu_init();
+  const bool has_avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  const bool has_avx512 = has_avx2 && __builtin_cpu_supports("avx512f");
+  SimdLevel want = has_avx512 ? SimdLevel::avx512 : has_avx2 ? SimdLevel::avx2 : SimdLevel::portable;
+  const char* cap = std::getenv("SLUNG_SIMD");
+  const std::string c = cap ? cap : "";
+  if (c == "avx2") want = std::min(want, SimdLevel::avx2);
+  if (c == "portable") want = SimdLevel::portable;
+  EXPECT_EQ(static_cast<int>(simd_level()), static_cast<int>(want)) << "SLUNG_SIMD=" << c;
+  EXPECT_EQ(cpu_has_avx2_fma(), want >= SimdLevel::avx2);
+  if (!has_avx512) GTEST_SKIP() << "no AVX-512 on this CPU: its kernels are not exercised here";
+#else
+  EXPECT_EQ(static_cast<int>(simd_level()), static_cast<int>(SimdLevel::portable));
+#endif
 }
 
 // What odeint's default_operations compute per entry: a1·x1 + a2·x2 + … left

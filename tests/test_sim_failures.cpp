@@ -110,6 +110,16 @@ TEST(SimFailures, TinyWallBudgetTimesOut) {
   expect_partial_metrics(r, s);
 }
 
+// The observer reads the clock at every 16th sample and at the last: a run of
+// fewer than 16 samples must still time out.
+TEST(SimFailures, ShortRunStillTimesOut) {
+  Scenario s = paper();
+  s.integration.t_end = 0.1;  // 11 samples
+  s.integration.max_wall_seconds = 1e-9;
+  const RunResult r = slung::simulate(s);
+  EXPECT_EQ(r.status, RunStatus::timeout);
+}
+
 TEST(SimFailures, ImpossibleToleranceGivesStepFailed) {
   Scenario s = paper();
   s.integration.abs_tol = 1e-300;  // no step size satisfies it: the controller shrinks dt until it gives up

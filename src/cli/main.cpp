@@ -7,8 +7,19 @@
 
 #include <cstdlib>
 #include <iostream>
+#include <string>
 
 int main(int argc, char** argv) {
+  // The library leaves an unknown SLUNG_SIMD uncapped; the tool says so and stops (a typo meant
+  // to force the portable kernels, the one level with other bits, would otherwise pass unseen).
+  if (const char* cap = std::getenv("SLUNG_SIMD")) {
+    const std::string c = cap;
+    if (!c.empty() && c != "portable" && c != "avx2" && c != "avx512") {
+      std::cerr << "slung: error: environment variable SLUNG_SIMD=\"" << c
+                << "\": must be portable, avx2 or avx512 (or empty or unset)\n";
+      return 2;
+    }
+  }
   CLI::App app{"slung: parameter sweeps and Monte Carlo runs of quadrotor teams carrying a slung load"};
   // The vector kernels too: results are the same at avx2 and avx512, not always at portable.
   const slung::SimdLevel simd = slung::simd_level();

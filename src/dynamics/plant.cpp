@@ -221,9 +221,10 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
   }
 
   const double inv_m = 1.0 / m_q_;
+  double s_xi[6], c_xi[6];  // sin, cos of (φ, θ, ψ) of UAVs i and i + 1: one batched call at each even i
   for (int i = 0; i < n_; ++i) {
     const Vec3 p = xv.uav_position(i), v = xv.uav_velocity(i);
-    const Vec3 xi = xv.euler(i), xi_rate = xv.euler_rate(i);
+    const Vec3 xi_rate = xv.euler_rate(i);
     double T;
     Vec3 n;
     if (quasi_static_) {
@@ -245,8 +246,15 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
     if constexpr (!rates) continue;  // diagnostics only
     if (ground_) F += ground_force(contact_uav_, p, v);
     if (air_on_) F -= air_.drag_uav * (v - w);
+    if (i % 2 == 0) {
+      if (i + 1 < n_)
+        sincos3x2(xv.euler(i).data(), xv.euler(i + 1).data(), s_xi, c_xi);
+      else
+        sincos3(xv.euler(i).data(), s_xi, c_xi);
+    }
+    const Vec3 thrust_dir = body_z_from_trig(s_xi + 3 * (i % 2), c_xi + 3 * (i % 2));  // R e3
     dv.uav_position(i) = v;
-    dv.uav_velocity(i) = (in[i].u[0] * inv_m) * body_z_world(xi) + inv_m * F - kGravity * Vec3::UnitZ();
+    dv.uav_velocity(i) = (in[i].u[0] * inv_m) * thrust_dir + inv_m * F - kGravity * Vec3::UnitZ();
     dv.euler(i) = xi_rate;
     dv.euler_rate(i) = rot_.acceleration(xi_rate, in[i].u.tail<3>(), in[i].omega_residual);
   }

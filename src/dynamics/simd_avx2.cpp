@@ -43,7 +43,7 @@ void gaussians_avx2(const double* c, int m, const double* z, double scale, doubl
 }
 
 void sincos3_avx2(const double* x, double* s, double* c) {
-  const Sleef___m256d_2 sc = Sleef_sincosd4_u10avx2(_mm256_setr_pd(x[0], x[1], x[2], 0.0));
+  const Sleef___m256d_2 sc = Sleef_finz_sincosd4_u10avx2(_mm256_setr_pd(x[0], x[1], x[2], 0.0));
   // Through the stack, not masked loads and stores: fewer instructions, but
   // the caller's loads of s and c then wait for the masked stores (no store
   // forwarding; measured +5% per RHS on AMD EPYC).

@@ -31,4 +31,12 @@ void gaussians_avx512(const double* c, int m, const double* z, double scale, dou
   }
 }
 
+void sincos3x2_avx512(const double* a, const double* b, double* s, double* c) {
+  // a into lanes 0–2, b into lanes 3–5 (expand-load: b's three entries, in order, into the set lanes).
+  const __m512d x = _mm512_mask_expandloadu_pd(_mm512_maskz_loadu_pd(0x07, a), 0x38, b);
+  const Sleef___m512d_2 sc = Sleef_finz_sincosd8_u10avx512f(x);
+  _mm512_mask_storeu_pd(s, 0x3F, sc.x);
+  _mm512_mask_storeu_pd(c, 0x3F, sc.y);
+}
+
 }  // namespace slung::simd

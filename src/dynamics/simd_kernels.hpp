@@ -14,5 +14,8 @@ void gaussians_avx512(const double* centres, int m, const double* z, double scal
 
 /// sin and cos of x[0..3) (any finite or non-finite x).
 void sincos3_avx2(const double* x, double* s, double* c);
+/// sin and cos of a[0..3) into s[0..3), c[0..3) and of b[0..3) into s[3..6),
+/// c[3..6): one 8-lane call, the bits of two sincos3_avx2 calls.
+void sincos3x2_avx512(const double* a, const double* b, double* s, double* c);
 
 }  // namespace slung::simd

@@ -64,6 +64,14 @@ void sincos3(const double* x, double* s, double* c) {
   sincos3_std(x, s, c);
 }
 
+void sincos3x2(const double* a, const double* b, double* s, double* c) {
+#ifdef SLUNG_HAVE_AVX2
+  if (simd_level() == SimdLevel::avx512) return simd::sincos3x2_avx512(a, b, s, c);
+#endif
+  sincos3(a, s, c);
+  sincos3(b, s + 3, c + 3);
+}
+
 namespace {
 
 // One loop, vectorised by the compiler for whichever target it is inlined

@@ -98,7 +98,7 @@ class Observer {
   Observer(const ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
            std::size_t expected)
       : cl_(cl), s_(s), start_(start), diag_(cl.make_diagnostics()),
-        metrics_(s, cl.layout()) {
+        metrics_(s, cl.layout()), expected_(static_cast<long>(expected)) {
     if (opt.keep_trajectory) traj_.emplace(cl.layout(), opt.trajectory_every, expected);
   }
 
@@ -133,9 +133,9 @@ class Observer {
                                  : "UAVs " + fmt(ev.min_pair_distance) + " m apart < 2 uav_radius = " + fmt(two_r) + " m";
       throw StopRun{RunStatus::collided, "collision at t = " + fmt(t) + " s (" + what + ")"};
     }
-    // The clock every 16th sample: it costs ≈ 1% of a run at every one, and
-    // the stepping loop checks it between samples too.
-    if ((index_ & 15) == 0) check_wall(t);
+    // The clock at every 16th sample and the last (at every one it costs ≈ 1%
+    // of a run); the stepping loops check it every 256 steps as well.
+    if ((index_ & 15) == 0 || index_ == expected_) check_wall(t);
   }
 
   void check_wall(double t) const {
@@ -155,6 +155,7 @@ class Observer {
   Diagnostics diag_;
   MetricAccumulator metrics_;
   std::optional<TrajectoryRecorder> traj_;
+  long expected_;  // samples in a complete run
   long index_ = 0;
   double last_t_ = 0;
 };
@@ -227,7 +228,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           rk.do_step(std::ref(sys), x, t_stepper, h);
           ++step_calls;
           ++cost.steps_accepted;
-          if ((j & 1023) == 1023) obs.check_wall(t_stepper);
+          if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
         }
         t_stepper = static_cast<double>(k) * dt_out;
         std::copy(x.data(), x.data() + x.size(), x_obs.begin());
@@ -249,6 +250,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
             // Where the stepper is after the locator, which may have restarted it and set its next step.
             t_stepper = stepper.current_time();
             checker();
+            if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
             const double next = stepper.current_time_step();
             if (!(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
               throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +

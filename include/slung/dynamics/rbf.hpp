@@ -22,7 +22,8 @@ namespace slung {
 /// thread counts on one machine, not across CPUs with and without AVX2.
 void gaussians(const double* centres, int m, const double* z, double scale, double* phi);
 void gaussians_sse2(const double* centres, int m, const double* z, double scale, double* phi);
-/// Returns false (and does nothing) where the CPU lacks AVX2/FMA.
+/// Returns false (and does nothing) below simd_level() avx2 (a CPU without
+/// AVX2/FMA, or SLUNG_SIMD=portable).
 bool gaussians_avx2(const double* centres, int m, const double* z, double scale, double* phi);
 /// Eight neurons at a time, the same bits as gaussians_avx2; false (and
 /// nothing done) below simd_level() avx512 (vmath.hpp).

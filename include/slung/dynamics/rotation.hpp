@@ -22,13 +22,18 @@ inline Eigen::Matrix3d rotation_zyx(const Eigen::Vector3d& euler) {
   return R;
 }
 
+/// Third column of R from the sines s and cosines c of (φ, θ, ψ).
+inline Eigen::Vector3d body_z_from_trig(const double* s, const double* c) {
+  const double cf = c[0], sf = s[0], ct = c[1], st = s[1], cp = c[2], sp = s[2];
+  return {cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf};
+}
+
 /// Third column of R: the thrust direction R e3 in the world frame. The
-/// three sines and cosines in one batched call (vmath.hpp; on the RHS path).
+/// three sines and cosines in one batched call (vmath.hpp).
 inline Eigen::Vector3d body_z_world(const Eigen::Vector3d& euler) {
   double s[3], c[3];
   sincos3(euler.data(), s, c);
-  const double cf = c[0], sf = s[0], ct = c[1], st = s[1], cp = c[2], sp = s[2];
-  return {cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf};
+  return body_z_from_trig(s, c);
 }
 
 }  // namespace slung

@@ -13,7 +13,8 @@ namespace slung {
 /// The widest kernels this process runs (vmath, rbf): AVX-512F where the CPU
 /// has it and AVX2+FMA, else AVX2+FMA, else the portable SSE2 code; detected
 /// once. The environment variable SLUNG_SIMD (`portable`, `avx2`, `avx512`)
-/// caps it, read at the first call; any other value leaves it uncapped. The
+/// caps it, read at the first call; any other value leaves it uncapped (the
+/// `slung` tool refuses other values with exit 2). The
 /// stepper algebra gives the same bits on every level, the RBF kernels the
 /// same bits at avx2 and avx512.
 enum class SimdLevel { portable = 0, avx2 = 1, avx512 = 2 };
@@ -23,6 +24,11 @@ bool cpu_has_avx2_fma();
 
 /// s[k] = sin(x[k]), c[k] = cos(x[k]) for k = 0, 1, 2.
 void sincos3(const double* x, double* s, double* c);
+
+/// The same for two angle triples: a → s[0..3), c[0..3) and b → s[3..6),
+/// c[3..6). One AVX-512 call where simd_level() allows, else two sincos3
+/// calls; the same bits either way (two UAVs' R e3 per RHS evaluation).
+void sincos3x2(const double* a, const double* b, double* s, double* c);
 
 /// The portable path (std::sin / std::cos), for tests.
 void sincos3_std(const double* x, double* s, double* c);
