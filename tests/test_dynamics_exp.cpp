@@ -116,5 +116,42 @@ TEST(GaussianKernels, UnderflowAndNaNOnEveryPath) {
   }
 }
 
+// Several UAVs' bases at once (one exp pass at AVX-512): the bits of one
+// evaluate() per UAV, with and without the bias neuron, for every tail.
+TEST(RbfBasis, EvaluateManyEqualsOneEvaluatePerInput) {
+  std::mt19937_64 gen(23);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  std::vector<double> scratch;
+  for (bool bias : {true, false})
+    for (int m : {0, 1, 7, 8, 9, 25, 31}) {
+      RbfParams p;
+      p.neurons = m;
+      p.bias = bias;
+      const RbfBasis basis(p);
+      const int nb = basis.size();
+      for (int n = 1; n <= 4; ++n) {
+        std::vector<Vector6d> z(n);
+        for (auto& zi : z)
+          for (int j = 0; j < 6; ++j) zi[j] = u(gen);
+        if (n == 3) z[1][2] = std::numeric_limits<double>::quiet_NaN();  // a NaN input stays NaN, alone
+        std::vector<double> many(static_cast<std::size_t>(n * nb) + 8, -1.0);
+        basis.evaluate_many(z.data(), n, many.data(), scratch);
+        for (int i = 0; i < n; ++i) {
+          Eigen::VectorXd one(nb);
+          basis.evaluate(z[i], one);
+          for (int k = 0; k < nb; ++k) {
+            const double got = many[static_cast<std::size_t>(i * nb + k)];
+            if (std::isnan(one[k])) {
+              EXPECT_TRUE(std::isnan(got)) << "m " << m << " n " << n << " i " << i << " k " << k;
+            } else {
+              ASSERT_EQ(got, one[k]) << "m " << m << " n " << n << " i " << i << " k " << k;
+            }
+          }
+        }
+        for (std::size_t k = static_cast<std::size_t>(n * nb); k < many.size(); ++k) EXPECT_EQ(many[k], -1.0);
+      }
+    }
+}
+
 }  // namespace
 }  // namespace slung

@@ -31,7 +31,9 @@ struct ClosedLoop::Impl {
   bool apf_on = false;
 
   // Workspace: scratch only, nothing carried between evaluations.
-  mutable Eigen::VectorXd phi;
+  mutable std::vector<double> phi, rbf_scratch;  // φ of every UAV, n × (m + bias)
+  mutable std::vector<Vec3> e1s, e2s, rs;
+  mutable std::vector<Vector6d> zs;
   mutable std::vector<Vec3> e_apf;
   mutable std::vector<UavInput> inputs;
   mutable long evals = 0;
@@ -91,7 +93,11 @@ ClosedLoop::Impl::Impl(const Scenario& s)
   inv_sv = 1.0 / s.control.rbf.scale_velocity;
   yaw = s.reference.yaw;
   apf_on = !s.obstacles.empty();
-  phi.setZero(rbf.size());
+  phi.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(rbf.size()), 0.0);
+  e1s.assign(n, Vec3::Zero());
+  e2s.assign(n, Vec3::Zero());
+  rs.assign(n, Vec3::Zero());
+  zs.assign(n, Vector6d::Zero());
   e_apf.assign(n, Vec3::Zero());
   inputs.assign(n, UavInput{});
 }
@@ -115,9 +121,10 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     }
   }
 
+  // Neighbourhood errors (§3, paper eq. 15 with offsets) and the network's
+  // inputs of every UAV first, so that all their Gaussians are one batch.
   for (int i = 0; i < n; ++i) {
     const Vec3 p = xv.uav_position(i), v = xv.uav_velocity(i);
-    // Neighbourhood errors (§3, paper eq. 15 with offsets).
     const Vec3 q = p - offsets[i];
     Vec3 e1 = pin[i] * (ref.p - q);
     Vec3 e2 = pin[i] * (ref.v - v);
@@ -126,17 +133,22 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
       e1 += ed.a * ((xv.uav_position(ed.j) - offsets[ed.j]) - q);
       e2 += ed.a * (xv.uav_velocity(ed.j) - v);
     }
-    const Vec3 r = e2 + rho * e1;
+    e1s[i] = e1;
+    e2s[i] = e2;
+    rs[i] = e2 + rho * e1;
+    zs[i] << inv_se * e1, inv_sv * v;
+  }
+  rbf.evaluate_many(zs.data(), n, phi.data(), rbf_scratch);
 
-    // NNGDAC (§4.1, paper eqs. 13–14).
-    Vector6d z;
-    z << inv_se * e1, inv_sv * v;
-    rbf.evaluate(z, phi);
-    // ĥ = M̂ᵀ φ and dM̂/dt = c_φ φ rᵀ + c_leak M̂ in one pass over the weights.
+  for (int i = 0; i < n; ++i) {
+    const Vec3 &e1 = e1s[i], &e2 = e2s[i], &r = rs[i];
+    const double* phi_i = phi.data() + static_cast<std::ptrdiff_t>(i) * layout.n_basis;
+    // NNGDAC (§4.1, paper eqs. 13–14): ĥ = M̂ᵀ φ and dM̂/dt = c_φ φ rᵀ + c_leak M̂
+    // in one pass over the weights.
     const double c_phi = -eta * deg_pin[i], c_leak = -delta * eta;
     const double cr[3] = {c_phi * r[0], c_phi * r[1], c_phi * r[2]};
     Vec3 h_hat;
-    rbf_output_and_rate(phi.data(), layout.n_basis, x + layout.uav_offset(i) + StateLayout::kWeights,
+    rbf_output_and_rate(phi_i, layout.n_basis, x + layout.uav_offset(i) + StateLayout::kWeights,
                         rates ? dxdt + layout.uav_offset(i) + StateLayout::kWeights : nullptr, cr, c_leak,
                         h_hat.data());
     Vec3 a_obs = Vec3::Zero();

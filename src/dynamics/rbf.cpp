@@ -3,6 +3,8 @@
 
 #include "simd_kernels.hpp"
 
+#include <algorithm>
+
 #if defined(__x86_64__)
 #include <immintrin.h>
 #include <sleef.h>
@@ -140,6 +142,29 @@ void rbf_output_and_rate(const double* phi, int nb, const double* w, double* dw,
       if (dw) dw[3 * k + a] = cr[a] * f + c_leak * wk[a];
     }
   }
+}
+
+void RbfBasis::evaluate_many(const Vector6d* z, int n, double* phi, std::vector<double>& scratch) const {
+  const int nb = size(), off = bias_ ? 1 : 0;
+#ifdef SLUNG_HAVE_AVX2
+  if (simd_level() == SimdLevel::avx512 && n > 1) {
+    const std::size_t total = static_cast<std::size_t>(n) * static_cast<std::size_t>(n_gauss_);
+    if (scratch.size() < total) scratch.resize(total);
+    for (int i = 0; i < n; ++i)
+      simd::gaussian_exponents_avx512(centres_.data(), n_gauss_, z[i].data(), neg_inv_two_sigma2_,
+                                      scratch.data() + static_cast<std::ptrdiff_t>(i) * n_gauss_);
+    simd::gaussian_exp_avx512(scratch.data(), static_cast<int>(total), scratch.data());
+    for (int i = 0; i < n; ++i) {
+      double* row = phi + static_cast<std::ptrdiff_t>(i) * nb;
+      if (bias_) row[0] = 1.0;
+      std::copy_n(scratch.data() + static_cast<std::ptrdiff_t>(i) * n_gauss_, n_gauss_, row + off);
+    }
+    return;
+  }
+#endif
+  (void)scratch;
+  for (int i = 0; i < n; ++i)
+    evaluate(z[i], Eigen::Map<Eigen::VectorXd>(phi + static_cast<std::ptrdiff_t>(i) * nb, nb));
 }
 
 RbfBasis::RbfBasis(const RbfParams& p) : n_gauss_(p.neurons), bias_(p.bias) {

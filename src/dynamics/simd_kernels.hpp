@@ -11,6 +11,11 @@ namespace slung::simd {
 void gaussians_avx2(const double* centres, int m, const double* z, double scale, double* phi);
 /// The same, eight neurons at a time: the same bits as gaussians_avx2.
 void gaussians_avx512(const double* centres, int m, const double* z, double scale, double* phi);
+/// Its two halves: x[k] = scale · |z − c_k|² for k < m, then out[k] = exp(x[k])
+/// for k < n (0 below −700, NaN stays NaN; out may be x), so that several
+/// UAVs' exponents share one exp pass.
+void gaussian_exponents_avx512(const double* centres, int m, const double* z, double scale, double* x);
+void gaussian_exp_avx512(const double* x, int n, double* out);
 
 /// sin and cos of x[0..3) (any finite or non-finite x).
 void sincos3_avx2(const double* x, double* s, double* c);

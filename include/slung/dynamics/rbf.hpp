@@ -10,6 +10,8 @@
 
 #include <Eigen/Core>
 
+#include <vector>
+
 #include <cmath>
 
 namespace slung {
@@ -66,6 +68,12 @@ class RbfBasis {
     if (bias_) phi[off++] = 1.0;
     slung::gaussians(centres_.data(), n_gauss_, z.data(), neg_inv_two_sigma2_, phi.data() + off);
   }
+
+  /// φ(z_i) for n inputs into phi + i·size(), i < n, the bits of n evaluate()
+  /// calls. At simd_level() avx512 the n·m exponentials are one pass (eight
+  /// lanes, so no partly empty vector per UAV), through `scratch` (n·m
+  /// entries, resized on the first call only).
+  void evaluate_many(const Vector6d* z, int n, double* phi, std::vector<double>& scratch) const;
 
  private:
   Eigen::Matrix<double, Eigen::Dynamic, 6> centres_;  // column-major: one column per coordinate
