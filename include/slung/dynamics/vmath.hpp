@@ -2,11 +2,13 @@
 /// \file vmath.hpp
 /// Sine and cosine of the three Euler angles at once (MODEL.md §1.1: the
 /// thrust direction R e3 needs cos and sin of φ, θ, ψ for every UAV at every
-/// RHS evaluation). SLEEF's 1.0-ulp sincos four lanes wide with AVX2+FMA where
-/// the CPU has it, else std::sin/std::cos; within 2 ulp of std::sin/std::cos for
-/// every finite x (both are within 1 ulp of the exact value), NaN for NaN/Inf. Like the RBF
-/// kernels, the result may differ in the last bit between CPUs, not between
-/// threads.
+/// RHS evaluation). SLEEF's deterministic 1.0-ulp sincos, four lanes wide with
+/// AVX2+FMA and eight with AVX-512F where the CPU has them (the same bits at
+/// both widths), else std::sin/std::cos; within 2 ulp of std::sin/std::cos for
+/// every finite x (both are within 1 ulp of the exact value), NaN for NaN/Inf.
+/// Like the RBF kernels, the result may differ in the last bit between a CPU
+/// with AVX2 and one without, never between threads. Also the stepper algebra's
+/// kernels (stage sums, error norm), and the level that picks them all.
 
 namespace slung {
 
