@@ -129,19 +129,32 @@ void gaussians(const double* c, int m, const double* z, double scale, double* ph
 void rbf_output_and_rate(const double* phi, int nb, const double* w, double* dw, const double* cr, double c_leak,
                          double* h) {
   int k = 0;
-  h[0] = h[1] = h[2] = 0.0;
+  double acc[3] = {0.0, 0.0, 0.0};
 #ifdef SLUNG_HAVE_AVX2
   if (cpu_has_avx2_fma())
-    k = dw ? rbf_rows_avx2<true>(phi, nb, w, dw, cr, c_leak, h) : rbf_rows_avx2<false>(phi, nb, w, dw, cr, c_leak, h);
+    k = dw ? rbf_rows_avx2<true>(phi, nb, w, dw, cr, c_leak, acc)
+           : rbf_rows_avx2<false>(phi, nb, w, dw, cr, c_leak, acc);
 #endif
-  for (; k < nb; ++k) {  // the rows the kernel left (all of them without AVX2)
+  // The rows the kernel left (all of them without AVX2), in the same order as
+  // before, but summed in registers: through h, every sum waited on the store
+  // before it (h may alias dw), which cost as much as the kernel's rows.
+  double h0 = acc[0], h1 = acc[1], h2 = acc[2];
+  const double cr0 = cr[0], cr1 = cr[1], cr2 = cr[2];
+  for (; k < nb; ++k) {
     const double f = phi[k];
-    const double* wk = w + 3 * k;
-    for (int a = 0; a < 3; ++a) {
-      h[a] += f * wk[a];
-      if (dw) dw[3 * k + a] = cr[a] * f + c_leak * wk[a];
+    const double w0 = w[3 * k], w1 = w[3 * k + 1], w2 = w[3 * k + 2];
+    h0 += f * w0;
+    h1 += f * w1;
+    h2 += f * w2;
+    if (dw) {
+      dw[3 * k] = cr0 * f + c_leak * w0;
+      dw[3 * k + 1] = cr1 * f + c_leak * w1;
+      dw[3 * k + 2] = cr2 * f + c_leak * w2;
     }
   }
+  h[0] = h0;
+  h[1] = h1;
+  h[2] = h2;
 }
 
 void RbfBasis::evaluate_many(const Vector6d* z, int n, double* phi, std::vector<double>& scratch) const {
