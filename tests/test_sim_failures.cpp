@@ -110,8 +110,8 @@ TEST(SimFailures, TinyWallBudgetTimesOut) {
   expect_partial_metrics(r, s);
 }
 
-// The observer reads the clock at every 16th sample and at the last: a run of
-// fewer than 16 samples must still time out.
+// The clock is read every 256 steps and at the end: a run shorter than that
+// must still time out.
 TEST(SimFailures, ShortRunStillTimesOut) {
   Scenario s = paper();
   s.integration.t_end = 0.1;  // 11 samples

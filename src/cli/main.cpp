@@ -12,19 +12,16 @@
 int main(int argc, char** argv) {
   // The library leaves an unknown SLUNG_SIMD uncapped; the tool says so and stops (a typo meant
   // to force the portable kernels, the one level with other bits, would otherwise pass unseen).
-  if (const char* cap = std::getenv("SLUNG_SIMD")) {
-    const std::string c = cap;
-    if (!c.empty() && c != "portable" && c != "avx2" && c != "avx512") {
-      std::cerr << "slung: error: environment variable SLUNG_SIMD=\"" << c
-                << "\": must be portable, avx2 or avx512 (or empty or unset)\n";
-      return 2;
-    }
+  slung::SimdLevel named;
+  if (const char* cap = std::getenv("SLUNG_SIMD"); cap && *cap && !slung::simd_level_from_name(cap, named)) {
+    std::cerr << "slung: error: environment variable SLUNG_SIMD=\"" << cap
+              << "\": must be portable, avx2 or avx512 (or empty or unset)\n";
+    return 2;
   }
   CLI::App app{"slung: parameter sweeps and Monte Carlo runs of quadrotor teams carrying a slung load"};
   // The vector kernels too: results are the same at avx2 and avx512, not always at portable.
-  const slung::SimdLevel simd = slung::simd_level();
-  const char* kernels = simd == slung::SimdLevel::avx512 ? "avx512" : simd == slung::SimdLevel::avx2 ? "avx2" : "portable";
-  app.set_version_flag("--version", std::string(slung::kVersion) + " (" + slung::kGitSha + "), kernels " + kernels);
+  app.set_version_flag("--version", std::string(slung::kVersion) + " (" + slung::kGitSha + "), kernels " +
+                                        slung::to_string(slung::simd_level()));
   app.require_subcommand(1);
   app.footer("Exit codes: 0 success, 1 error, 2 bad input (nothing ran), 3 expectations or tolerances not met\n"
              "(run, check, compare), or no feasible candidate (tune), 130 interrupted.");

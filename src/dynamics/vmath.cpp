@@ -34,13 +34,9 @@ SimdLevel detect_simd_level() {
   SimdLevel level = SimdLevel::portable;
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
     level = __builtin_cpu_supports("avx512f") ? SimdLevel::avx512 : SimdLevel::avx2;
-  if (const char* cap = std::getenv("SLUNG_SIMD")) {
-    const std::string c = cap;
-    const SimdLevel most = c == "portable" ? SimdLevel::portable
-                           : c == "avx2"   ? SimdLevel::avx2
-                                           : SimdLevel::avx512;
+  SimdLevel most;
+  if (const char* cap = std::getenv("SLUNG_SIMD"); cap && simd_level_from_name(cap, most))
     level = std::min(level, most);
-  }
   return level;
 #else
   return SimdLevel::portable;
@@ -48,6 +44,19 @@ SimdLevel detect_simd_level() {
 }
 
 }  // namespace
+
+const char* to_string(SimdLevel level) {
+  return level == SimdLevel::avx512 ? "avx512" : level == SimdLevel::avx2 ? "avx2" : "portable";
+}
+
+bool simd_level_from_name(const char* name, SimdLevel& level) {
+  for (SimdLevel l : {SimdLevel::portable, SimdLevel::avx2, SimdLevel::avx512})
+    if (std::string(name) == to_string(l)) {
+      level = l;
+      return true;
+    }
+  return false;
+}
 
 SimdLevel simd_level() {
   static const SimdLevel level = detect_simd_level();

@@ -116,7 +116,7 @@ class Observer {
   Observer(const ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
            std::size_t expected)
       : cl_(cl), s_(s), start_(start), diag_(cl.make_diagnostics()),
-        metrics_(s, cl.layout()), expected_(static_cast<long>(expected)) {
+        metrics_(s, cl.layout()) {
     if (opt.keep_trajectory) traj_.emplace(cl.layout(), opt.trajectory_every, expected);
   }
 
@@ -148,9 +148,6 @@ class Observer {
                                  : "UAVs " + fmt(ev.min_pair_distance) + " m apart < 2 uav_radius = " + fmt(two_r) + " m";
       throw StopRun{RunStatus::collided, "collision at t = " + fmt(t) + " s (" + what + ")"};
     }
-    // The clock at every 16th sample and the last (at every one it costs ≈ 1%
-    // of a run); the stepping loops check it every 256 steps as well.
-    if ((index_ & 15) == 0 || index_ == expected_) check_wall(t);
   }
 
   void check_wall(double t) const {
@@ -170,7 +167,6 @@ class Observer {
   Diagnostics diag_;
   MetricAccumulator metrics_;
   std::optional<TrajectoryRecorder> traj_;
-  long expected_;  // samples in a complete run
   long index_ = 0;
   double last_t_ = 0;
 };
@@ -243,6 +239,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           rk.do_step(std::ref(sys), x, t_stepper, h);
           ++step_calls;
           ++cost.steps_accepted;
+          // The wall clock every 256 steps (at every sample it cost ≈ 1% of a run), and once at the end.
           if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
         }
         t_stepper = static_cast<double>(k) * dt_out;
@@ -291,6 +288,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         control_rejections = stepper.rejected();
       }
     }
+    obs.check_wall(t_stepper);  // a run that overran its budget in its last steps
     res.status = RunStatus::ok;
   } catch (const StopRun& stop) {
     res.status = stop.status;

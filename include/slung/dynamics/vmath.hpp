@@ -21,6 +21,10 @@ namespace slung {
 /// same bits at avx2 and avx512.
 enum class SimdLevel { portable = 0, avx2 = 1, avx512 = 2 };
 SimdLevel simd_level();
+/// "portable", "avx2", "avx512".
+const char* to_string(SimdLevel level);
+/// The level a SLUNG_SIMD value names; false for any other value.
+bool simd_level_from_name(const char* name, SimdLevel& level);
 /// simd_level() ≥ avx2.
 bool cpu_has_avx2_fma();
 
