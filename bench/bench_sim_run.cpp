@@ -1,6 +1,6 @@
 // One whole run of the paper's obstacle scenario (sweeps/scenarios/
-// paper_obstacle.json): simulate() with rk4 (1 ms) and dopri5 (1e-6, the
-// default), and the breakdown of bench/README.md: the same run's RHS
+// paper_obstacle.json): simulate() with the default (bs3, 5e-6), rk4 (1 ms)
+// and dopri5 (1e-6, the default before bs3), and the breakdown of bench/README.md: the same run's RHS
 // evaluations replayed through the RHS alone (so "run time / replay time" is
 // the overhead of stepper, observer, metrics and UUB), and the observer's
 // samples alone.
@@ -18,9 +18,13 @@ namespace {
 
 namespace odeint = boost::numeric::odeint;
 
-slung::Scenario paper_obstacle(const std::string& stepper = "dopri5", double t_end = 40.0, int neurons = 25) {
+// stepper: "default" (bs3 at its default tolerance), "rk4" or "dopri5" (at its default tolerance).
+slung::Scenario paper_obstacle(const std::string& stepper = "default", double t_end = 40.0, int neurons = 25) {
   slung::Scenario s = slung::load_scenario_file(SLUNG_SOURCE_DIR "/sweeps/scenarios/paper_obstacle.json");
-  s.integration.stepper = stepper == "rk4" ? slung::StepperKind::rk4 : slung::StepperKind::dopri5;
+  if (stepper != "default") {
+    s.integration.stepper = stepper == "rk4" ? slung::StepperKind::rk4 : slung::StepperKind::dopri5;
+    s.integration.abs_tol = s.integration.rel_tol = slung::default_tolerance(s.integration.stepper);
+  }
   s.integration.t_end = t_end;
   s.control.rbf.neurons = neurons;
   return slung::scenario_from_json(slung::scenario_to_json(s));  // re-validated
@@ -45,18 +49,20 @@ void set_run_counters(benchmark::State& st, const slung::RunResult& r) {
   st.SetItemsProcessed(st.iterations());  // runs/s
 }
 
-// Arg: 0 = dopri5 (default), 1 = rk4 at 1 ms.
+// Arg: 0 = the default (bs3 5e-6), 1 = rk4 at 1 ms, 2 = dopri5 1e-6.
 void BM_SimulatePaperObstacle(benchmark::State& st) {
-  const slung::Scenario s = paper_obstacle(st.range(0) == 1 ? "rk4" : "dopri5");
+  static const char* const names[] = {"default", "rk4", "dopri5"};
+  const slung::Scenario s = paper_obstacle(names[st.range(0)]);
   slung::RunResult r;
   for (auto _ : st) {
     r = slung::simulate(s);
     benchmark::DoNotOptimize(r.metrics.data());
   }
-  st.SetLabel(st.range(0) == 1 ? "rk4 dt=1ms" : "dopri5 1e-6");
+  static const char* const labels[] = {"bs3 5e-6 (default)", "rk4 dt=1ms", "dopri5 1e-6"};
+  st.SetLabel(labels[st.range(0)]);
   set_run_counters(st, r);
 }
-BENCHMARK(BM_SimulatePaperObstacle)->ArgName("rk4")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SimulatePaperObstacle)->ArgName("stepper")->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 
 // Exactly one default run: the target of bench/callgrind.sh (instruction
 // counts are repeatable on a shared machine; times are not).
@@ -71,7 +77,7 @@ BENCHMARK(BM_OneRunForProfiling)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 // Cost against horizon (Arg: t_end in s) and neurons (second arg).
 void BM_SimulateHorizon(benchmark::State& st) {
-  const slung::Scenario s = paper_obstacle("dopri5", static_cast<double>(st.range(0)), static_cast<int>(st.range(1)));
+  const slung::Scenario s = paper_obstacle("default", static_cast<double>(st.range(0)), static_cast<int>(st.range(1)));
   slung::RunResult r;
   for (auto _ : st) {
     r = slung::simulate(s);
@@ -107,7 +113,7 @@ void BM_SimulateFourUavs(benchmark::State& st) {
 }
 BENCHMARK(BM_SimulateFourUavs)->Unit(benchmark::kMillisecond);
 
-// The states at which a default (dopri5) run evaluates its RHS, recorded once
+// The states at which a dopri5 run (1e-6, unweighted) evaluates its RHS, recorded once
 // by integrating as simulate() does (dense output, sample at dt_out), without
 // its switch location (a few evaluations fewer: 26,329 against 26,339).
 struct Recorded {
@@ -120,7 +126,7 @@ struct Recorded {
 const Recorded& recorded() {
   static const Recorded rec = [] {
     Recorded r;
-    const slung::Scenario s = paper_obstacle();
+    const slung::Scenario s = paper_obstacle("dopri5");
     const slung::ClosedLoop cl(s);
     auto sys = [&](const slung::State& x, slung::State& dx, double t) {
       r.xs.push_back(x);

@@ -2,13 +2,15 @@
 // obstacle scenario (optionally with the cables K times stiffer, optionally a
 // longer horizon): rk4 at a range of steps, dopri5 at a range of tolerances
 // with the attitude rates' tolerance as given (rate_tol_scale 1) and 10x
-// looser (the default), ark4 at a range of tolerances. Each setting runs
+// looser, ark4 at a range of tolerances, and bs3 (the default stepper) both
+// ways (the default is "bs3 rates x10" at 5e-6). Each setting runs
 // against dopri5 at 1e-10 (rate_tol_scale 1): RHS evaluations, CPU time per
 // run (min of REPS), the largest final position error, the worst relative
 // error over every metric column but the cost ones, and whether the setting
 // meets the accuracy bar of tests/test_sim_accuracy.cpp (positions within
 // 1e-5 m, every metric within 1e-3 relative). Prints a Markdown table; with
-// --csv FILE also writes the rows for bench/work_precision_plot.py.
+// --csv FILE also writes the rows for bench/work_precision_plot.py;
+// --series NAME runs that series alone.
 //
 //   work_precision [--stiffness K] [--t-end T] [--reps R] [--csv FILE]
 #include <slung/dynamics/state_layout.hpp>
@@ -43,7 +45,7 @@ double column(const slung::RunResult& r, int n_uav, const std::string& name) {
 }
 
 struct Setting {
-  std::string label;  // the series: "rk4", "dopri5", "dopri5 rates x10", "ark4"
+  std::string label;  // the series: "rk4", "dopri5", "dopri5 rates x10", "ark4", "bs3", "bs3 rates x10"
   slung::StepperKind stepper;
   double value;       // rk4: dt (s); the adaptive steppers: abs = rel tolerance
   double rate_tol_scale;
@@ -57,6 +59,9 @@ std::vector<Setting> settings() {
     for (double tol : {1e-4, 1e-5, 3e-6, 2e-6, 1e-6, 1e-7, 1e-8})
       v.push_back({scale == 1.0 ? "dopri5" : "dopri5 rates x10", K::dopri5, tol, scale});
   for (double tol : {1e-4, 1e-5, 3e-6, 1e-6, 1e-7, 1e-8}) v.push_back({"ark4", K::ark4, tol, 1.0});
+  for (double scale : {1.0, 10.0})
+    for (double tol : {1e-5, 5e-6, 3e-6, 2e-6, 1e-6, 1e-7, 1e-8})
+      v.push_back({scale == 1.0 ? "bs3" : "bs3 rates x10", K::bs3, tol, scale});
   return v;
 }
 
@@ -66,11 +71,13 @@ int main(int argc, char** argv) {
   double stiffness = 1.0, t_end = 40.0;
   int reps = 3;
   const char* csv_path = nullptr;
+  std::string series;  // empty: every series
   for (int a = 1; a + 1 < argc; a += 2) {
     if (!std::strcmp(argv[a], "--stiffness")) stiffness = std::atof(argv[a + 1]);
     if (!std::strcmp(argv[a], "--t-end")) t_end = std::atof(argv[a + 1]);
     if (!std::strcmp(argv[a], "--reps")) reps = std::atoi(argv[a + 1]);
     if (!std::strcmp(argv[a], "--csv")) csv_path = argv[a + 1];
+    if (!std::strcmp(argv[a], "--series")) series = argv[a + 1];
   }
   slung::Scenario base = slung::load_scenario_file(SLUNG_SOURCE_DIR "/sweeps/scenarios/paper_obstacle.json");
   base.integration.t_end = t_end;
@@ -103,6 +110,7 @@ int main(int argc, char** argv) {
               "metric | its rel. error | meets |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const Setting& set : settings()) {
+    if (!series.empty() && set.label != series) continue;
     slung::Scenario s = base;
     s.integration.stepper = set.stepper;
     s.integration.rate_tol_scale = set.rate_tol_scale;

@@ -74,7 +74,9 @@ TEST(ScenarioJson, EmptyObjectIsThePaperScenario) {
   EXPECT_EQ(s.reference.goal, Vec3(15, 15, 15));
   EXPECT_EQ(s.reference.duration, 20.0);
   EXPECT_EQ(s.integration.t_end, 40.0);
-  EXPECT_EQ(s.integration.stepper, StepperKind::dopri5);
+  EXPECT_EQ(s.integration.stepper, StepperKind::bs3);
+  EXPECT_EQ(s.integration.abs_tol, 5e-6);  // "auto": bs3's default, resolved
+  EXPECT_EQ(s.integration.rel_tol, 5e-6);
   Eigen::MatrixXd A(2, 2);
   A << 0, 0, 1, 0;
   EXPECT_EQ(s.graph.adjacency, A);
@@ -168,7 +170,8 @@ TEST(ScenarioJson, EveryKeyReachesItsOwnMember) {
   flatten(base, "", base_flat);
   const std::map<std::string, std::set<std::string>> dependents = {
       {"plant.load.mass", {"plant.load.cable_stiffness", "plant.load.cable_damping"}},
-      {"plant.load.cable_stiffness", {"plant.load.cable_damping"}}};
+      {"plant.load.cable_stiffness", {"plant.load.cable_damping"}},
+      {"integration.stepper", {"integration.abs_tol", "integration.rel_tol"}}};  // "auto" tolerances
   int tested = 0;
   for (const ParamInfo& p : scenario_parameters()) {
     if (p.path.find('*') != std::string::npos || p.path == "n_uav") continue;

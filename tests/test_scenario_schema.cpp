@@ -135,7 +135,7 @@ TEST(ScenarioSchema, JsonSchemaDocumentsEveryKey) {
   EXPECT_EQ(fr["exclusiveMaximum"], 1.0);
   EXPECT_EQ(schema["properties"]["n_uav"]["type"], "integer");
   EXPECT_EQ(schema["properties"]["n_uav"]["maximum"], 64.0);
-  EXPECT_EQ(schema["properties"]["integration"]["properties"]["stepper"]["enum"], json({"rk4", "dopri5", "ark4"}));
+  EXPECT_EQ(schema["properties"]["integration"]["properties"]["stepper"]["enum"], json({"rk4", "dopri5", "ark4", "bs3"}));
 }
 
 TEST(ScenarioSchema, RangesAndTypeTexts) {

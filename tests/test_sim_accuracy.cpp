@@ -30,9 +30,17 @@ constexpr double kMetricTol = 1e-3;  // relative
 
 Scenario paper_obstacle() { return slung::load_scenario_file(SLUNG_SOURCE_DIR "/sweeps/scenarios/paper_obstacle.json"); }
 
+// The reference: dopri5 at 1e-10 with the unweighted norm, whatever the default stepper.
+Scenario tight(Scenario s) {
+  s.integration.stepper = slung::StepperKind::dopri5;
+  s.integration.abs_tol = s.integration.rel_tol = 1e-10;
+  s.integration.rate_tol_scale = 1.0;
+  return s;
+}
+
+// The default stepper at another tolerance.
 RunResult run_with(double tol) {
   Scenario s = paper_obstacle();
-  s.integration.stepper = slung::StepperKind::dopri5;
   s.integration.abs_tol = s.integration.rel_tol = tol;
   return slung::simulate(s);
 }
@@ -118,7 +126,7 @@ Errors compare(const RunResult& run, const RunResult& ref, const Scenario& s = p
 
 struct Accuracy : ::testing::Test {
   static void SetUpTestSuite() {
-    ref_ = new RunResult(run_with(1e-10));
+    ref_ = new RunResult(slung::simulate(tight(paper_obstacle())));
     ASSERT_EQ(ref_->status, slung::RunStatus::ok) << ref_->message;
   }
   static void TearDownTestSuite() { delete ref_; }
@@ -150,9 +158,7 @@ TEST(AccuracyRange, DefaultHoldsAtTheCornersOfTheE2eDesign) {
       j["plant"]["load"]["cable_damping"] = "auto";
       j["control"]["nngdac"]["k"] = k;
       const Scenario s = slung::scenario_from_json(j);
-      Scenario tight = s;
-      tight.integration.abs_tol = tight.integration.rel_tol = 1e-10;
-      const RunResult run = slung::simulate(s), ref = slung::simulate(tight);
+      const RunResult run = slung::simulate(s), ref = slung::simulate(tight(s));
       ASSERT_EQ(run.status, slung::RunStatus::ok) << run.message;
       ASSERT_EQ(ref.status, slung::RunStatus::ok) << ref.message;
       const Errors e = compare(run, ref, s);
@@ -166,12 +172,13 @@ TEST(AccuracyRange, DefaultHoldsAtTheCornersOfTheE2eDesign) {
 
 // The same check rejects an integration ten times looser (so it is not vacuous).
 TEST_F(Accuracy, LooseToleranceFailsTheCheck) {
-  const RunResult run = run_with(1e-5);  // ten times looser than the default
+  const double loose = 10.0 * slung::default_tolerance(paper_obstacle().integration.stepper);
+  const RunResult run = run_with(loose);
   ASSERT_EQ(run.status, slung::RunStatus::ok) << run.message;
   const Errors e = compare(run, *ref_);
-  std::printf("dopri5 1e-5: final position error %.3g m, worst main metric %s rel. error %.3g, worst of every metric "
+  std::printf("default stepper at %g: final position error %.3g m, worst main metric %s rel. error %.3g, worst of every metric "
               "%s %.3g\n",
-              e.position, e.worst_metric.c_str(), e.metric, e.worst_every.c_str(), e.every);
+              loose, e.position, e.worst_metric.c_str(), e.metric, e.worst_every.c_str(), e.every);
   EXPECT_TRUE(e.position > kPosTol || e.metric > kMetricTol || e.every > kMetricTol);
 }
 

@@ -158,11 +158,19 @@ TEST(SimFailures, StepCountsAreConsistent) {
   const RunResult r = slung::simulate(s);
   const double evals = metric(r, 2, "rhs_evaluations"), acc = metric(r, 2, "steps_accepted"),
                rej = metric(r, 2, "steps_rejected"), restarts = metric(r, 2, "stepper_restarts");
-  // dopri5 (FSAL): 1 initial evaluation + 6 per attempted step + 1 per restart at a switch (the lift-off has some).
-  EXPECT_DOUBLE_EQ(evals, 1 + restarts + 6 * (acc + rej));
+  // bs3 (FSAL, the default): 1 initial evaluation + 3 per attempted step + 1 per restart at a switch (the
+  // lift-off has some); dopri5 the same with 6 per attempt.
+  EXPECT_EQ(s.integration.stepper, slung::StepperKind::bs3);
+  EXPECT_DOUBLE_EQ(evals, 1 + restarts + 3 * (acc + rej));
   EXPECT_GT(restarts, 0.0);
   EXPECT_GT(acc, 100.0);
   EXPECT_GE(rej, 0.0);
+  Scenario d = s;
+  d.integration.stepper = slung::StepperKind::dopri5;
+  const RunResult dr = slung::simulate(d);
+  EXPECT_DOUBLE_EQ(metric(dr, 2, "rhs_evaluations"), 1 + metric(dr, 2, "stepper_restarts") +
+                                                         6 * (metric(dr, 2, "steps_accepted") +
+                                                              metric(dr, 2, "steps_rejected")));
   Scenario k = s;
   k.integration.stepper = slung::StepperKind::rk4;
   k.integration.t_end = 1.0;

@@ -27,6 +27,7 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include <limits>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -194,9 +195,14 @@ struct Obstacle {
   double radius = 0.0;                ///< m
 };
 
-/// rk4 fixed step; dopri5 adaptive explicit; ark4 adaptive implicit–explicit
-/// (the cables and ground implicit; MODEL.md §7).
-enum class StepperKind { rk4, dopri5, ark4 };
+/// rk4 fixed step; dopri5 adaptive explicit 5(4); ark4 adaptive
+/// implicit–explicit (the cables and ground implicit); bs3 adaptive explicit
+/// 3(2), the default (MODEL.md §7).
+enum class StepperKind { rk4, dopri5, ark4, bs3 };
+
+/// MODEL.md §7: the tolerance `abs_tol` = `rel_tol` = "auto" stands for:
+/// 5e-6 for bs3, 1e-6 for dopri5 and ark4 (and for rk4, which ignores it).
+double default_tolerance(StepperKind stepper);
 
 /// MODEL.md §7. JSON key `integration`.
 /// Observer samples per run (t_end / dt_out) at most, and rk4 steps per
@@ -209,11 +215,13 @@ struct IntegrationParams;
 void check_integration_limits(const IntegrationParams& ip);
 
 struct IntegrationParams {
-  StepperKind stepper = StepperKind::dopri5;  ///< JSON "rk4" | "dopri5" | "ark4"
+  StepperKind stepper = StepperKind::bs3;  ///< JSON "rk4" | "dopri5" | "ark4" | "bs3"
   double dt = 1e-3;                ///< rk4 step (s)
-  double abs_tol = 1e-6;           ///< dopri5, ark4
-  double rel_tol = 1e-6;           ///< dopri5, ark4
-  /// dopri5: both tolerances × this for the attitude rates ξ̇ and ẋ_c alone
+  /// bs3, dopri5, ark4; NaN ("auto"): default_tolerance(stepper), resolved
+  /// by scenario_from_json and by simulate.
+  double abs_tol = std::numeric_limits<double>::quiet_NaN();
+  double rel_tol = std::numeric_limits<double>::quiet_NaN();
+  /// bs3, dopri5: both tolerances × this for the attitude rates ξ̇ and ẋ_c alone
   /// (MODEL.md §7): they bind 92% of its steps and carry 10× the error the
   /// accuracy checks need.
   double rate_tol_scale = 10.0;

@@ -354,14 +354,19 @@ Table build_table() {
 
   t.group("integration", "time integration with Boost.Odeint (MODEL.md §7)");
   t.add(T::enumeration, "integration.stepper", "", "",
-        "rk4 (fixed dt), dopri5 (adaptive, explicit) or ark4 (adaptive, cables and ground implicit: "
-        "for stiff cables)",
-        S(integration.stepper)).info.choices = {"rk4", "dopri5", "ark4"};
+        "bs3 (adaptive, explicit 3(2): the cheapest at the default cables), dopri5 (adaptive, explicit 5(4)), "
+        "ark4 (adaptive, cables and ground implicit: for stiff cables) or rk4 (fixed dt)",
+        S(integration.stepper)).info.choices = {"rk4", "dopri5", "ark4", "bs3"};
   t.add(T::number, "integration.dt", "s", ">0", "rk4 step (<= dt_out)", S(integration.dt));
-  t.add(T::number, "integration.abs_tol", "", ">0", "dopri5/ark4 absolute tolerance", S(integration.abs_tol));
-  t.add(T::number, "integration.rel_tol", "", ">0", "dopri5/ark4 relative tolerance", S(integration.rel_tol));
+  t.add(T::auto_or_number, "integration.abs_tol", "", ">0",
+        "bs3/dopri5/ark4 absolute tolerance; \"auto\" = 5e-6 for bs3, 1e-6 for dopri5 and ark4",
+        S(integration.abs_tol)).info.default_value = "auto";
+  t.add(T::auto_or_number, "integration.rel_tol", "", ">0",
+        "bs3/dopri5/ark4 relative tolerance; \"auto\" = 5e-6 for bs3, 1e-6 for dopri5 and ark4",
+        S(integration.rel_tol)).info.default_value = "auto";
   t.add(T::number, "integration.rate_tol_scale", "1", ">0",
-        "dopri5: abs_tol and rel_tol times this for the attitude rates (Euler rates, command filter rates) only",
+        "bs3, dopri5: abs_tol and rel_tol times this for the attitude rates (Euler rates, command filter rates) "
+        "only",
         S(integration.rate_tol_scale));
   t.add(T::number, "integration.dt_out", "s", ">0", "observer period (metrics, trajectories; <= t_end)",
         S(integration.dt_out));

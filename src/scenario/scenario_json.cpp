@@ -151,6 +151,9 @@ void resolve(Scenario& s) {
   }
   if (std::isnan(L.cable_stiffness)) L.cable_stiffness = L.mass * kG / 1e-3;
   if (std::isnan(L.cable_damping)) L.cable_damping = 2.0 * 0.5 * std::sqrt(L.cable_stiffness * L.mass);
+  IntegrationParams& ip = s.integration;
+  if (std::isnan(ip.abs_tol)) ip.abs_tol = default_tolerance(ip.stepper);
+  if (std::isnan(ip.rel_tol)) ip.rel_tol = default_tolerance(ip.stepper);
 }
 
 void check_cross(const Scenario& s) {
@@ -215,6 +218,12 @@ void check_cross(const Scenario& s) {
 }
 
 }  // namespace
+
+double default_tolerance(StepperKind stepper) {
+  // bs3: the loosest tolerance with twice the accuracy checks' margin (docs/DECISIONS.md "Speed");
+  // the others keep MODEL.md's 1e-6 (rk4 ignores it).
+  return stepper == StepperKind::bs3 ? 5e-6 : 1e-6;
+}
 
 void check_integration_limits(const IntegrationParams& ip) {
   if (!(ip.t_end / ip.dt_out <= kMaxSamplesPerRun))

@@ -11,11 +11,15 @@
 /// lpNorm<Infinity> treats NaN differently (it can return NaN, or hide the
 /// real maximum), which would change step acceptance after a NaN stage.
 #include <slung/dynamics/vmath.hpp>
+#include <slung/sim/bogacki_shampine3.hpp>
 
 #include <boost/numeric/odeint.hpp>
 #include <boost/numeric/odeint/external/eigen/eigen.hpp>  // after odeint.hpp, which it needs
 
 #include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
 
 namespace slung {
 
@@ -134,6 +138,52 @@ inline Dopri5DenseStepper make_dopri5_dense(double abs_tol, double rel_tol, cons
                                             long* rejections) {
   return Dopri5DenseStepper(
       Dopri5Controller(WeightedErrorChecker(abs_tol, rel_tol, weights), CountingStepAdjuster(rejections)));
+}
+
+/// A PI step-size controller (Gustafsson 1991; Hairer & Wanner II, §IV.2) in
+/// the form of odeint's step adjuster, for bs3 (MODEL.md §7). With k the
+/// order of the local error estimate plus one, an accepted step's next size
+/// is h · 0.9 err^(−0.7/k) err_prev^(0.4/k), within [0.2, 5] × h and not
+/// above h right after a rejection; a rejected step is retried at
+/// h · max(0.9 err^(−1/k), 0.2). Why not odeint's default_step_adjuster:
+/// it shrinks by err^(−1/(k−2)), err^(−1) for a 3(2) pair, and grows only
+/// when err < 0.5. Where the stiff cable mode bounds the step, that sawtooth
+/// rejected one bs3 attempt in four (bench/README.md "bs3").
+class PiStepAdjuster {
+ public:
+  explicit PiStepAdjuster(long* rejections = nullptr) : rejections_(rejections) {}
+  double decrease_step(double dt, double error, int error_order) {
+    if (rejections_) ++*rejections_;
+    rejected_last_ = true;
+    return dt * std::max(0.9 * std::pow(error, -1.0 / (error_order + 1)), 0.2);
+  }
+  double increase_step(double dt, double error, int stepper_order) {
+    const double k = stepper_order, e = std::max(error, 1e-10);
+    double factor = std::clamp(0.9 * std::pow(e, -0.7 / k) * std::pow(error_prev_, 0.4 / k), 0.2, 5.0);
+    if (rejected_last_) factor = std::min(factor, 1.0);
+    rejected_last_ = false;
+    error_prev_ = e;
+    return dt * factor;
+  }
+  // odeint's interface for a maximal step: none.
+  bool check_step_size_limit(double) const { return true; }
+  double get_max_dt() const { return 0.0; }
+
+ private:
+  long* rejections_;
+  double error_prev_ = 1.0;  // err of the last accepted step
+  bool rejected_last_ = false;
+};
+
+/// Dense-output Bogacki–Shampine 3(2) with PiStepAdjuster, built as
+/// make_dopri5_dense builds dopri5.
+using Bs3Stepper = RungeKuttaBs3<StageState, double, StageState, double, StageAlgebra, StageOperations>;
+using Bs3Controller =
+    boost::numeric::odeint::controlled_runge_kutta<Bs3Stepper, WeightedErrorChecker, PiStepAdjuster>;
+using Bs3DenseStepper = boost::numeric::odeint::dense_output_runge_kutta<Bs3Controller>;
+inline Bs3DenseStepper make_bs3_dense(double abs_tol, double rel_tol, const StageState* weights, long* rejections) {
+  return Bs3DenseStepper(
+      Bs3Controller(WeightedErrorChecker(abs_tol, rel_tol, weights), PiStepAdjuster(rejections)));
 }
 
 }  // namespace slung
