@@ -121,7 +121,6 @@ TEST(GaussianKernels, UnderflowAndNaNOnEveryPath) {
 TEST(RbfBasis, EvaluateManyEqualsOneEvaluatePerInput) {
   std::mt19937_64 gen(23);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
-  std::vector<double> scratch;
   for (bool bias : {true, false})
     for (int m : {0, 1, 7, 8, 9, 25, 31}) {
       RbfParams p;
@@ -135,7 +134,7 @@ TEST(RbfBasis, EvaluateManyEqualsOneEvaluatePerInput) {
           for (int j = 0; j < 6; ++j) zi[j] = u(gen);
         if (n == 3) z[1][2] = std::numeric_limits<double>::quiet_NaN();  // a NaN input stays NaN, alone
         std::vector<double> many(static_cast<std::size_t>(n * nb) + 8, -1.0);
-        basis.evaluate_many(z.data(), n, many.data(), scratch);
+        basis.evaluate_many(z.data(), n, many.data());
         for (int i = 0; i < n; ++i) {
           Eigen::VectorXd one(nb);
           basis.evaluate(z[i], one);

@@ -31,7 +31,7 @@ struct ClosedLoop::Impl {
   bool apf_on = false;
 
   // Workspace: scratch only, nothing carried between evaluations.
-  mutable std::vector<double> phi, rbf_scratch;  // φ of every UAV, n × (m + bias)
+  mutable std::vector<double> phi;  // φ of every UAV, n × (m + bias)
   mutable std::vector<Vec3> e1s, e2s, rs;
   mutable std::vector<Vector6d> zs;
   mutable std::vector<Vec3> e_apf;
@@ -138,7 +138,7 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     rs[i] = e2 + rho * e1;
     zs[i] << inv_se * e1, inv_sv * v;
   }
-  rbf.evaluate_many(zs.data(), n, phi.data(), rbf_scratch);
+  rbf.evaluate_many(zs.data(), n, phi.data());
 
   for (int i = 0; i < n; ++i) {
     const Vec3 &e1 = e1s[i], &e2 = e2s[i], &r = rs[i];

@@ -157,25 +157,22 @@ void rbf_output_and_rate(const double* phi, int nb, const double* w, double* dw,
   h[2] = h2;
 }
 
-void RbfBasis::evaluate_many(const Vector6d* z, int n, double* phi, std::vector<double>& scratch) const {
+void RbfBasis::evaluate_many(const Vector6d* z, int n, double* phi) const {
   const int nb = size(), off = bias_ ? 1 : 0;
 #ifdef SLUNG_HAVE_AVX2
   if (simd_level() == SimdLevel::avx512 && n > 1) {
-    const std::size_t total = static_cast<std::size_t>(n) * static_cast<std::size_t>(n_gauss_);
-    if (scratch.size() < total) scratch.resize(total);
-    for (int i = 0; i < n; ++i)
-      simd::gaussian_exponents_avx512(centres_.data(), n_gauss_, z[i].data(), neg_inv_two_sigma2_,
-                                      scratch.data() + static_cast<std::ptrdiff_t>(i) * n_gauss_);
-    simd::gaussian_exp_avx512(scratch.data(), static_cast<int>(total), scratch.data());
+    // Every UAV's exponents in place, the bias slots at 0 meanwhile, then one exp pass over all rows.
     for (int i = 0; i < n; ++i) {
       double* row = phi + static_cast<std::ptrdiff_t>(i) * nb;
-      if (bias_) row[0] = 1.0;
-      std::copy_n(scratch.data() + static_cast<std::ptrdiff_t>(i) * n_gauss_, n_gauss_, row + off);
+      if (bias_) row[0] = 0.0;
+      simd::gaussian_exponents_avx512(centres_.data(), n_gauss_, z[i].data(), neg_inv_two_sigma2_, row + off);
     }
+    simd::gaussian_exp_avx512(phi, n * nb, phi);
+    if (bias_)
+      for (int i = 0; i < n; ++i) phi[static_cast<std::ptrdiff_t>(i) * nb] = 1.0;
     return;
   }
 #endif
-  (void)scratch;
   for (int i = 0; i < n; ++i)
     evaluate(z[i], Eigen::Map<Eigen::VectorXd>(phi + static_cast<std::ptrdiff_t>(i) * nb, nb));
 }

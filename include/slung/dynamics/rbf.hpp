@@ -70,10 +70,9 @@ class RbfBasis {
   }
 
   /// φ(z_i) for n inputs into phi + i·size(), i < n, the bits of n evaluate()
-  /// calls. At simd_level() avx512 the n·m exponentials are one pass (eight
-  /// lanes, so no partly empty vector per UAV), through `scratch` (n·m
-  /// entries, resized on the first call only).
-  void evaluate_many(const Vector6d* z, int n, double* phi, std::vector<double>& scratch) const;
+  /// calls. At simd_level() avx512 the n·size() exponentials are one pass in
+  /// place (eight lanes, so no partly empty vector per UAV).
+  void evaluate_many(const Vector6d* z, int n, double* phi) const;
 
  private:
   Eigen::Matrix<double, Eigen::Dynamic, 6> centres_;  // column-major: one column per coordinate

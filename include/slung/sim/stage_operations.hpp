@@ -158,11 +158,12 @@ class PiStepAdjuster {
     return dt * std::max(0.9 * std::pow(error, -1.0 / (error_order + 1)), 0.2);
   }
   double increase_step(double dt, double error, int stepper_order) {
-    const double k = stepper_order, e = std::max(error, 1e-10);
-    double factor = std::clamp(0.9 * std::pow(e, -0.7 / k) * std::pow(error_prev_, 0.4 / k), 0.2, 5.0);
+    // err^(−0.7/k) err_prev^(0.4/k) as one exp, with log err_prev kept: a pow costs a log and an exp.
+    const double k = stepper_order, log_error = std::log(std::max(error, 1e-10));
+    double factor = std::clamp(0.9 * std::exp((0.4 * log_error_prev_ - 0.7 * log_error) / k), 0.2, 5.0);
     if (rejected_last_) factor = std::min(factor, 1.0);
     rejected_last_ = false;
-    error_prev_ = e;
+    log_error_prev_ = log_error;
     return dt * factor;
   }
   // odeint's interface for a maximal step: none.
@@ -171,7 +172,7 @@ class PiStepAdjuster {
 
  private:
   long* rejections_;
-  double error_prev_ = 1.0;  // err of the last accepted step
+  double log_error_prev_ = 0.0;  // log err of the last accepted step (err_prev = 1 before the first)
   bool rejected_last_ = false;
 };
 
