@@ -117,7 +117,8 @@ TEST(GaussianKernels, UnderflowAndNaNOnEveryPath) {
 }
 
 // Several UAVs' bases at once (one exp pass at AVX-512): the bits of one
-// evaluate() per UAV, with and without the bias neuron, for every tail.
+// evaluate() per UAV, with and without the bias neuron, for every tail;
+// nothing written past the rows.
 TEST(RbfBasis, EvaluateManyEqualsOneEvaluatePerInput) {
   std::mt19937_64 gen(23);
   std::uniform_real_distribution<double> u(-1.5, 1.5);
@@ -128,11 +129,12 @@ TEST(RbfBasis, EvaluateManyEqualsOneEvaluatePerInput) {
       p.bias = bias;
       const RbfBasis basis(p);
       const int nb = basis.size();
-      for (int n = 1; n <= 4; ++n) {
+      for (int n : {1, 2, 3, 4, 8, 9}) {
         std::vector<Vector6d> z(n);
         for (auto& zi : z)
           for (int j = 0; j < 6; ++j) zi[j] = u(gen);
         if (n == 3) z[1][2] = std::numeric_limits<double>::quiet_NaN();  // a NaN input stays NaN, alone
+        if (n == 4) z[2][0] = 1e3;  // far: exponents below -700, so Gaussians of 0
         std::vector<double> many(static_cast<std::size_t>(n * nb) + 8, -1.0);
         basis.evaluate_many(z.data(), n, many.data());
         for (int i = 0; i < n; ++i) {
