@@ -32,7 +32,8 @@ struct ClosedLoop::Impl {
 
   // Workspace: scratch only, nothing carried between evaluations.
   mutable std::vector<double> phi;  // φ of every UAV, n × (m + bias)
-  mutable std::vector<Vec3> e1s, e2s, rs;
+  mutable std::vector<Vec3> e1s, e2s, rs, us, a_obss, xi_dess;
+  mutable std::vector<double> u1s;
   mutable std::vector<Vector6d> zs;
   mutable std::vector<Vec3> e_apf;
   mutable std::vector<UavInput> inputs;
@@ -98,6 +99,10 @@ ClosedLoop::Impl::Impl(const Scenario& s)
   e2s.assign(n, Vec3::Zero());
   rs.assign(n, Vec3::Zero());
   zs.assign(n, Vector6d::Zero());
+  us.assign(n, Vec3::Zero());
+  a_obss.assign(n, Vec3::Zero());
+  xi_dess.assign(n, Vec3::Zero());
+  u1s.assign(n, 0.0);
   e_apf.assign(n, Vec3::Zero());
   inputs.assign(n, UavInput{});
 }
@@ -140,8 +145,10 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
   }
   rbf.evaluate_many(zs.data(), n, phi.data());
 
+  // Phase by phase over the UAVs, not UAV by UAV: each phase is a latency chain (the thrust mapping's
+  // atan, asin, roots and divisions; the mixer's roots), and the UAVs' chains are independent.
   for (int i = 0; i < n; ++i) {
-    const Vec3 &e1 = e1s[i], &e2 = e2s[i], &r = rs[i];
+    const Vec3 &e2 = e2s[i], &r = rs[i];
     const double* phi_i = phi.data() + static_cast<std::ptrdiff_t>(i) * layout.n_basis;
     // NNGDAC (§4.1, paper eqs. 13–14): ĥ = M̂ᵀ φ and dM̂/dt = c_φ φ rᵀ + c_leak M̂
     // in one pass over the weights.
@@ -153,11 +160,14 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
                         h_hat.data());
     Vec3 a_obs = Vec3::Zero();
     if (apf_on) a_obs = sc.control.apf.share == ApfShare::sum ? e_sum : e_apf[i];
-    const Vec3 u = k * r - h_hat + (rho / deg_pin[i]) * e2 + a_obs;
-
-    // Thrust and attitude (§4.2), command filter and AFBL (§4.3).
-    Vec3 xi_des;
-    const double u1 = thrust.map(u, xi_des);
+    a_obss[i] = a_obs;
+    us[i] = k * r - h_hat + (rho / deg_pin[i]) * e2 + a_obs;
+  }
+  // Thrust and attitude (§4.2).
+  for (int i = 0; i < n; ++i) u1s[i] = thrust.map(us[i], xi_dess[i]);
+  for (int i = 0; i < n; ++i) {
+    // Command filter and AFBL (§4.3).
+    const Vec3& xi_des = xi_dess[i];
     const Vec3 xc = xv.filter(i), xc_rate = xv.filter_rate(i);
     const Vec3 xc_acc = filter.acceleration(xi_des, xc, xc_rate);
     Vec3 chi_rate;
@@ -170,20 +180,20 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     }
 
     // Mixer (§1.1).
-    const MixerOutput mix = mixer.apply(Eigen::Vector4d(u1, tau[0], tau[1], tau[2]));
+    const MixerOutput mix = mixer.apply(Eigen::Vector4d(u1s[i], tau[0], tau[1], tau[2]));
     inputs[i].u = mix.u;
     inputs[i].omega_residual = mix.omega_residual;
 
     if (diag) {
-      diag->u_cmd[i] = u;
-      diag->a_obs[i] = a_obs;
+      diag->u_cmd[i] = us[i];
+      diag->a_obs[i] = a_obss[i];
       diag->euler_des[i] = xi_des;
       diag->u_applied[i] = mix.u;
       diag->rotor_w[i] = mix.w;
       diag->rotor_saturated[i] = mix.saturated;
-      diag->e1[i] = e1;
-      diag->e2[i] = e2;
-      diag->r[i] = r;
+      diag->e1[i] = e1s[i];
+      diag->e2[i] = e2s[i];
+      diag->r[i] = rs[i];
     }
   }
   if (diag) diag->ref = ref;
