@@ -223,6 +223,43 @@ TEST(MaxAbs, IsOdeintsNormInfWithNanEntriesSkipped) {
   EXPECT_EQ(max_abs(all_nan.data(), 9), 0.0);
 }
 
+// The error checker's one pass: odeint's rel_error, the weights' product and
+// norm_inf written out, NaN and infinite entries included, with and without
+// weights, every tail length.
+TEST(WeightedErrorNorm, EqualsTheThreePassesBitForBitOnBothPaths) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  std::uniform_int_distribution<int> pick(0, 19);
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const double eps_abs = 1e-6, eps_rel = 1e-7, a_x = 1.0, a_dxdt = 0.013;
+  for (long size : {0L, 1L, 3L, 7L, 8L, 9L, 17L, 204L})
+    for (int trial = 0; trial < 40; ++trial) {
+      std::vector<double> err(size), x(size), dxdt(size), w(size);
+      for (long i = 0; i < size; ++i) {
+        const int k = pick(rng);
+        err[i] = k == 0 ? nan : k == 1 && trial % 5 == 0 ? inf : u(rng) * 1e-6;
+        x[i] = k == 2 ? nan : u(rng) * std::pow(10.0, u(rng));
+        dxdt[i] = u(rng) * std::pow(10.0, u(rng));
+        w[i] = i % 3 == 0 ? 0.1 : 1.0;
+      }
+      for (const double* weights : {static_cast<const double*>(nullptr), static_cast<const double*>(w.data())}) {
+        std::vector<double> scaled(size);
+        for (long i = 0; i < size; ++i) {
+          scaled[i] = std::abs(err[i]) / (eps_abs + eps_rel * (a_x * std::abs(x[i]) + a_dxdt * std::abs(dxdt[i])));
+          if (weights) scaled[i] = scaled[i] * weights[i];
+        }
+        const double want = boost::numeric::odeint::detail::norm_inf(scaled.begin(), scaled.end(), 0.0);
+        ASSERT_EQ(weighted_error_norm(err.data(), size, x.data(), dxdt.data(), weights, eps_abs, eps_rel, a_x, a_dxdt),
+                  want)
+            << size << " " << trial;
+        ASSERT_EQ(weighted_error_norm_portable(err.data(), size, x.data(), dxdt.data(), weights, eps_abs, eps_rel,
+                                               a_x, a_dxdt),
+                  want)
+            << size << " " << trial;
+      }
+    }
+}
+
 TEST(LinearCombination, RejectsTermCountsItHasNoKernelFor) {
   double out = 0, x = 1, a = 1;
   const double* xp[1] = {&x};

@@ -204,6 +204,65 @@ __attribute__((target("avx512f"))) double max_abs_avx512(const double* x, long s
 }
 #endif
 
+// weighted_error_norm: scaled_error's expression, the weight's product, and
+// max_abs's rule m = (v > m ? v : m), which leaves m where v is NaN.
+[[gnu::always_inline]] inline double error_norm_scalar(const double* err, long size, const double* x,
+                                                      const double* dxdt, const double* w, double eps_abs,
+                                                      double eps_rel, double a_x, double a_dxdt) {
+  double m = 0.0;
+  for (long i = 0; i < size; ++i) {
+    double v = std::abs(err[i]) / (eps_abs + eps_rel * (a_x * std::abs(x[i]) + a_dxdt * std::abs(dxdt[i])));
+    if (w) v = v * w[i];
+    m = std::max(m, v);
+  }
+  return m;
+}
+
+#ifdef SLUNG_HAVE_AVX2
+__attribute__((target("avx2"))) double error_norm_avx2(const double* err, long size, const double* x,
+                                                       const double* dxdt, const double* w, double eps_abs,
+                                                       double eps_rel, double a_x, double a_dxdt) {
+  const __m256d sign = _mm256_set1_pd(-0.0), ea = _mm256_set1_pd(eps_abs), er = _mm256_set1_pd(eps_rel),
+                ax = _mm256_set1_pd(a_x), ad = _mm256_set1_pd(a_dxdt);
+  __m256d m = _mm256_setzero_pd();
+  long i = 0;
+  for (; i + 4 <= size; i += 4) {
+    const __m256d sx = _mm256_add_pd(_mm256_mul_pd(ax, _mm256_andnot_pd(sign, _mm256_loadu_pd(x + i))),
+                                     _mm256_mul_pd(ad, _mm256_andnot_pd(sign, _mm256_loadu_pd(dxdt + i))));
+    __m256d v = _mm256_div_pd(_mm256_andnot_pd(sign, _mm256_loadu_pd(err + i)), _mm256_add_pd(ea, _mm256_mul_pd(er, sx)));
+    if (w) v = _mm256_mul_pd(v, _mm256_loadu_pd(w + i));
+    m = _mm256_max_pd(v, m);  // v > m ? v : m
+  }
+  alignas(32) double lanes[4];
+  _mm256_store_pd(lanes, m);
+  const double head = max_abs_scalar(lanes, 4);
+  return std::max(head, error_norm_scalar(err + i, size - i, x + i, dxdt + i, w ? w + i : nullptr, eps_abs, eps_rel,
+                                          a_x, a_dxdt));
+}
+
+__attribute__((target("avx512f"))) double error_norm_avx512(const double* err, long size, const double* x,
+                                                           const double* dxdt, const double* w, double eps_abs,
+                                                           double eps_rel, double a_x, double a_dxdt) {
+  const __m512d ea = _mm512_set1_pd(eps_abs), er = _mm512_set1_pd(eps_rel), ax = _mm512_set1_pd(a_x),
+                ad = _mm512_set1_pd(a_dxdt);
+  const __mmask8 all = 0xFF;  // maskz forms, as in max_abs_avx512
+  __m512d m = _mm512_setzero_pd();
+  long i = 0;
+  for (; i + 8 <= size; i += 8) {
+    const __m512d sx = _mm512_add_pd(_mm512_mul_pd(ax, _mm512_abs_pd(_mm512_loadu_pd(x + i))),
+                                     _mm512_mul_pd(ad, _mm512_abs_pd(_mm512_loadu_pd(dxdt + i))));
+    __m512d v = _mm512_div_pd(_mm512_abs_pd(_mm512_loadu_pd(err + i)), _mm512_add_pd(ea, _mm512_mul_pd(er, sx)));
+    if (w) v = _mm512_mul_pd(v, _mm512_loadu_pd(w + i));
+    m = _mm512_maskz_max_pd(all, v, m);
+  }
+  alignas(64) double lanes[8];
+  _mm512_store_pd(lanes, m);
+  const double head = max_abs_scalar(lanes, 8);
+  return std::max(head, error_norm_scalar(err + i, size - i, x + i, dxdt + i, w ? w + i : nullptr, eps_abs, eps_rel,
+                                          a_x, a_dxdt));
+}
+#endif
+
 void check_terms(int n) {
   if (n < 1 || n > kMaxTerms) throw std::invalid_argument("linear_combination: 1 to 8 terms");
 }
@@ -246,5 +305,20 @@ double max_abs(const double* x, long size) {
 }
 
 double max_abs_portable(const double* x, long size) { return max_abs_scalar(x, size); }
+
+double weighted_error_norm(const double* err, long size, const double* x, const double* dxdt, const double* w,
+                           double eps_abs, double eps_rel, double a_x, double a_dxdt) {
+#ifdef SLUNG_HAVE_AVX2
+  if (simd_level() == SimdLevel::avx512)
+    return error_norm_avx512(err, size, x, dxdt, w, eps_abs, eps_rel, a_x, a_dxdt);
+  if (cpu_has_avx2_fma()) return error_norm_avx2(err, size, x, dxdt, w, eps_abs, eps_rel, a_x, a_dxdt);
+#endif
+  return error_norm_scalar(err, size, x, dxdt, w, eps_abs, eps_rel, a_x, a_dxdt);
+}
+
+double weighted_error_norm_portable(const double* err, long size, const double* x, const double* dxdt,
+                                    const double* w, double eps_abs, double eps_rel, double a_x, double a_dxdt) {
+  return error_norm_scalar(err, size, x, dxdt, w, eps_abs, eps_rel, a_x, a_dxdt);
+}
 
 }  // namespace slung

@@ -56,6 +56,14 @@ void relative_error(double* err, long size, const double* x, const double* dxdt,
 void relative_error_portable(double* err, long size, const double* x, const double* dxdt, double eps_abs,
                              double eps_rel, double a_x, double a_dxdt);
 
+/// In one pass, what relative_error, a product with weights w (nullptr: none)
+/// and max_abs give in three: max over i of (relative error i)·w[i], NaN
+/// entries skipped, 0 if none; the same bits. err is only read.
+double weighted_error_norm(const double* err, long size, const double* x, const double* dxdt, const double* w,
+                           double eps_abs, double eps_rel, double a_x, double a_dxdt);
+double weighted_error_norm_portable(const double* err, long size, const double* x, const double* dxdt,
+                                    const double* w, double eps_abs, double eps_rel, double a_x, double a_dxdt);
+
 /// max |x_i| over the entries that are not NaN, 0 if none: Boost.Odeint's
 /// range_algebra norm_inf (std::max from 0) exactly, vectorised.
 double max_abs(const double* x, long size);

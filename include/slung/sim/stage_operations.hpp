@@ -115,12 +115,11 @@ class WeightedErrorChecker {
   using operations_type = StageOperations;
   WeightedErrorChecker(double eps_abs, double eps_rel, const StageState* weights)
       : eps_abs_(eps_abs), eps_rel_(eps_rel), weights_(weights) {}
+  // odeint's three passes (rel_error, the weights, norm_inf) in one, the same bits.
   template <class State, class Deriv, class Err, class Time>
-  double error(algebra_type& algebra, const State& x_old, const Deriv& dxdt_old, Err& x_err, Time dt) const {
-    algebra.for_each3(x_err, x_old, dxdt_old,
-                      operations_type::rel_error<double>(eps_abs_, eps_rel_, 1.0, std::abs(dt)));
-    if (weights_) x_err.array() *= weights_->array();
-    return algebra.norm_inf(x_err);
+  double error(algebra_type&, const State& x_old, const Deriv& dxdt_old, Err& x_err, Time dt) const {
+    return weighted_error_norm(x_err.data(), static_cast<long>(x_err.size()), x_old.data(), dxdt_old.data(),
+                               weights_ ? weights_->data() : nullptr, eps_abs_, eps_rel_, 1.0, std::abs(dt));
   }
 
  private:
