@@ -1,5 +1,5 @@
 // One whole run of the paper's obstacle scenario (sweeps/scenarios/
-// paper_obstacle.json): simulate() with the default (bs3, 5e-6), rk4 (1 ms)
+// paper_obstacle.json): simulate() with the default (bs3, 4e-6), rk4 (1 ms)
 // and dopri5 (1e-6, the default before bs3), and the breakdown of bench/README.md: the same run's RHS
 // evaluations replayed through the RHS alone (so "run time / replay time" is
 // the overhead of stepper, observer, metrics and UUB), and the observer's
@@ -49,7 +49,7 @@ void set_run_counters(benchmark::State& st, const slung::RunResult& r) {
   st.SetItemsProcessed(st.iterations());  // runs/s
 }
 
-// Arg: 0 = the default (bs3 5e-6), 1 = rk4 at 1 ms, 2 = dopri5 1e-6.
+// Arg: 0 = the default (bs3 4e-6), 1 = rk4 at 1 ms, 2 = dopri5 1e-6.
 void BM_SimulatePaperObstacle(benchmark::State& st) {
   static const char* const names[] = {"default", "rk4", "dopri5"};
   const slung::Scenario s = paper_obstacle(names[st.range(0)]);
@@ -58,7 +58,7 @@ void BM_SimulatePaperObstacle(benchmark::State& st) {
     r = slung::simulate(s);
     benchmark::DoNotOptimize(r.metrics.data());
   }
-  static const char* const labels[] = {"bs3 5e-6 (default)", "rk4 dt=1ms", "dopri5 1e-6"};
+  static const char* const labels[] = {"bs3 4e-6 (default)", "rk4 dt=1ms", "dopri5 1e-6"};
   st.SetLabel(labels[st.range(0)]);
   set_run_counters(st, r);
 }

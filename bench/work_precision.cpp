@@ -3,7 +3,7 @@
 // longer horizon): rk4 at a range of steps, dopri5 at a range of tolerances
 // with the attitude rates' tolerance as given (rate_tol_scale 1) and 10x
 // looser, ark4 at a range of tolerances, and bs3 (the default stepper) both
-// ways (the default is "bs3 rates x10" at 5e-6). Each setting runs
+// ways (the default is "bs3 rates x10" at 4e-6). Each setting runs
 // against dopri5 at 1e-10 (rate_tol_scale 1): RHS evaluations, CPU time per
 // run (min of REPS), the largest final position error, the worst relative
 // error over every metric column but the cost ones, and whether the setting
@@ -60,7 +60,7 @@ std::vector<Setting> settings() {
       v.push_back({scale == 1.0 ? "dopri5" : "dopri5 rates x10", K::dopri5, tol, scale});
   for (double tol : {1e-4, 1e-5, 3e-6, 1e-6, 1e-7, 1e-8}) v.push_back({"ark4", K::ark4, tol, 1.0});
   for (double scale : {1.0, 10.0})
-    for (double tol : {1e-5, 5e-6, 3e-6, 2e-6, 1e-6, 1e-7, 1e-8})
+    for (double tol : {1e-5, 5e-6, 4e-6, 3e-6, 2e-6, 1e-6, 1e-7, 1e-8})
       v.push_back({scale == 1.0 ? "bs3" : "bs3 rates x10", K::bs3, tol, scale});
   return v;
 }

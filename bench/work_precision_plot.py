@@ -7,7 +7,7 @@ One panel per CSV (one scenario each): the worst relative error over every
 metric against the CPU time per run, one line per stepper series, a filled
 marker where the setting meets the accuracy bar (positions within 1e-5 m,
 every metric within 1e-3 relative), a hollow one where it does not; the bar
-as a dashed line and the shipped default (bs3, rates x10, 5e-6) ringed.
+as a dashed line and the shipped default (bs3, rates x10, 4e-6) ringed.
 Exit 2 on bad input.
 """
 import csv
@@ -25,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 METRIC_BAR = 1e-3
-DEFAULT = ("bs3 rates x10", 5e-6)
+DEFAULT = ("bs3 rates x10", 4e-6)
 STYLE = {"rk4": ("tab:gray", "s"), "dopri5": ("tab:blue", "o"), "dopri5 rates x10": ("tab:green", "D"),
          "ark4": ("tab:red", "^"), "bs3": ("tab:orange", "v"), "bs3 rates x10": ("tab:purple", "P")}
 FIELDS = ("t_end", "stiffness", "series", "setting", "evaluations", "cpu_ms", "worst_rel_error", "meets")

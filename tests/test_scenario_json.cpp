@@ -75,8 +75,8 @@ TEST(ScenarioJson, EmptyObjectIsThePaperScenario) {
   EXPECT_EQ(s.reference.duration, 20.0);
   EXPECT_EQ(s.integration.t_end, 40.0);
   EXPECT_EQ(s.integration.stepper, StepperKind::bs3);
-  EXPECT_EQ(s.integration.abs_tol, 5e-6);  // "auto": bs3's default, resolved
-  EXPECT_EQ(s.integration.rel_tol, 5e-6);
+  EXPECT_EQ(s.integration.abs_tol, 4e-6);  // "auto": bs3's default, resolved
+  EXPECT_EQ(s.integration.rel_tol, 4e-6);
   Eigen::MatrixXd A(2, 2);
   A << 0, 0, 1, 0;
   EXPECT_EQ(s.graph.adjacency, A);

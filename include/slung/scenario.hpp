@@ -201,7 +201,7 @@ struct Obstacle {
 enum class StepperKind { rk4, dopri5, ark4, bs3 };
 
 /// MODEL.md §7: the tolerance `abs_tol` = `rel_tol` = "auto" stands for:
-/// 5e-6 for bs3, 1e-6 for dopri5 and ark4 (and for rk4, which ignores it).
+/// 4e-6 for bs3, 1e-6 for dopri5 and ark4 (and for rk4, which ignores it).
 double default_tolerance(StepperKind stepper);
 
 /// MODEL.md §7. JSON key `integration`.

@@ -359,10 +359,10 @@ Table build_table() {
         S(integration.stepper)).info.choices = {"rk4", "dopri5", "ark4", "bs3"};
   t.add(T::number, "integration.dt", "s", ">0", "rk4 step (<= dt_out)", S(integration.dt));
   t.add(T::auto_or_number, "integration.abs_tol", "", ">0",
-        "bs3/dopri5/ark4 absolute tolerance; \"auto\" = 5e-6 for bs3, 1e-6 for dopri5 and ark4",
+        "bs3/dopri5/ark4 absolute tolerance; \"auto\" = 4e-6 for bs3, 1e-6 for dopri5 and ark4",
         S(integration.abs_tol)).info.default_value = "auto";
   t.add(T::auto_or_number, "integration.rel_tol", "", ">0",
-        "bs3/dopri5/ark4 relative tolerance; \"auto\" = 5e-6 for bs3, 1e-6 for dopri5 and ark4",
+        "bs3/dopri5/ark4 relative tolerance; \"auto\" = 4e-6 for bs3, 1e-6 for dopri5 and ark4",
         S(integration.rel_tol)).info.default_value = "auto";
   t.add(T::number, "integration.rate_tol_scale", "1", ">0",
         "bs3, dopri5: abs_tol and rel_tol times this for the attitude rates (Euler rates, command filter rates) "

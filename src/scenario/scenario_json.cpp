@@ -220,9 +220,9 @@ void check_cross(const Scenario& s) {
 }  // namespace
 
 double default_tolerance(StepperKind stepper) {
-  // bs3: the loosest tolerance with twice the accuracy checks' margin (docs/DECISIONS.md "Speed");
-  // the others keep MODEL.md's 1e-6 (rk4 ignores it).
-  return stepper == StepperKind::bs3 ? 5e-6 : 1e-6;
+  // bs3: the loosest tolerance that keeps the accuracy checks with a margin and the shipped studies'
+  // statuses (5e-6 missed a collision; docs/DECISIONS.md "Speed"); the others keep 1e-6 (rk4 ignores it).
+  return stepper == StepperKind::bs3 ? 4e-6 : 1e-6;
 }
 
 void check_integration_limits(const IntegrationParams& ip) {
