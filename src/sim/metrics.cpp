@@ -1,8 +1,6 @@
 // Online metrics of MODEL.md §8 and the metric column catalogue.
 #include <slung/sim/metrics.hpp>
 
-#include <slung/dynamics/vmath.hpp>
-
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -155,14 +153,8 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
     r_sq += d.r[i].squaredNorm();
     u2 += d.u_cmd[i].squaredNorm();
     u1_max_ = std::max(u1_max_, d.u_applied[i](0));
-    // cos φ cos θ with the plant's vector sincos, two UAVs per call (acos once, at the end).
-    if (i % 2 == 0) {
-      double sn[6], cs[6];
-      const Vec3 a = xv.euler(i), b = i + 1 < n ? Vec3(xv.euler(i + 1)) : a;
-      sincos3x2(a.data(), b.data(), sn, cs);
-      min_cos_tilt_ = std::min(min_cos_tilt_, cs[0] * cs[1]);
-      if (i + 1 < n) min_cos_tilt_ = std::min(min_cos_tilt_, cs[3] * cs[4]);
-    }
+    const Vec3 xi = xv.euler(i);
+    min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(xi.x()) * std::cos(xi.y()));  // acos once, at the end
     apf_max_ = std::max(apf_max_, d.a_obs[i].norm());
     ds_z_ = std::max(ds_z_, d.cable_force[i].norm() / m_q_plant_);
 
