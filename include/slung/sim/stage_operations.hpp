@@ -5,8 +5,10 @@
 /// steppers (MODEL.md §7) go to slung::linear_combination, which runs AVX2
 /// where the CPU has it. odeint's default_operations would evaluate them as
 /// Eigen expressions compiled for the generic x86-64 target (two lanes); the
-/// same sums in the same order, so the same results. The error checker's
-/// rel_error goes to slung::relative_error the same way. StageAlgebra is
+/// same sums in the same order, so the same results. rel_error goes to
+/// slung::relative_error the same way; WeightedErrorChecker, the steppers'
+/// error checker, does rel_error, its weights and the norm in one pass
+/// (slung::weighted_error_norm, the same bits). StageAlgebra is
 /// odeint's vector_space_algebra with range_algebra's norm: Eigen's
 /// lpNorm<Infinity> treats NaN differently (it can return NaN, or hide the
 /// real maximum), which would change step acceptance after a NaN stage.
@@ -105,7 +107,7 @@ class CountingStepAdjuster : public boost::numeric::odeint::default_step_adjuste
 };
 
 /// odeint's default error checker (the max over states of the error over
-/// its tolerance) with each state's error weighted: a weight 1/s is a
+/// its tolerance) with each state's error weighted (bs3 and dopri5): a weight 1/s is a
 /// tolerance s times looser for that state alone (MODEL.md §7). Weights of
 /// 1 give odeint's checker bit for bit.
 class WeightedErrorChecker {
