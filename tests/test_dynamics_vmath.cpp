@@ -180,29 +180,6 @@ TEST(LinearCombination, OutputMayBeOneOfTheInputs) {
   }
 }
 
-TEST(RelativeError, EqualsOdeintsExpressionBitForBitOnBothPaths) {
-  std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u(-3.0, 3.0);
-  const double eps_abs = 1e-6, eps_rel = 1e-7, a_x = 1.0, a_dxdt = 0.013;
-  for (long size : {0L, 1L, 5L, 204L}) {
-    std::vector<double> err(size), x(size), dxdt(size);
-    for (long i = 0; i < size; ++i) {
-      err[i] = u(rng) * 1e-6;
-      x[i] = u(rng) * std::pow(10.0, u(rng));
-      dxdt[i] = u(rng) * std::pow(10.0, u(rng));
-    }
-    auto fast = err, portable = err;
-    relative_error(fast.data(), size, x.data(), dxdt.data(), eps_abs, eps_rel, a_x, a_dxdt);
-    relative_error_portable(portable.data(), size, x.data(), dxdt.data(), eps_abs, eps_rel, a_x, a_dxdt);
-    for (long i = 0; i < size; ++i) {
-      // default_operations::rel_error, written out.
-      const double want = std::abs(err[i]) / (eps_abs + eps_rel * (a_x * std::abs(x[i]) + a_dxdt * std::abs(dxdt[i])));
-      ASSERT_EQ(fast[i], want) << i;
-      ASSERT_EQ(portable[i], want) << i;
-    }
-  }
-}
-
 TEST(MaxAbs, IsOdeintsNormInfWithNanEntriesSkipped) {
   std::mt19937_64 rng(13);
   std::uniform_real_distribution<double> u(-3.0, 3.0);

@@ -97,12 +97,9 @@ TEST(Bs3, PiControlKeepsRejectionsRareAtTheStabilityLimit) {
   };
   long pi_rejected = 0, odeint_rejected = 0;
   const long pi_attempts = count(slung::make_bs3_dense(1e-6, 1e-6, nullptr, &pi_rejected), pi_rejected);
-  using OdeintController = odeint::controlled_runge_kutta<slung::Bs3Stepper, slung::WeightedErrorChecker,
-                                                          slung::CountingStepAdjuster>;
-  const long odeint_attempts =
-      count(odeint::dense_output_runge_kutta<OdeintController>(OdeintController(
-                slung::WeightedErrorChecker(1e-6, 1e-6, nullptr), slung::CountingStepAdjuster(&odeint_rejected))),
-            odeint_rejected);
+  const long odeint_attempts = count(
+      slung::make_dense<slung::Bs3Stepper, slung::CountingStepAdjuster>(1e-6, 1e-6, nullptr, &odeint_rejected),
+      odeint_rejected);
   std::printf("PI: %ld of %ld attempts rejected; odeint's controller: %ld of %ld\n", pi_rejected, pi_attempts,
               odeint_rejected, odeint_attempts);
   EXPECT_LT(static_cast<double>(pi_rejected), 0.08 * static_cast<double>(pi_attempts));

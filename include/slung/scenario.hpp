@@ -213,12 +213,14 @@ constexpr double kMaxRk4StepsPerSample = 1e9;
 struct IntegrationParams;
 /// Throws InputError (at integration.dt_out or .dt) past those limits.
 void check_integration_limits(const IntegrationParams& ip);
+/// ip with its "auto" (NaN) tolerances replaced by default_tolerance.
+IntegrationParams with_default_tolerances(IntegrationParams ip);
 
 struct IntegrationParams {
   StepperKind stepper = StepperKind::bs3;  ///< JSON "rk4" | "dopri5" | "ark4" | "bs3"
   double dt = 1e-3;                ///< rk4 step (s)
   /// bs3, dopri5, ark4; NaN ("auto"): default_tolerance(stepper), resolved
-  /// by scenario_from_json and by simulate.
+  /// (with_default_tolerances) by scenario_from_json and by simulate.
   double abs_tol = std::numeric_limits<double>::quiet_NaN();
   double rel_tol = std::numeric_limits<double>::quiet_NaN();
   /// bs3, dopri5: both tolerances × this for the attitude rates ξ̇ and ẋ_c alone

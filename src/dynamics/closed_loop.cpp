@@ -32,7 +32,7 @@ struct ClosedLoop::Impl {
 
   // Workspace: scratch only, nothing carried between evaluations.
   mutable std::vector<double> phi;  // φ of every UAV, n × (m + bias)
-  mutable std::vector<Vec3> e1s, e2s, rs, us, a_obss, xi_dess;
+  mutable std::vector<Vec3> e1s, e2s, rs, us, xi_dess;
   mutable std::vector<double> u1s;
   mutable std::vector<Vector6d> zs;
   mutable std::vector<Vec3> e_apf;
@@ -100,7 +100,6 @@ ClosedLoop::Impl::Impl(const Scenario& s)
   rs.assign(n, Vec3::Zero());
   zs.assign(n, Vector6d::Zero());
   us.assign(n, Vec3::Zero());
-  a_obss.assign(n, Vec3::Zero());
   xi_dess.assign(n, Vec3::Zero());
   u1s.assign(n, 0.0);
   e_apf.assign(n, Vec3::Zero());
@@ -125,6 +124,11 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
       e_sum += e;
     }
   }
+
+  auto a_obs = [&](int i) -> Vec3 {
+    if (!apf_on) return Vec3::Zero();
+    return sc.control.apf.share == ApfShare::sum ? e_sum : e_apf[i];
+  };
 
   // Neighbourhood errors (§3, paper eq. 15 with offsets) and the network's
   // inputs of every UAV first, so that all their Gaussians are one batch.
@@ -158,10 +162,7 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     rbf_output_and_rate(phi_i, layout.n_basis, x + layout.uav_offset(i) + StateLayout::kWeights,
                         rates ? dxdt + layout.uav_offset(i) + StateLayout::kWeights : nullptr, cr, c_leak,
                         h_hat.data());
-    Vec3 a_obs = Vec3::Zero();
-    if (apf_on) a_obs = sc.control.apf.share == ApfShare::sum ? e_sum : e_apf[i];
-    a_obss[i] = a_obs;
-    us[i] = k * r - h_hat + (rho / deg_pin[i]) * e2 + a_obs;
+    us[i] = k * r - h_hat + (rho / deg_pin[i]) * e2 + a_obs(i);
   }
   // Thrust and attitude (§4.2).
   for (int i = 0; i < n; ++i) u1s[i] = thrust.map(us[i], xi_dess[i]);
@@ -186,7 +187,7 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
 
     if (diag) {
       diag->u_cmd[i] = us[i];
-      diag->a_obs[i] = a_obss[i];
+      diag->a_obs[i] = a_obs(i);
       diag->euler_des[i] = xi_des;
       diag->u_applied[i] = mix.u;
       diag->rotor_w[i] = mix.w;

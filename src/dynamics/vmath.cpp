@@ -142,25 +142,6 @@ const CombineFn* combine_table(std::integer_sequence<int, N...>, bool avx2_if_pr
 
 constexpr int kMaxTerms = 8;
 
-[[gnu::always_inline]] inline void scaled_error(double* err, long size, const double* x, const double* dxdt,
-                                                double eps_abs, double eps_rel, double a_x, double a_dxdt) {
-#pragma GCC ivdep
-  for (long i = 0; i < size; ++i)
-    err[i] = std::abs(err[i]) / (eps_abs + eps_rel * (a_x * std::abs(x[i]) + a_dxdt * std::abs(dxdt[i])));
-}
-
-#ifdef SLUNG_HAVE_AVX2
-__attribute__((target("avx2"))) void scaled_error_avx2(double* err, long size, const double* x, const double* dxdt,
-                                                       double eps_abs, double eps_rel, double a_x, double a_dxdt) {
-  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
-}
-__attribute__((target("avx512f"))) void scaled_error_avx512(double* err, long size, const double* x,
-                                                           const double* dxdt, double eps_abs, double eps_rel,
-                                                           double a_x, double a_dxdt) {
-  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
-}
-#endif
-
 // Boost.Odeint's range_algebra norm: m = std::max(m, |x_i|) from 0, i.e. m
 // is replaced only where m < |x_i|, so NaN entries are skipped. The result
 // is the largest non-NaN |x_i| (or 0), whatever the order, so lanes may run
@@ -204,8 +185,8 @@ __attribute__((target("avx512f"))) double max_abs_avx512(const double* x, long s
 }
 #endif
 
-// weighted_error_norm: scaled_error's expression, the weight's product, and
-// max_abs's rule m = (v > m ? v : m), which leaves m where v is NaN.
+// weighted_error_norm: odeint's rel_error expression (default_operations.hpp),
+// the weight's product, and max_abs's rule m = (v > m ? v : m), which leaves m where v is NaN.
 [[gnu::always_inline]] inline double error_norm_scalar(const double* err, long size, const double* x,
                                                       const double* dxdt, const double* w, double eps_abs,
                                                       double eps_rel, double a_x, double a_dxdt) {
@@ -279,21 +260,6 @@ void linear_combination_portable(double* out, long size, int n, const double* co
   static const CombineFn* const table = combine_table(std::make_integer_sequence<int, kMaxTerms>{}, false);
   check_terms(n);
   table[n - 1](out, size, x, a);
-}
-
-void relative_error(double* err, long size, const double* x, const double* dxdt, double eps_abs, double eps_rel,
-                    double a_x, double a_dxdt) {
-#ifdef SLUNG_HAVE_AVX2
-  if (simd_level() == SimdLevel::avx512)
-    return scaled_error_avx512(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
-  if (cpu_has_avx2_fma()) return scaled_error_avx2(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
-#endif
-  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
-}
-
-void relative_error_portable(double* err, long size, const double* x, const double* dxdt, double eps_abs,
-                             double eps_rel, double a_x, double a_dxdt) {
-  scaled_error(err, size, x, dxdt, eps_abs, eps_rel, a_x, a_dxdt);
 }
 
 double max_abs(const double* x, long size) {

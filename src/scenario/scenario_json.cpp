@@ -151,9 +151,7 @@ void resolve(Scenario& s) {
   }
   if (std::isnan(L.cable_stiffness)) L.cable_stiffness = L.mass * kG / 1e-3;
   if (std::isnan(L.cable_damping)) L.cable_damping = 2.0 * 0.5 * std::sqrt(L.cable_stiffness * L.mass);
-  IntegrationParams& ip = s.integration;
-  if (std::isnan(ip.abs_tol)) ip.abs_tol = default_tolerance(ip.stepper);
-  if (std::isnan(ip.rel_tol)) ip.rel_tol = default_tolerance(ip.stepper);
+  s.integration = with_default_tolerances(s.integration);
 }
 
 void check_cross(const Scenario& s) {
@@ -223,6 +221,12 @@ double default_tolerance(StepperKind stepper) {
   // bs3: the loosest tolerance that keeps the accuracy checks with a margin and the shipped studies'
   // statuses (5e-6 missed a collision; docs/DECISIONS.md "Speed"); the others keep 1e-6 (rk4 ignores it).
   return stepper == StepperKind::bs3 ? 4e-6 : 1e-6;
+}
+
+IntegrationParams with_default_tolerances(IntegrationParams ip) {
+  if (std::isnan(ip.abs_tol)) ip.abs_tol = default_tolerance(ip.stepper);
+  if (std::isnan(ip.rel_tol)) ip.rel_tol = default_tolerance(ip.stepper);
+  return ip;
 }
 
 void check_integration_limits(const IntegrationParams& ip) {

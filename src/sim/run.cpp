@@ -205,14 +205,12 @@ std::optional<StageState> rate_weights(const StateLayout& l, double rate_tol_sca
 
 }  // namespace
 
-RunResult simulate(const Scenario& scenario, const RunOptions& opt) {
+RunResult simulate(const Scenario& s, const RunOptions& opt) {
   const Clock::time_point start = Clock::now();
-  Scenario s = scenario;  // "auto" tolerances of a scenario built in C++, resolved as scenario_from_json does
-  if (std::isnan(s.integration.abs_tol)) s.integration.abs_tol = default_tolerance(s.integration.stepper);
-  if (std::isnan(s.integration.rel_tol)) s.integration.rel_tol = default_tolerance(s.integration.stepper);
-  check_integration(s.integration);
+  // "auto" tolerances of a scenario built in C++, resolved as scenario_from_json does.
+  const IntegrationParams ip = with_default_tolerances(s.integration);
+  check_integration(ip);
   const ClosedLoop cl(s);  // InputError propagates: the scenario cannot be built
-  const IntegrationParams& ip = s.integration;
   const double dt_out = ip.dt_out;
   const long n_out = static_cast<long>(std::floor(ip.t_end / dt_out + 1e-9));
 
@@ -276,14 +274,14 @@ RunResult simulate(const Scenario& scenario, const RunOptions& opt) {
           obs(x_obs, t_obs);
         }
       };
-      if (ip.stepper == StepperKind::dopri5) {
+      if (ip.stepper == StepperKind::dopri5 || ip.stepper == StepperKind::bs3) {
         const std::optional<StageState> weights = rate_weights(cl.layout(), ip.rate_tol_scale);
-        auto stepper = make_dopri5_dense(ip.abs_tol, ip.rel_tol, weights ? &*weights : nullptr, &control_rejections);
-        integrate(stepper, [&] { stepper.do_step(std::ref(sys)); });
-      } else if (ip.stepper == StepperKind::bs3) {
-        const std::optional<StageState> weights = rate_weights(cl.layout(), ip.rate_tol_scale);
-        auto stepper = make_bs3_dense(ip.abs_tol, ip.rel_tol, weights ? &*weights : nullptr, &control_rejections);
-        integrate(stepper, [&] { stepper.do_step(std::ref(sys)); });
+        const StageState* w = weights ? &*weights : nullptr;
+        auto run_explicit = [&](auto stepper) { integrate(stepper, [&] { stepper.do_step(std::ref(sys)); }); };
+        if (ip.stepper == StepperKind::dopri5)
+          run_explicit(make_dopri5_dense(ip.abs_tol, ip.rel_tol, w, &control_rejections));
+        else
+          run_explicit(make_bs3_dense(ip.abs_tol, ip.rel_tol, w, &control_rejections));
       } else {
         ImexArk43<SplitSystem> stepper(split, ip.abs_tol, ip.rel_tol);
         try {

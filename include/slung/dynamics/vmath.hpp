@@ -48,17 +48,10 @@ void linear_combination(double* out, long size, int n, const double* const* x, c
 /// The portable path of linear_combination (SSE2), for tests.
 void linear_combination_portable(double* out, long size, int n, const double* const* x, const double* a);
 
-/// err[i] = |err[i]| / (eps_abs + eps_rel·(a_x·|x[i]| + a_dxdt·|dxdt[i]|)), the
-/// scaled error of Boost.Odeint's default error checker, operation for
-/// operation (so the same bits on both paths).
-void relative_error(double* err, long size, const double* x, const double* dxdt, double eps_abs, double eps_rel,
-                    double a_x, double a_dxdt);
-void relative_error_portable(double* err, long size, const double* x, const double* dxdt, double eps_abs,
-                             double eps_rel, double a_x, double a_dxdt);
-
-/// In one pass, what relative_error, a product with weights w (nullptr: none)
-/// and max_abs give in three: max over i of (relative error i)·w[i], NaN
-/// entries skipped, 0 if none; the same bits. err is only read.
+/// max over i of |err[i]| / (eps_abs + eps_rel·(a_x·|x[i]| + a_dxdt·|dxdt[i]|))
+/// · w[i] (w nullptr: no weights), NaN entries skipped, 0 if none: Boost.Odeint's
+/// rel_error, the weights' product and norm_inf in one pass, operation for
+/// operation (so the same bits on every path). err is only read.
 double weighted_error_norm(const double* err, long size, const double* x, const double* dxdt, const double* w,
                            double eps_abs, double eps_rel, double a_x, double a_dxdt);
 double weighted_error_norm_portable(const double* err, long size, const double* x, const double* dxdt,

@@ -279,8 +279,7 @@ class ImexArk43 {
     }
     // odeint's error norm: max |e| / (abs + rel (|y_n| + h |f_n|)), NaN entries skipped as there (the
     // observer reports a NaN state).
-    relative_error(err_.data(), n_, y_.data(), f_.data(), abs_, rel_, 1.0, h);
-    err = max_abs(err_.data(), n_);
+    err = weighted_error_norm(err_.data(), n_, y_.data(), f_.data(), nullptr, abs_, rel_, 1.0, h);
     return true;
   }
 

@@ -5,10 +5,9 @@
 /// steppers (MODEL.md §7) go to slung::linear_combination, which runs AVX2
 /// where the CPU has it. odeint's default_operations would evaluate them as
 /// Eigen expressions compiled for the generic x86-64 target (two lanes); the
-/// same sums in the same order, so the same results. rel_error goes to
-/// slung::relative_error the same way; WeightedErrorChecker, the steppers'
-/// error checker, does rel_error, its weights and the norm in one pass
-/// (slung::weighted_error_norm, the same bits). StageAlgebra is
+/// same sums in the same order, so the same results. WeightedErrorChecker,
+/// the steppers' error checker, does odeint's rel_error, its weights and the
+/// norm in one pass (slung::weighted_error_norm, the same bits). StageAlgebra is
 /// odeint's vector_space_algebra with range_algebra's norm: Eigen's
 /// lpNorm<Infinity> treats NaN differently (it can return NaN, or hide the
 /// real maximum), which would change step acceptance after a NaN stage.
@@ -44,19 +43,6 @@ struct StageOperations : boost::numeric::odeint::default_operations {
   };
 
   // odeint's names and constructor signatures (default_operations.hpp).
-  template <class F1 = double>
-  struct rel_error {
-    F1 eps_abs, eps_rel, a_x, a_dxdt;
-    rel_error(F1 eps_abs_, F1 eps_rel_, F1 a_x_, F1 a_dxdt_)
-        : eps_abs(eps_abs_), eps_rel(eps_rel_), a_x(a_x_), a_dxdt(a_dxdt_) {}
-    // err ← |err| / (eps_abs + eps_rel (a_x |x| + a_dxdt |dxdt|)), odeint's argument order.
-    template <class X, class D, class E>
-    void operator()(E& err, const X& x, const D& dxdt) const {
-      relative_error(err.data(), static_cast<long>(err.size()), x.data(), dxdt.data(), eps_abs, eps_rel, a_x, a_dxdt);
-    }
-    using result_type = void;
-  };
-
   template <class F1 = double, class F2 = F1>
   struct scale_sum2 : Sum<2> {
     scale_sum2(F1 a1, F2 a2) : Sum<2>{{a1, a2}} {}
@@ -129,16 +115,22 @@ class WeightedErrorChecker {
   const StageState* weights_;
 };
 
-/// Dense-output dopri5 as make_dense_output(abs, rel, Dopri5Stepper()) builds
+/// A dense-output stepper as make_dense_output(abs, rel, Stepper()) builds
 /// it, with the state weights of WeightedErrorChecker (nullptr: none) and the
-/// rejections counted into `*rejections`.
-using Dopri5Controller =
-    boost::numeric::odeint::controlled_runge_kutta<Dopri5Stepper, WeightedErrorChecker, CountingStepAdjuster>;
-using Dopri5DenseStepper = boost::numeric::odeint::dense_output_runge_kutta<Dopri5Controller>;
-inline Dopri5DenseStepper make_dopri5_dense(double abs_tol, double rel_tol, const StageState* weights,
-                                            long* rejections) {
-  return Dopri5DenseStepper(
-      Dopri5Controller(WeightedErrorChecker(abs_tol, rel_tol, weights), CountingStepAdjuster(rejections)));
+/// adjuster counting the rejections into `*rejections`.
+template <class Stepper, class Adjuster>
+using DenseStepper = boost::numeric::odeint::dense_output_runge_kutta<
+    boost::numeric::odeint::controlled_runge_kutta<Stepper, WeightedErrorChecker, Adjuster>>;
+template <class Stepper, class Adjuster>
+DenseStepper<Stepper, Adjuster> make_dense(double abs_tol, double rel_tol, const StageState* weights,
+                                           long* rejections) {
+  using Controller = boost::numeric::odeint::controlled_runge_kutta<Stepper, WeightedErrorChecker, Adjuster>;
+  return DenseStepper<Stepper, Adjuster>(Controller(WeightedErrorChecker(abs_tol, rel_tol, weights), Adjuster(rejections)));
+}
+
+/// dopri5 with odeint's step control (MODEL.md §7).
+inline auto make_dopri5_dense(double abs_tol, double rel_tol, const StageState* weights, long* rejections) {
+  return make_dense<Dopri5Stepper, CountingStepAdjuster>(abs_tol, rel_tol, weights, rejections);
 }
 
 /// A PI step-size controller (Gustafsson 1991; Hairer & Wanner II, §IV.2) in
@@ -177,15 +169,10 @@ class PiStepAdjuster {
   bool rejected_last_ = false;
 };
 
-/// Dense-output Bogacki–Shampine 3(2) with PiStepAdjuster, built as
-/// make_dopri5_dense builds dopri5.
+/// Bogacki–Shampine 3(2) with PiStepAdjuster (MODEL.md §7).
 using Bs3Stepper = RungeKuttaBs3<StageState, double, StageState, double, StageAlgebra, StageOperations>;
-using Bs3Controller =
-    boost::numeric::odeint::controlled_runge_kutta<Bs3Stepper, WeightedErrorChecker, PiStepAdjuster>;
-using Bs3DenseStepper = boost::numeric::odeint::dense_output_runge_kutta<Bs3Controller>;
-inline Bs3DenseStepper make_bs3_dense(double abs_tol, double rel_tol, const StageState* weights, long* rejections) {
-  return Bs3DenseStepper(
-      Bs3Controller(WeightedErrorChecker(abs_tol, rel_tol, weights), PiStepAdjuster(rejections)));
+inline auto make_bs3_dense(double abs_tol, double rel_tol, const StageState* weights, long* rejections) {
+  return make_dense<Bs3Stepper, PiStepAdjuster>(abs_tol, rel_tol, weights, rejections);
 }
 
 }  // namespace slung
