@@ -200,6 +200,27 @@ TEST(MaxAbs, IsOdeintsNormInfWithNanEntriesSkipped) {
   EXPECT_EQ(max_abs(all_nan.data(), 9), 0.0);
 }
 
+// The observer's check: false exactly when some entry is NaN or ±Inf, in any
+// lane or tail position; the largest finite values, subnormals and -0 pass.
+TEST(AllFinite, FindsEveryNonFiniteEntryAtEveryPosition) {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const double finite[] = {0.0, -0.0, 1.0, -std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                           std::numeric_limits<double>::denorm_min(), -1e-300};
+  for (long size : {0L, 1L, 3L, 4L, 7L, 8L, 9L, 17L, 204L}) {
+    std::vector<double> x(size);
+    for (long i = 0; i < size; ++i) x[i] = finite[i % 7];
+    ASSERT_TRUE(all_finite(x.data(), size)) << size;
+    ASSERT_TRUE(all_finite_portable(x.data(), size)) << size;
+    for (long at = 0; at < size; ++at)
+      for (double bad : {nan, -nan, inf, -inf}) {
+        auto y = x;
+        y[at] = bad;
+        ASSERT_FALSE(all_finite(y.data(), size)) << size << " " << at << " " << bad;
+        ASSERT_FALSE(all_finite_portable(y.data(), size)) << size << " " << at << " " << bad;
+      }
+  }
+}
+
 // The error checker's one pass: odeint's rel_error, the weights' product and
 // norm_inf written out, NaN and infinite entries included, with and without
 // weights, every tail length.

@@ -153,8 +153,12 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
     r_sq += d.r[i].squaredNorm();
     u2 += d.u_cmd[i].squaredNorm();
     u1_max_ = std::max(u1_max_, d.u_applied[i](0));
-    const Vec3 xi = xv.euler(i);
-    min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(xi.x()) * std::cos(xi.y()));  // acos once, at the end
+    // acos once, at the end. cos x ≥ 1 − x²/2, so a sample whose lower bound of cos φ cos θ is above
+    // the least so far (by far more than rounding) cannot lower it: no cos calls for most samples.
+    const double phi = xv.euler(i).x(), theta = xv.euler(i).y();
+    const double a = 1.0 - 0.5 * phi * phi, b = 1.0 - 0.5 * theta * theta;
+    if (!(a > 0.0 && b > 0.0 && a * b > min_cos_tilt_ + 1e-12))
+      min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(phi) * std::cos(theta));
     apf_max_ = std::max(apf_max_, d.a_obs[i].norm());
     ds_z_ = std::max(ds_z_, d.cable_force[i].norm() / m_q_plant_);
 

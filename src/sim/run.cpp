@@ -4,6 +4,7 @@
 
 #include <slung/dynamics/closed_loop.hpp>
 #include <slung/dynamics/plant.hpp>
+#include <slung/dynamics/vmath.hpp>
 #include <slung/graph.hpp>
 #include <slung/sim/metrics.hpp>
 #include <slung/sim/trajectory.hpp>
@@ -18,8 +19,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <functional>
 #include <limits>
 #include <optional>
@@ -95,22 +94,6 @@ std::string fmt(double v) {
   return o.str();
 }
 
-// Whether every entry is finite. An entry is NaN or ±Inf exactly when its
-// exponent bits are all ones, and adding one to them then carries into the
-// sign bit: integer operations only and no early exit, so the loop
-// vectorises (a comparison per entry did not).
-bool all_finite(const State& x) {
-  constexpr std::uint64_t kExponent = 0x7FF0000000000000ull, kOne = 1ull << 52;
-  std::uint64_t acc = 0;
-  const double* p = x.data();
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    std::uint64_t bits;
-    std::memcpy(&bits, p + i, sizeof bits);
-    acc |= (bits & kExponent) + kOne;
-  }
-  return (acc >> 63) == 0;
-}
-
 class Observer {
  public:
   Observer(const ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
@@ -122,7 +105,7 @@ class Observer {
 
   void operator()(const State& x, double t) {
     last_t_ = t;
-    if (!all_finite(x)) throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
+    if (!all_finite(x.data(), static_cast<long>(x.size()))) throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
     cl_.evaluate(x, t, nullptr, diag_);  // the diagnostics alone: ẋ is not needed here
     const SampleEvents ev = metrics_.observe(t, x, diag_);
     if (traj_) traj_->observe(index_, t, x, diag_);

@@ -57,6 +57,11 @@ double weighted_error_norm(const double* err, long size, const double* x, const 
 double weighted_error_norm_portable(const double* err, long size, const double* x, const double* dxdt,
                                     const double* w, double eps_abs, double eps_rel, double a_x, double a_dxdt);
 
+/// Whether no entry is NaN or ±Inf (the observer's check of the state at
+/// every sample, MODEL.md §8): exact on every path.
+bool all_finite(const double* x, long size);
+bool all_finite_portable(const double* x, long size);
+
 /// max |x_i| over the entries that are not NaN, 0 if none: Boost.Odeint's
 /// range_algebra norm_inf (std::max from 0) exactly, vectorised.
 double max_abs(const double* x, long size);
