@@ -99,6 +99,7 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
   const Vec3& pr = d.ref.p;
   ++n_;
   if (settled) ++n_settled_;
+  h_z_ = std::max(h_z_, d.ref.a.norm());
 
   if (!lifted_) {
     bool taut = false;

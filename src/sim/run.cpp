@@ -309,8 +309,9 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   if (s.uub.h_z) {
     in.h_z = *s.uub.h_z;
   } else {
-    double h = 0;
-    for (long k = 0; k <= n_out; ++k)
+    // The samples the observer saw (t_k = k dt_out, as here) and those a stopped run did not reach.
+    double h = m.max_reference_accel();
+    for (long k = m.samples(); k <= n_out; ++k)
       h = std::max(h, evaluate_reference(s.reference, static_cast<double>(k) * dt_out).a.norm());
     in.h_z = h;
   }

@@ -56,6 +56,7 @@ class MetricAccumulator {
   // Measured inputs of MODEL.md §9 (over the samples seen so far).
   double max_cable_accel() const { return ds_z_; }  ///< max_t,i |F_cable,i|/m_q (m/s²)
   double max_weight_norm() const { return m_z_; }   ///< max_t,i |M̂_i|_F
+  double max_reference_accel() const { return h_z_; }  ///< max over the samples seen of |a_r| (m/s²)
   double e1_settled_max() const { return e1_settled_max_; }   ///< stacked |e1| (m); NaN if none
   double r_settled_max() const { return r_settled_max_; }     ///< stacked |r| (m/s)
   double phi_settled_max() const { return consensus_settled_max_; }  ///< stacked |φ| (m)
@@ -111,7 +112,7 @@ class MetricAccumulator {
   double collision_time_;
   double effort_ = 0, u2_prev_ = 0, t_prev_ = 0;
   double u1_max_ = 0, min_cos_tilt_ = 1, apf_max_ = 0;
-  double ds_z_ = 0, m_z_ = 0;
+  double ds_z_ = 0, m_z_ = 0, h_z_ = 0;
   double e1_settled_max_, r_settled_max_;
   bool ref_moving_settled_ = false;
 };
