@@ -2,6 +2,8 @@
 // never throws, and keeps the metrics gathered up to the failure.
 #include "test_sim_common.hpp"
 
+#include <slung/dynamics/reference.hpp>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -79,6 +81,33 @@ TEST(SimFailures, ObstacleOnThePathCollides) {
   EXPECT_GT(r.t_fail, 5.0);
   EXPECT_LT(r.t_fail, 15.0);
   EXPECT_NE(r.message.find("obstacle clearance"), std::string::npos) << r.message;
+}
+
+// H_Z "auto" (MODEL.md §9) is max |a_r| over the whole horizon at dt_out, also
+// for a run stopped early: here the UAVs collide at once, while the min-jerk
+// reference starts at rest and accelerates over the whole 2 s horizon.
+TEST(SimFailures, StoppedRunStillMeasuresHzOverTheWholeHorizon) {
+  const Scenario s = slung::test::scenario(R"({"formation": {"offsets": [[0, 0, 0], [0.1, 0, 0]]},
+                                               "plant": {"load": {"cable_length": 1.0}}, "integration": {"t_end": 2}})");
+  const RunResult r = slung::simulate(s);
+  ASSERT_EQ(r.status, RunStatus::collided) << r.message;
+  double want = 0.0, before_stop = 0.0;
+  const long n_out = static_cast<long>(std::floor(s.integration.t_end / s.integration.dt_out + 1e-9));
+  for (long k = 0; k <= n_out; ++k) {
+    const double t = static_cast<double>(k) * s.integration.dt_out;
+    const double a = slung::evaluate_reference(s.reference, t).a.norm();
+    want = std::max(want, a);
+    if (t <= r.t_fail) before_stop = std::max(before_stop, a);
+  }
+  ASSERT_GT(want, 1.5 * before_stop) << r.t_fail << " " << r.message;  // the test needs the maximum after the stop
+  const auto& cols = slung::uub_columns();
+  int checked = 0;
+  for (std::size_t k = 0; k < cols.size(); ++k) {
+    if (cols[k].name != "H_Z") continue;
+    EXPECT_EQ(r.uub[k], want);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 1);
 }
 
 // Two UAVs whose formation offsets nearly coincide touch each other at once.
