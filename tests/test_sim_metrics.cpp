@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+
 #include <cmath>
 #include <random>
 #include <set>
@@ -43,15 +45,8 @@ TEST(SimMetrics, Angles) {
   EXPECT_NEAR(slung::cable_angle(Vec3(0, 0, 2), Vec3(0.5, 0, 1.2)), std::atan(0.5 / 0.8), 1e-14);
 }
 
-TEST(SimMetrics, AccumulatorOnSyntheticSamples) {
-  // Reference fixed at (0,0,2); UAV 1 on its slot; UAV 2 drifts along x by
-  // 0.1 m per sample; load fixed at (0.5, 0, 1.2); 11 samples, dt_out 0.1.
-  slung::Scenario s = slung::test::scenario(R"({
-    "obstacles": [{"center": [0, 3, 2], "radius": 0.5}],
-    "integration": {"t_end": 1.0, "dt_out": 0.1}
-  })");
-  const slung::StateLayout layout(2, 26, true);
-  slung::State x(layout.size(), 0.0);
+// Two UAVs' diagnostics: reference at (0,0,2), u = (1,0,0), u1 = 5 N, load at (0.5, 0, 1.2).
+slung::Diagnostics synthetic_diagnostics() {
   slung::Diagnostics d;
   d.ref.p = Vec3(0, 0, 2);
   d.u_cmd.assign(2, Vec3(1, 0, 0));
@@ -66,6 +61,19 @@ TEST(SimMetrics, AccumulatorOnSyntheticSamples) {
   d.e2.assign(2, Vec3::Zero());
   d.r.assign(2, Vec3::Zero());
   d.p_load = Vec3(0.5, 0, 1.2);
+  return d;
+}
+
+TEST(SimMetrics, AccumulatorOnSyntheticSamples) {
+  // Reference fixed at (0,0,2); UAV 1 on its slot; UAV 2 drifts along x by
+  // 0.1 m per sample; load fixed at (0.5, 0, 1.2); 11 samples, dt_out 0.1.
+  slung::Scenario s = slung::test::scenario(R"({
+    "obstacles": [{"center": [0, 3, 2], "radius": 0.5}],
+    "integration": {"t_end": 1.0, "dt_out": 0.1}
+  })");
+  const slung::StateLayout layout(2, 26, true);
+  slung::State x(layout.size(), 0.0);
+  slung::Diagnostics d = synthetic_diagnostics();
 
   slung::MetricAccumulator acc(s, layout);
   auto xv = slung::view(layout, x);
@@ -119,6 +127,44 @@ TEST(SimMetrics, AccumulatorOnSyntheticSamples) {
   EXPECT_TRUE(std::isnan(m("collision_time")));
   EXPECT_NEAR(acc.max_cable_accel(), 2.0 / 0.429, 1e-12);
   EXPECT_DOUBLE_EQ(m("reference_moving_settled"), 0.0);
+}
+
+// tilt_max is acos of the least cos φ cos θ over UAVs and samples, exactly,
+// whichever samples the accumulator's bound lets it skip: tilts that rise,
+// fall, tie the maximum on the other axis and change sign; angles beyond √2
+// rad, where the bound 1 − x²/2 turns negative (both negative: a positive
+// product that must not rule the sample out).
+TEST(SimMetrics, TiltMaxIsTheLeastCosineProductExactly) {
+  const slung::Scenario s = slung::test::scenario(R"({"integration": {"t_end": 1.0, "dt_out": 0.1}})");
+  const slung::StateLayout layout(2, 26, true);
+  const slung::Diagnostics d = synthetic_diagnostics();
+  using Sample = std::array<double, 4>;  // φ1 θ1 φ2 θ2
+  auto check = [&](const std::vector<Sample>& samples) {
+    slung::State x(layout.size(), 0.0);
+    auto xv = slung::view(layout, x);
+    xv.uav_position(0) = Vec3(0, 0, 2);
+    xv.uav_position(1) = Vec3(1, 0, 2);
+    slung::MetricAccumulator acc(s, layout);
+    double least = 1.0;
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      const Sample& a = samples[k];
+      xv.euler(0) = Vec3(a[0], a[1], 0.0);
+      xv.euler(1) = Vec3(a[2], a[3], 0.0);
+      acc.observe(0.1 * static_cast<double>(k), x, d);
+      least = std::min({least, std::cos(a[0]) * std::cos(a[1]), std::cos(a[2]) * std::cos(a[3])});
+    }
+    const auto v = acc.values(slung::RunCost{});
+    const auto& cols = slung::metric_columns(2);
+    for (std::size_t i = 0; i < cols.size(); ++i) {
+      if (cols[i].name == "tilt_max") {
+        EXPECT_EQ(v[i], std::acos(least));
+      }
+    }
+  };
+  check({{0.0, 0.0, 0.0, 0.0}, {0.1, -0.05, 0.0, 0.02}, {0.3, 0.2, -0.1, 0.0}, {0.01, 0.0, 0.0, 0.01},
+         {0.0, 0.3, 0.2, 0.0}, {-0.3, -0.2, 0.0, 0.0}, {0.2, 0.3, 0.3, 0.2}, {0.0, 0.0, 1.5, 0.1},
+         {0.05, 0.05, 0.4, 0.0}, {1.0, 0.5, 0.0, 0.0}, {0.0, 0.0, 0.0, 0.0}});
+  check({{0.1, 0.1, 0.0, 0.0}, {0.0, 0.0, 2.5, 2.5}, {0.2, 0.0, 0.0, 0.0}});
 }
 
 TEST(SimMetrics, ColumnCatalogue) {
