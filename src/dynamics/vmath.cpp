@@ -248,10 +248,10 @@ __attribute__((target("avx512f"))) double error_norm_avx512(const double* err, l
 
 // all_finite: an entry is NaN or ±Inf exactly when its exponent bits are all
 // ones, and adding one to them then carries into the sign bit. Integer
-// operations only and no early exit.
-constexpr std::uint64_t kExponentBits = 0x7FF0000000000000ull, kExponentOne = 1ull << 52;
-
-bool all_finite_scalar(const double* x, long size) {
+// operations only and no early exit, so the compiler vectorises the loop for
+// each target it is built for (as combine above).
+[[gnu::always_inline]] inline bool all_finite_loop(const double* x, long size) {
+  constexpr std::uint64_t kExponentBits = 0x7FF0000000000000ull, kExponentOne = 1ull << 52;
   std::uint64_t acc = 0;
   for (long i = 0; i < size; ++i) {
     std::uint64_t bits;
@@ -261,31 +261,11 @@ bool all_finite_scalar(const double* x, long size) {
   return (acc >> 63) == 0;
 }
 
+bool all_finite_scalar(const double* x, long size) { return all_finite_loop(x, size); }
 #ifdef SLUNG_HAVE_AVX2
-__attribute__((target("avx2"))) bool all_finite_avx2(const double* x, long size) {
-  const __m256i e = _mm256_set1_epi64x(static_cast<long long>(kExponentBits)),
-                one = _mm256_set1_epi64x(static_cast<long long>(kExponentOne));
-  __m256i acc = _mm256_setzero_si256();
-  long i = 0;
-  for (; i + 4 <= size; i += 4) {
-    const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(x + i));
-    acc = _mm256_or_si256(acc, _mm256_add_epi64(_mm256_and_si256(b, e), one));
-  }
-  // The sign bits of the four lanes.
-  return _mm256_movemask_pd(_mm256_castsi256_pd(acc)) == 0 && all_finite_scalar(x + i, size - i);
-}
-
+__attribute__((target("avx2"))) bool all_finite_avx2(const double* x, long size) { return all_finite_loop(x, size); }
 __attribute__((target("avx512f"))) bool all_finite_avx512(const double* x, long size) {
-  const __m512i e = _mm512_set1_epi64(static_cast<long long>(kExponentBits)),
-                one = _mm512_set1_epi64(static_cast<long long>(kExponentOne));
-  __m512i acc = _mm512_setzero_si512();
-  long i = 0;
-  for (; i + 8 <= size; i += 8) {
-    const __m512i b = _mm512_loadu_si512(x + i);
-    acc = _mm512_or_si512(acc, _mm512_add_epi64(_mm512_and_si512(b, e), one));
-  }
-  const __m512i sign = _mm512_set1_epi64(static_cast<long long>(1ull << 63));
-  return _mm512_test_epi64_mask(acc, sign) == 0 && all_finite_scalar(x + i, size - i);
+  return all_finite_loop(x, size);
 }
 #endif
 

@@ -105,7 +105,8 @@ class Observer {
 
   void operator()(const State& x, double t) {
     last_t_ = t;
-    if (!all_finite(x.data(), static_cast<long>(x.size()))) throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
+    if (!all_finite(x.data(), static_cast<long>(x.size())))
+      throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
     cl_.evaluate(x, t, nullptr, diag_);  // the diagnostics alone: ẋ is not needed here
     const SampleEvents ev = metrics_.observe(t, x, diag_);
     if (traj_) traj_->observe(index_, t, x, diag_);
