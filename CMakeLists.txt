@@ -58,6 +58,9 @@ add_library(slung_options INTERFACE)
 target_compile_features(slung_options INTERFACE cxx_std_17)
 add_library(slung_warnings INTERFACE)
 target_compile_options(slung_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
+# The libraries are position-independent (the Python module links them): without this, GCC treats
+# every exported function as interposable and inlines no call to it, not even within its own file.
+target_compile_options(slung_options INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>)
 if(SLUNG_SANITIZE)
   target_compile_options(slung_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(slung_options INTERFACE -fsanitize=address,undefined)

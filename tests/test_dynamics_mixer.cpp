@@ -76,6 +76,23 @@ TEST(Mixer, SaturationOffIsIdeal) {
   EXPECT_NEAR(out.omega_residual, std::sqrt(w[0]) - std::sqrt(w[1]) + std::sqrt(w[2]) - 0.0, 1e-6);
 }
 
+// Without the rotor speed (the diagnostics' evaluation) everything else is the same bits.
+TEST(Mixer, WithoutRotorSpeedOnlyOmegaIsLeftOut) {
+  QuadrotorParams q;
+  q.omega_min = 50.0;
+  const Mixer mixer(q, q, true);
+  for (const Eigen::Vector4d& w : {Eigen::Vector4d(1e5, 1.2e5, 0.9e5, 1.1e5),
+                                   Eigen::Vector4d(1.3 * 500 * 500, 1.0e5, 4.0e4, -1.0e3)}) {
+    const Eigen::Vector4d u = u_of_w(w, q.thrust_factor, q.drag_factor);
+    const MixerOutput with = mixer.apply(u), without = mixer.apply(u, false);
+    EXPECT_EQ(with.u, without.u);
+    EXPECT_EQ(with.w, without.w);
+    EXPECT_EQ(with.saturated, without.saturated);
+    EXPECT_NE(with.omega_residual, 0.0);
+    EXPECT_EQ(without.omega_residual, 0.0);
+  }
+}
+
 TEST(Rbf, HaltonCentres) {
   EXPECT_DOUBLE_EQ(radical_inverse(2, 1), 0.5);
   EXPECT_DOUBLE_EQ(radical_inverse(2, 3), 0.75);

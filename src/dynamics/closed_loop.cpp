@@ -181,7 +181,7 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     }
 
     // Mixer (§1.1).
-    const MixerOutput mix = mixer.apply(Eigen::Vector4d(u1s[i], tau[0], tau[1], tau[2]));
+    const MixerOutput mix = mixer.apply(Eigen::Vector4d(u1s[i], tau[0], tau[1], tau[2]), rates);
     inputs[i].u = mix.u;
     inputs[i].omega_residual = mix.omega_residual;
 

@@ -207,7 +207,7 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
     p_l = qs.p_load;
     if (diag) {  // velocity of the hanging point along the UAVs' motion (central difference)
       constexpr double h = 1e-6;
-      Vec3 pp[2], pm[2];
+      Vec3 pp[2] = {Vec3::Zero(), Vec3::Zero()}, pm[2] = {Vec3::Zero(), Vec3::Zero()};  // n ≤ 2 entries used
       for (int i = 0; i < n_; ++i) {
         pp[i] = p[i] + h * xv.uav_velocity(i);
         pm[i] = p[i] - h * xv.uav_velocity(i);

@@ -47,7 +47,9 @@ class Mixer {
   }
 
   // Always inlined: on the RHS path, out of line it costs ≈ 2% of an evaluation.
-  [[gnu::always_inline]] MixerOutput apply(const Eigen::Vector4d& u_wanted) const {
+  // rotor_speed = false leaves Ω at 0: the diagnostics need no Ω, and its square roots end
+  // the evaluation's longest latency chain (thrust mapping, AFBL, mixer).
+  [[gnu::always_inline]] MixerOutput apply(const Eigen::Vector4d& u_wanted, bool rotor_speed = true) const {
     MixerOutput out;
     out.w.noalias() = inv_nominal_ * u_wanted;
     out.saturated = false;
@@ -61,6 +63,8 @@ class Mixer {
     } else {
       out.u = u_wanted;
     }
+    out.omega_residual = 0.0;
+    if (!rotor_speed) return out;
     // One packed square root for the four rotors (IEEE sqrt: the same bits as four std::sqrt).
     const Eigen::Vector4d omega = out.w.cwiseMax(0.0).cwiseSqrt();
     out.omega_residual = omega[0] - omega[1] + omega[2] - omega[3];
