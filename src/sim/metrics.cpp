@@ -59,8 +59,8 @@ void MetricAccumulator::init(int n) {
     u.track_settled_max = kNaN;
     u.track_final = kNaN;
     u.clearance_min = kInf;
-    u.w_final = kNaN;
-    u.chi_final = kNaN;
+    u.w_final_sq = kNaN;
+    u.chi_final_sq = kNaN;
   }
   pair_.clear();
   for (int i = 0; i < n; ++i)
@@ -99,7 +99,7 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
   const Vec3& pr = d.ref.p;
   ++n_;
   if (settled) ++n_settled_;
-  h_z_ = std::max(h_z_, d.ref.a.norm());
+  h_z_sq_ = std::max(h_z_sq_, d.ref.a.squaredNorm());
 
   if (!lifted_) {
     bool taut = false;
@@ -135,11 +135,11 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
 
     if (d.rotor_saturated[i]) ++u.sat_count;
     u.att_sq += (xv.filter(i) - xv.euler(i)).squaredNorm();
-    const double w = xv.weights(i).norm();
-    u.w_final = w;
-    u.w_max = std::max(u.w_max, w);
-    m_z_ = std::max(m_z_, w);
-    u.chi_final = xv.chi_hat(i).norm();
+    const double w_sq = xv.weights(i).squaredNorm();
+    u.w_final_sq = w_sq;
+    u.w_max_sq = std::max(u.w_max_sq, w_sq);
+    m_z_sq_ = std::max(m_z_sq_, w_sq);
+    u.chi_final_sq = xv.chi_hat(i).squaredNorm();
 
     const double tension = d.tension[i];
     u.tension_max = std::max(u.tension_max, tension);
@@ -160,8 +160,8 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
     const double a = 1.0 - 0.5 * phi * phi, b = 1.0 - 0.5 * theta * theta;
     if (!(a > 0.0 && b > 0.0 && a * b > min_cos_tilt_ + 1e-12))
       min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(phi) * std::cos(theta));
-    apf_max_ = std::max(apf_max_, d.a_obs[i].norm());
-    ds_z_ = std::max(ds_z_, d.cable_force[i].norm() / m_q_plant_);
+    apf_max_sq_ = std::max(apf_max_sq_, d.a_obs[i].squaredNorm());
+    ds_z_sq_ = std::max(ds_z_sq_, d.cable_force[i].squaredNorm());
 
     for (const auto& o : obstacles) {
       const double cu = (p - o.center).norm() - o.radius - r_uav;
@@ -185,7 +185,7 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
     consensus_settled_max_ = first ? cons : std::max(consensus_settled_max_, cons);
     e1_settled_max_ = first ? std::sqrt(e1_sq) : std::max(e1_settled_max_, std::sqrt(e1_sq));
     r_settled_max_ = first ? std::sqrt(r_sq) : std::max(r_settled_max_, std::sqrt(r_sq));
-    if (d.ref.v.norm() > 1e-6 || d.ref.a.norm() > 1e-6) ref_moving_settled_ = true;
+    if (!ref_moving_settled_ && (d.ref.v.norm() > 1e-6 || d.ref.a.norm() > 1e-6)) ref_moving_settled_ = true;
   }
 
   for (auto& pp : pair_) {
@@ -323,7 +323,7 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
   f("u1_max", "N", "max applied collective thrust u1 over UAVs", nan_if(none, u1_max_));
   f("tilt_max", "rad", "max tilt acos(cos(phi) cos(theta)) over UAVs",
     nan_if(none, std::acos(std::clamp(min_cos_tilt_, -1.0, 1.0))));
-  f("apf_accel_max", "m/s^2", "max |a_obs| of the APF term over UAVs", nan_if(none, apf_max_));
+  f("apf_accel_max", "m/s^2", "max |a_obs| of the APF term over UAVs", nan_if(none, std::sqrt(apf_max_sq_)));
   for (int i = 0; i < n; ++i)
     f("saturation_fraction" + uav_suffix(i), "1", "fraction of samples with a rotor of UAV " + std::to_string(i + 1) + " clamped",
       n_ > 0 ? double(uav_[i].sat_count) / n_ : kNaN);
@@ -334,9 +334,9 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
       rms(uav_[i].att_sq, n_));
   for (int i = 0; i < n; ++i) {
     const std::string sfx = uav_suffix(i), who = " of UAV " + std::to_string(i + 1);
-    f("weights_final" + sfx, "1", "|M_hat|_F at the last sample" + who, uav_[i].w_final);
-    f("weights_max" + sfx, "1", "max |M_hat|_F" + who, nan_if(none, uav_[i].w_max));
-    f("chi_final" + sfx, "rad/s^2", "|chi_hat| at the last sample" + who, uav_[i].chi_final);
+    f("weights_final" + sfx, "1", "|M_hat|_F at the last sample" + who, std::sqrt(uav_[i].w_final_sq));
+    f("weights_max" + sfx, "1", "max |M_hat|_F" + who, nan_if(none, std::sqrt(uav_[i].w_max_sq)));
+    f("chi_final" + sfx, "rad/s^2", "|chi_hat| at the last sample" + who, std::sqrt(uav_[i].chi_final_sq));
   }
 
   // Cost.

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include <cmath>
 #include <vector>
 
 namespace slung {
@@ -54,9 +55,11 @@ class MetricAccumulator {
   std::vector<double> values(const RunCost& cost) const;
 
   // Measured inputs of MODEL.md §9 (over the samples seen so far).
-  double max_cable_accel() const { return ds_z_; }  ///< max_t,i |F_cable,i|/m_q (m/s²)
-  double max_weight_norm() const { return m_z_; }   ///< max_t,i |M̂_i|_F
-  double max_reference_accel() const { return h_z_; }  ///< max over the samples seen of |a_r| (m/s²)
+  // Maxima of norms are kept squared, one sqrt at the end: sqrt and x/m are monotone and
+  // correctly rounded, so the max of the roots is the root of the max, bit for bit.
+  double max_cable_accel() const { return std::sqrt(ds_z_sq_) / m_q_plant_; }  ///< max_t,i |F_cable,i|/m_q (m/s²)
+  double max_weight_norm() const { return std::sqrt(m_z_sq_); }   ///< max_t,i |M̂_i|_F
+  double max_reference_accel() const { return std::sqrt(h_z_sq_); }  ///< max over the samples seen of |a_r| (m/s²)
   double e1_settled_max() const { return e1_settled_max_; }   ///< stacked |e1| (m); NaN if none
   double r_settled_max() const { return r_settled_max_; }     ///< stacked |r| (m/s)
   double phi_settled_max() const { return consensus_settled_max_; }  ///< stacked |φ| (m)
@@ -77,7 +80,7 @@ class MetricAccumulator {
     double clearance_min;
     long sat_count = 0;
     double att_sq = 0;
-    double w_final, w_max = 0, chi_final;
+    double w_final_sq, w_max_sq = 0, chi_final_sq;  // squared (see max_weight_norm)
     double tension_max = 0;
     double beta_settled_sum = 0;
     bool taut_prev = false;
@@ -111,8 +114,8 @@ class MetricAccumulator {
   bool collided_ = false;
   double collision_time_;
   double effort_ = 0, u2_prev_ = 0, t_prev_ = 0;
-  double u1_max_ = 0, min_cos_tilt_ = 1, apf_max_ = 0;
-  double ds_z_ = 0, m_z_ = 0, h_z_ = 0;
+  double u1_max_ = 0, min_cos_tilt_ = 1, apf_max_sq_ = 0;
+  double ds_z_sq_ = 0, m_z_sq_ = 0, h_z_sq_ = 0;  // squared: |F_cable|², |M̂|_F², |a_r|²
   double e1_settled_max_, r_settled_max_;
   bool ref_moving_settled_ = false;
 };
