@@ -60,7 +60,9 @@ add_library(slung_warnings INTERFACE)
 target_compile_options(slung_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 # The libraries are position-independent (the Python module links them): without this, GCC treats
 # every exported function as interposable and inlines no call to it, not even within its own file.
-target_compile_options(slung_options INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>)
+# This build's only: an installed slung does not hand the flag to its consumers.
+target_compile_options(slung_options INTERFACE
+  $<BUILD_INTERFACE:$<$<CXX_COMPILER_ID:GNU,Clang>:-fno-semantic-interposition>>)
 if(SLUNG_SANITIZE)
   target_compile_options(slung_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
   target_link_options(slung_options INTERFACE -fsanitize=address,undefined)
