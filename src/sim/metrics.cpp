@@ -99,7 +99,8 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
   const Vec3& pr = d.ref.p;
   ++n_;
   if (settled) ++n_settled_;
-  h_z_sq_ = std::max(h_z_sq_, d.ref.a.squaredNorm());
+  const double ref_accel_sq = d.ref.a.squaredNorm();
+  h_z_sq_ = std::max(h_z_sq_, ref_accel_sq);
 
   if (!lifted_) {
     bool taut = false;
@@ -185,7 +186,8 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
     consensus_settled_max_ = first ? cons : std::max(consensus_settled_max_, cons);
     e1_settled_max_ = first ? std::sqrt(e1_sq) : std::max(e1_settled_max_, std::sqrt(e1_sq));
     r_settled_max_ = first ? std::sqrt(r_sq) : std::max(r_settled_max_, std::sqrt(r_sq));
-    if (!ref_moving_settled_ && (d.ref.v.norm() > 1e-6 || d.ref.a.norm() > 1e-6)) ref_moving_settled_ = true;
+    // |a_r| as Eigen's norm() takes it: the root of the squared norm above.
+    if (!ref_moving_settled_ && (d.ref.v.norm() > 1e-6 || std::sqrt(ref_accel_sq) > 1e-6)) ref_moving_settled_ = true;
   }
 
   for (auto& pp : pair_) {
