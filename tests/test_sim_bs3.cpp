@@ -8,6 +8,7 @@
 #include <boost/numeric/odeint.hpp>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -17,12 +18,7 @@ namespace {
 using slung::StageState;
 namespace odeint = boost::numeric::odeint;
 
-StageState vec(std::initializer_list<double> v) {
-  StageState x(static_cast<Eigen::Index>(v.size()));
-  Eigen::Index i = 0;
-  for (double a : v) x[i++] = a;
-  return x;
-}
+StageState vec(std::initializer_list<double> v) { return StageState(v); }
 
 // x'' = -x: x = cos t, v = -sin t.
 void oscillator(const StageState& x, StageState& dxdt, double) { dxdt = vec({x[1], -x[0]}); }
@@ -35,7 +31,7 @@ std::pair<double, double> fixed_steps(int n) {
   double est = 0.0;
   for (int k = 0; k < n; ++k) {
     st.do_step(oscillator, x, k * h, h, err);
-    est = std::max(est, err.cwiseAbs().maxCoeff());
+    for (double e : err) est = std::max(est, std::abs(e));
   }
   return {std::max(std::abs(x[0] - std::cos(2.0)), std::abs(x[1] + std::sin(2.0))), est};
 }

@@ -53,12 +53,12 @@ Eigen::Vector3d ark_fixed(Oscillator& sys, double h, double t_end) {
 
 // Classical rk4 at a step far inside its stability region: an independent reference.
 Eigen::Vector3d rk4_reference(const Oscillator& sys, double h, double t_end) {
-  Eigen::VectorXd x(kStart);
+  slung::StageState x(kStart.data(), kStart.data() + 3);
   slung::Rk4Stepper rk;
-  auto f = [&](const Eigen::VectorXd& a, Eigen::VectorXd& d, double t) { sys.full(a.data(), d.data(), t); };
+  auto f = [&](const slung::StageState& a, slung::StageState& d, double t) { sys.full(a.data(), d.data(), t); };
   const long n = std::lround(t_end / h);
   for (long k = 0; k < n; ++k) rk.do_step(f, x, static_cast<double>(k) * h, h);
-  return x;
+  return Eigen::Vector3d(x[0], x[1], x[2]);
 }
 
 TEST(ImexArkOrder, HalvingTheStepCutsTheErrorSixteenfold) {

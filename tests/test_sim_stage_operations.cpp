@@ -1,4 +1,4 @@
-// slung's stepper configuration (Eigen state, StageAlgebra, StageOperations;
+// slung's stepper configuration (StageState, StageAlgebra, StageOperations;
 // include/slung/sim/stage_operations.hpp) against Boost.Odeint's default one
 // (std::vector, range_algebra, default_operations) on a nonlinear system: the
 // same dense-output dopri5 and rk4 trajectories, bit for bit, also once a
@@ -6,7 +6,6 @@
 #include <slung/sim/stage_operations.hpp>
 
 #include <boost/numeric/odeint.hpp>
-#include <boost/numeric/odeint/external/eigen/eigen.hpp>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,7 +16,7 @@
 namespace {
 
 namespace odeint = boost::numeric::odeint;
-using Vec = Eigen::VectorXd;
+using Vec = slung::StageState;
 using Std = std::vector<double>;
 
 // A chain of 13 coupled pendulums (26 states: not a multiple of the vector
@@ -85,7 +84,7 @@ TEST(StageOperations, InPlaceRk4MatchesOdeintDefaultBitForBit) {
 TEST(StageAlgebra, NormSkipsNanLikeRangeAlgebra) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int at : {0, 1, 2, 7, 25}) {
-    Vec e = Vec::Constant(26, 0.25);
+    Vec e(26, 0.25);
     Std s(26, 0.25);
     e[7] = s[7] = -2.0;
     e[at] = s[at] = nan;

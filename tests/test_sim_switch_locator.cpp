@@ -69,8 +69,7 @@ struct Outcome {
 // run.cpp's loop: dense-output dopri5 up to t_end, optionally with the locator.
 Outcome drop(double tol, bool locate, double t_end, const Drop& d = from_height()) {
   DroppedMass sys;
-  StageState x(2);
-  x << d.z0, d.v0;
+  StageState x{d.z0, d.v0};
   auto stepper = boost::numeric::odeint::make_dense_output(tol, tol, Dopri5Stepper());
   stepper.initialize(x, 0.0, 1e-3);
   Outcome out;

@@ -59,7 +59,7 @@ struct StopRun {
   std::string message;
 };
 
-// The steppers integrate a StageState (an Eigen vector) under StageAlgebra
+// The steppers integrate a StageState (an aligned vector) under StageAlgebra
 // and StageOperations (stage_operations.hpp): each stage sum is one call over
 // the whole state, with odeint's operations in odeint's order.
 
@@ -180,10 +180,10 @@ void check_integration(const IntegrationParams& p) {
 // Euler rates and command-filter rates, 1 elsewhere; none when the scale is 1.
 std::optional<StageState> rate_weights(const StateLayout& l, double rate_tol_scale) {
   if (rate_tol_scale == 1.0) return std::nullopt;
-  StageState w = StageState::Ones(l.size());
+  StageState w(static_cast<std::size_t>(l.size()), 1.0);
   for (int i = 0; i < l.n_uav; ++i)
     for (int field : {StateLayout::kEulerRate, StateLayout::kFilterRate})
-      w.segment(l.uav_offset(i) + field, 3).setConstant(1.0 / rate_tol_scale);
+      std::fill_n(w.begin() + l.uav_offset(i) + field, 3, 1.0 / rate_tol_scale);
   return w;
 }
 
@@ -200,7 +200,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
 
   RunResult res;
   State x_obs = cl.initial_state();  // the state handed to the observer
-  StageState x = Eigen::Map<const StageState>(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
+  StageState x(x_obs.begin(), x_obs.end());
   CountingSystem sys{&cl};
   SplitSystem split{&cl};
   long step_calls = 0;          // steps taken (for the adaptive steppers: accepted by their error control)
@@ -234,7 +234,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     } else {
       // Both adaptive steppers: step, locate switches, sample the dense output at every t_k.
       SwitchLocator<Plant> sw(cl.plant(), x.size(), cost.stepper_restarts);
-      Eigen::Map<StageState> x_dense(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
+      Eigen::Map<Eigen::VectorXd> x_dense(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
       auto integrate = [&](auto& stepper, auto&& step) {
         stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
         odeint::max_step_checker checker(max_steps);

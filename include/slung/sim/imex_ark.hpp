@@ -60,7 +60,7 @@ class ImexArk43 {
   void initialize(const X& x, double t, double dt) {
     n_ = static_cast<int>(x.size());
     if (y_.size() != n_) allocate();
-    y_ = x;
+    for (int k = 0; k < n_; ++k) y_[k] = x[k];
     t_ = t;
     dt_ = dt;
     have_f_ = false;

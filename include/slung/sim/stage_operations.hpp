@@ -1,32 +1,34 @@
 #pragma once
 /// \file stage_operations.hpp
-/// Boost.Odeint operations for Eigen::VectorXd states under its
+/// Boost.Odeint operations for the steppers' StageState under its
 /// vector_space_algebra: the stage sums x = Σ a_j x_j of the Runge–Kutta
-/// steppers (MODEL.md §7) go to slung::linear_combination, which runs AVX2
-/// where the CPU has it. odeint's default_operations would evaluate them as
-/// Eigen expressions compiled for the generic x86-64 target (two lanes); the
-/// same sums in the same order, so the same results. WeightedErrorChecker,
-/// the steppers' error checker, does odeint's rel_error, its weights and the
-/// norm in one pass (slung::weighted_error_norm, the same bits). StageAlgebra is
-/// odeint's vector_space_algebra with range_algebra's norm: Eigen's
-/// lpNorm<Infinity> treats NaN differently (it can return NaN, or hide the
-/// real maximum), which would change step acceptance after a NaN stage.
+/// steppers (MODEL.md §7) go to slung::linear_combination, which runs AVX2 or
+/// AVX-512 where the CPU has it, with odeint's operations in odeint's order,
+/// so the same results as its default_operations. WeightedErrorChecker, the
+/// steppers' error checker, does odeint's rel_error, its weights and the norm
+/// in one pass (slung::weighted_error_norm, the same bits). StageAlgebra is
+/// odeint's vector_space_algebra with range_algebra's norm (NaN entries
+/// skipped, as there), so step acceptance after a NaN stage is odeint's.
 #include <slung/dynamics/vmath.hpp>
 #include <slung/sim/bogacki_shampine3.hpp>
 
+#include <boost/align/aligned_allocator.hpp>
 #include <boost/numeric/odeint.hpp>
-#include <boost/numeric/odeint/external/eigen/eigen.hpp>  // after odeint.hpp, which it needs
-
-#include <Eigen/Core>
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace slung {
 
+/// The steppers' state and stage vectors (MODEL.md §7): 64-byte aligned, so
+/// that no AVX-512 load or store of the stage sums and the error norm splits a
+/// cache line (a 16-byte aligned one splits every one of them).
+using StageState = std::vector<double, boost::alignment::aligned_allocator<double, 64>>;
+
 struct StageAlgebra : boost::numeric::odeint::vector_space_algebra {
   /// max |s_i| from 0 with std::max, NaN entries skipped: range_algebra's norm_inf, bit for bit.
-  static double norm_inf(const Eigen::VectorXd& s) { return max_abs(s.data(), static_cast<long>(s.size())); }
+  static double norm_inf(const StageState& s) { return max_abs(s.data(), static_cast<long>(s.size())); }
 };
 
 struct StageOperations : boost::numeric::odeint::default_operations {
@@ -68,10 +70,22 @@ struct StageOperations : boost::numeric::odeint::default_operations {
   struct scale_sum7 : Sum<7> {
     scale_sum7(F1 a1, F2 a2, F3 a3, F4 a4, F5 a5, F6 a6, F7 a7) : Sum<7>{{a1, a2, a3, a4, a5, a6, a7}} {}
   };
+  /// odeint's rel_error over whole states, entry by entry (its expression, in its order): odeint's
+  /// default_error_checker under StageAlgebra.
+  template <class Fac = double>
+  struct rel_error {
+    Fac eps_abs, eps_rel, a_x, a_dxdt;
+    rel_error(Fac abs, Fac rel, Fac ax, Fac adxdt) : eps_abs(abs), eps_rel(rel), a_x(ax), a_dxdt(adxdt) {}
+    template <class Err, class X, class Deriv>
+    void operator()(Err& err, const X& x, const Deriv& dxdt) const {
+      for (std::size_t i = 0; i < err.size(); ++i)
+        err[i] = std::abs(err[i]) / (eps_abs + eps_rel * (a_x * std::abs(x[i]) + a_dxdt * std::abs(dxdt[i])));
+    }
+    using result_type = void;
+  };
 };
 
 /// The steppers of MODEL.md §7 as slung integrates them (src/sim/run.cpp).
-using StageState = Eigen::VectorXd;
 using Rk4Stepper = boost::numeric::odeint::runge_kutta4<StageState, double, StageState, double, StageAlgebra,
                                                         StageOperations>;
 using Dopri5Stepper = boost::numeric::odeint::runge_kutta_dopri5<StageState, double, StageState, double,
