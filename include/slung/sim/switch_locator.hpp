@@ -37,8 +37,8 @@ namespace slung {
 /// exactly where the system's mode k is on) and `bool switch_jumps_off(int k)
 /// const` (false where turning mode k off is continuous, as for a cable going
 /// slack: only its switching on is located). Dense: odeint's dense-output
-/// dopri5 over an Eigen::VectorXd state (Dopri5Stepper in stage_operations.hpp)
-/// or ImexArk43 (imex_ark.hpp), which has the same interface.
+/// bs3 or dopri5 over a StageState (stage_operations.hpp) or ImexArk43
+/// (imex_ark.hpp), which has the same interface.
 /// Each restart makes the stepper evaluate the derivative once more at its
 /// next do_step; those evaluations are counted in `restarts`.
 template <class Switches>
