@@ -44,11 +44,12 @@ const Eigen::Vector3d kStart(0.2, 1.0, -0.3);
 Eigen::Vector3d ark_fixed(Oscillator& sys, double h, double t_end) {
   slung::ImexArk43<Oscillator> st(sys, 1e-6, 1e-6);
   st.set_fixed_step(h);
-  st.initialize(Eigen::VectorXd(kStart), 0.0, h);
+  st.initialize(kStart, 0.0, h);
   const long n = std::lround(t_end / h);
   for (long k = 0; k < n; ++k) st.do_step();
   EXPECT_NEAR(st.current_time(), t_end, 1e-12);
-  return st.current_state();
+  const auto& x = st.current_state();
+  return Eigen::Vector3d(x[0], x[1], x[2]);
 }
 
 // Classical rk4 at a step far inside its stability region: an independent reference.

@@ -9,6 +9,7 @@
 #include <boost/numeric/odeint/util/odeint_error.hpp>
 
 #include <slung/dynamics/vmath.hpp>
+#include <slung/sim/stage_operations.hpp>
 
 #include <Eigen/Core>
 #include <Eigen/LU>
@@ -42,7 +43,7 @@ namespace slung {
 template <class System>
 class ImexArk43 {
  public:
-  using State = Eigen::VectorXd;
+  using State = StageState;  // 64-byte aligned, as the other steppers' (stage_operations.hpp)
 
   ImexArk43(System& sys, double abs_tol, double rel_tol)
       : sys_(sys), abs_(abs_tol), rel_(rel_tol), mech_(sys.mechanical()), n_(0), m_(static_cast<int>(mech_.size())),
@@ -59,7 +60,7 @@ class ImexArk43 {
   template <class X>
   void initialize(const X& x, double t, double dt) {
     n_ = static_cast<int>(x.size());
-    if (y_.size() != n_) allocate();
+    if (static_cast<int>(y_.size()) != n_) allocate();
     for (int k = 0; k < n_; ++k) y_[k] = x[k];
     t_ = t;
     dt_ = dt;
