@@ -1,5 +1,5 @@
-// slung's stepper configuration (StageState, StageAlgebra, StageOperations;
-// include/slung/sim/stage_operations.hpp) against Boost.Odeint's default one
+// slung's stepper configuration (StageState, StageAlgebra, StageOperations,
+// WeightedErrorChecker without weights; include/slung/sim/stage_operations.hpp) against Boost.Odeint's default one
 // (std::vector, range_algebra, default_operations) on a nonlinear system: the
 // same dense-output dopri5 and rk4 trajectories, bit for bit, also once a
 // stage turns NaN.
@@ -39,11 +39,10 @@ X start() {
   return x;
 }
 
-using SlungDopri5 = slung::Dopri5Stepper;  // what src/sim/run.cpp integrates with
 using SlungRk4 = slung::Rk4Stepper;
 
 TEST(StageOperations, DenseOutputDopri5MatchesOdeintDefaultBitForBit) {
-  auto ours = odeint::make_dense_output(1e-8, 1e-8, SlungDopri5());
+  auto ours = slung::make_dopri5_dense(1e-8, 1e-8, nullptr, nullptr);
   auto theirs = odeint::make_dense_output(1e-8, 1e-8, odeint::runge_kutta_dopri5<Std>());
   ours.initialize(start<Vec>(), 0.0, 0.01);
   theirs.initialize(start<Std>(), 0.0, 0.01);
@@ -106,7 +105,7 @@ void runs_into_nan(const X& x, X& dxdt, double t) {
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 TEST(StageOperations, DenseOutputDopri5MatchesOdeintDefaultAfterANanStage) {
-  auto ours = odeint::make_dense_output(1e-8, 1e-8, SlungDopri5());
+  auto ours = slung::make_dopri5_dense(1e-8, 1e-8, nullptr, nullptr);
   auto theirs = odeint::make_dense_output(1e-8, 1e-8, odeint::runge_kutta_dopri5<Std>());
   ours.initialize(start<Vec>(), 0.0, 0.01);
   theirs.initialize(start<Std>(), 0.0, 0.01);

@@ -14,7 +14,6 @@
 
 namespace {
 
-using slung::Dopri5Stepper;
 using slung::StageState;
 
 constexpr double kG = 9.81, kMass = 1.0, kStiffness = 1e4, kDamping = 20.0;  // ζ = 0.1
@@ -70,7 +69,7 @@ struct Outcome {
 Outcome drop(double tol, bool locate, double t_end, const Drop& d = from_height()) {
   DroppedMass sys;
   StageState x{d.z0, d.v0};
-  auto stepper = boost::numeric::odeint::make_dense_output(tol, tol, Dopri5Stepper());
+  auto stepper = slung::make_dopri5_dense(tol, tol, nullptr, nullptr);
   stepper.initialize(x, 0.0, 1e-3);
   Outcome out;
   slung::SwitchLocator<DroppedMass> locator(sys, x.size(), out.restarts);

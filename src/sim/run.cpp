@@ -234,7 +234,6 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     } else {
       // Both adaptive steppers: step, locate switches, sample the dense output at every t_k.
       SwitchLocator<Plant> sw(cl.plant(), x.size(), cost.stepper_restarts);
-      Eigen::Map<Eigen::VectorXd> x_dense(x_obs.data(), static_cast<Eigen::Index>(x_obs.size()));
       auto integrate = [&](auto& stepper, auto&& step) {
         stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
         odeint::max_step_checker checker(max_steps);
@@ -254,7 +253,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
                                                         fmt(t_stepper) + " s"};
           }
           checker.reset();
-          stepper.calc_state(t_obs, x_dense);
+          stepper.calc_state(t_obs, x_obs);
           obs(x_obs, t_obs);
         }
       };

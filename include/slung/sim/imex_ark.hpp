@@ -61,7 +61,7 @@ class ImexArk43 {
   void initialize(const X& x, double t, double dt) {
     n_ = static_cast<int>(x.size());
     if (static_cast<int>(y_.size()) != n_) allocate();
-    for (int k = 0; k < n_; ++k) y_[k] = x[k];
+    std::copy_n(x.data(), n_, y_.data());
     t_ = t;
     dt_ = dt;
     have_f_ = false;

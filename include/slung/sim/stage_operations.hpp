@@ -70,19 +70,6 @@ struct StageOperations : boost::numeric::odeint::default_operations {
   struct scale_sum7 : Sum<7> {
     scale_sum7(F1 a1, F2 a2, F3 a3, F4 a4, F5 a5, F6 a6, F7 a7) : Sum<7>{{a1, a2, a3, a4, a5, a6, a7}} {}
   };
-  /// odeint's rel_error over whole states, entry by entry (its expression, in its order): odeint's
-  /// default_error_checker under StageAlgebra.
-  template <class Fac = double>
-  struct rel_error {
-    Fac eps_abs, eps_rel, a_x, a_dxdt;
-    rel_error(Fac abs, Fac rel, Fac ax, Fac adxdt) : eps_abs(abs), eps_rel(rel), a_x(ax), a_dxdt(adxdt) {}
-    template <class Err, class X, class Deriv>
-    void operator()(Err& err, const X& x, const Deriv& dxdt) const {
-      for (std::size_t i = 0; i < err.size(); ++i)
-        err[i] = std::abs(err[i]) / (eps_abs + eps_rel * (a_x * std::abs(x[i]) + a_dxdt * std::abs(dxdt[i])));
-    }
-    using result_type = void;
-  };
 };
 
 /// The steppers of MODEL.md §7 as slung integrates them (src/sim/run.cpp).
