@@ -278,7 +278,7 @@ def test_check_without_expectations_is_bad_input(baseline):
 
 
 def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
-    from test_resume_kill import journal_rows, wait_rows
+    from test_resume_kill import freeze, journal_rows, signal_frozen, wait_rows
     s = copy.deepcopy(BASE_SPEC)
     s["base"]["integration"]["t_end"] = 8
     s["random"]["samples"] = 40  # 240 runs: rows reach the checkpoint in batches, the kill must land mid-sweep
@@ -294,8 +294,8 @@ def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
     proc = subprocess.Popen([SLUNG, "run", str(spec), "-o", str(out), "-j", "2", "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     wait_rows(str(out) + ".ckpt", proc, 6)
-    running = proc.poll() is None
-    proc.send_signal(signal.SIGKILL)
+    running = freeze(proc)
+    signal_frozen(proc, signal.SIGKILL)
     proc.wait()
     assert running, "the sweep ended before it could be killed: the test proved nothing"
     assert 6 <= journal_rows(str(out) + ".ckpt") < 240

@@ -91,6 +91,34 @@ def run(*args):
     return subprocess.run([SLUNG, *map(str, args)], capture_output=True, text=True, timeout=600)
 
 
+def freeze(proc, timeout=30):
+    """SIGSTOPs a sweep and returns whether it was still running, so that what
+    a test does next cannot race the sweep's end (a stopped process keeps its
+    lock and cannot finish)."""
+    if proc.poll() is not None:
+        return False
+    proc.send_signal(signal.SIGSTOP)
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        try:
+            with open(f"/proc/{proc.pid}/stat") as f:
+                state = f.read().rsplit(")", 1)[1].split()[0]
+        except FileNotFoundError:
+            return False
+        if state in ("T", "t"):
+            return True
+        if state in ("Z", "X"):
+            return False
+        time.sleep(0.001)
+    raise AssertionError(f"pid {proc.pid} did not stop within {timeout} s")
+
+
+def signal_frozen(proc, sig):
+    """Delivers sig to a frozen sweep: pending while it is stopped, handled first when it continues."""
+    proc.send_signal(sig)
+    proc.send_signal(signal.SIGCONT)
+
+
 def wait_rows(ckpt, proc, want, timeout=120):
     t0 = time.time()
     while time.time() - t0 < timeout:
@@ -112,8 +140,8 @@ def test_kill9_then_resume_is_identical(tmp_path):
     ckpt = str(out) + ".ckpt"
     proc = start(spec, out, "-j", 2, "--quiet")
     wait_rows(ckpt, proc, 6)
-    still_running = proc.poll() is None
-    proc.send_signal(signal.SIGKILL)
+    still_running = freeze(proc)
+    signal_frozen(proc, signal.SIGKILL)
     proc.wait()
     assert still_running, "the sweep ended before it could be killed: the test proved nothing"
     assert proc.returncode == -signal.SIGKILL
@@ -152,8 +180,8 @@ def test_sigint_stops_cleanly_and_resumes(tmp_path):
     ckpt = str(out) + ".ckpt"
     proc = start(spec, out, "-j", 2)
     wait_rows(ckpt, proc, 3)
-    was_running = proc.poll() is None
-    proc.send_signal(signal.SIGINT)
+    was_running = freeze(proc)
+    signal_frozen(proc, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert was_running
     assert proc.returncode == 130, err

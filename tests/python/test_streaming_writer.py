@@ -15,7 +15,7 @@ import time
 import h5py
 import pytest
 
-from test_resume_kill import contents, journal_rows, run, start
+from test_resume_kill import contents, freeze, journal_rows, run, signal_frozen, start
 
 SLUNG = os.environ.get("SLUNG_BINARY")
 
@@ -88,7 +88,8 @@ def test_a_second_writer_is_refused_with_the_first_ones_pid(tmp_path):
     t0 = time.time()
     while time.time() - t0 < 60 and journal_rows(ckpt) < 2 and proc.poll() is None:
         time.sleep(0.01)
-    assert proc.poll() is None, "the first sweep ended too early"
+    # Stopped, the first writer holds its lock for as long as the refusals take.
+    assert freeze(proc), "the first sweep ended too early"
     try:
         for flags in (["--resume"], ["--overwrite"], []):
             p = run("run", spec, "-o", out, "--quiet", *flags)
@@ -97,7 +98,7 @@ def test_a_second_writer_is_refused_with_the_first_ones_pid(tmp_path):
                 assert f"pid {proc.pid}" in p.stderr, p.stderr
             assert "is writing" in p.stderr, p.stderr
     finally:
-        proc.send_signal(signal.SIGINT)
+        signal_frozen(proc, signal.SIGINT)
         proc.wait(timeout=60)
     assert proc.returncode == 130
     # The refused writers touched nothing: the first one's sweep resumes and completes.

@@ -14,7 +14,7 @@ import h5py
 import numpy as np
 import pytest
 
-from test_resume_kill import contents, journal_rows, wait_rows
+from test_resume_kill import contents, freeze, journal_rows, signal_frozen, wait_rows
 
 SLUNG = os.environ.get("SLUNG_BINARY")
 
@@ -161,8 +161,8 @@ def test_kill9_then_resume_is_identical_and_reruns_nothing_finished(tuned, tmp_p
     proc = subprocess.Popen([SLUNG, "tune", str(d / "spec.json"), "-o", str(out), "-j", "2", "-q"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     wait_rows(ckpt, proc, 13)
-    still_running = proc.poll() is None
-    proc.send_signal(signal.SIGKILL)
+    still_running = freeze(proc)
+    signal_frozen(proc, signal.SIGKILL)
     proc.wait()
     assert still_running, "the tuning ended before it could be killed: the test proved nothing"
     done = journal_rows(ckpt)
