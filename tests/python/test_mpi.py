@@ -12,7 +12,7 @@ import time
 import h5py
 import pytest
 
-from test_resume_kill import contents, journal_rows, spec_json
+from test_resume_kill import contents, journal_rows, proc_stat, spec_json
 
 SLUNG = os.environ.get("SLUNG_BINARY")
 MPIEXEC = os.environ.get("SLUNG_MPIEXEC")
@@ -80,13 +80,9 @@ def process_tree(root):
     """root and its descendants (OpenMPI puts its ranks in process groups of their own)."""
     children = {}
     for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                stat = open(f"/proc/{d}/stat").read()
-            except OSError:
-                continue
-            ppid = int(stat.rsplit(")", 1)[1].split()[1])
-            children.setdefault(ppid, []).append(int(d))
+        fields = proc_stat(d) if d.isdigit() else None
+        if fields is not None:
+            children.setdefault(int(fields[1]), []).append(int(d))
     tree, todo = [], [root]
     while todo:
         pid = todo.pop()

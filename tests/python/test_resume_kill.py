@@ -91,6 +91,15 @@ def run(*args):
     return subprocess.run([SLUNG, *map(str, args)], capture_output=True, text=True, timeout=600)
 
 
+def proc_stat(pid):
+    """The fields of /proc/PID/stat after the command name (state, ppid, ...), or None once it is gone."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
 def freeze(proc, timeout=30):
     """SIGSTOPs a sweep and returns whether it was still running, so that what
     a test does next cannot race the sweep's end (a stopped process keeps its
@@ -100,11 +109,10 @@ def freeze(proc, timeout=30):
     proc.send_signal(signal.SIGSTOP)
     t0 = time.time()
     while time.time() - t0 < timeout:
-        try:
-            with open(f"/proc/{proc.pid}/stat") as f:
-                state = f.read().rsplit(")", 1)[1].split()[0]
-        except FileNotFoundError:
+        fields = proc_stat(proc.pid)
+        if fields is None:
             return False
+        state = fields[0]
         if state in ("T", "t"):
             return True
         if state in ("Z", "X"):
