@@ -58,7 +58,7 @@ py::dict run_scenario(const slung::Scenario& scenario, bool keep_trajectory, int
   slung::RunResult r;
   {
     py::gil_scoped_release release;
-    r = slung::simulate(scenario, slung::RunOptions{keep_trajectory, every});
+    r = slung::simulate(scenario, slung::RunOptions{keep_trajectory, every, {}});
   }
   return result_dict(r, scenario.n_uav, keep_trajectory);
 }

@@ -24,7 +24,13 @@ void expect_partial_metrics(const RunResult& r, const Scenario& s) {
   ASSERT_EQ(r.uub.size(), slung::uub_columns().size());
   const double n = metric(r, s.n_uav, "samples");
   EXPECT_GE(n, 1.0);
-  EXPECT_NEAR(metric(r, s.n_uav, "t_last"), (n - 1) * s.integration.dt_out, 1e-9);
+  // The last sample is at the failure time (located, between two grid samples), or the last grid
+  // sample before a NaN state.
+  const double t_last = metric(r, s.n_uav, "t_last");
+  EXPECT_LE(t_last, r.t_fail);
+  EXPECT_GT(t_last, r.t_fail - s.integration.dt_out - 1e-9);
+  EXPECT_GE(t_last, (n - 2) * s.integration.dt_out - 1e-9);
+  EXPECT_LE(t_last, (n - 1) * s.integration.dt_out + 1e-9);
   for (const char* k : {"tracking_rms", "tracking_max", "tracking_final", "distance_min_12", "tension_max", "u1_max",
                         "wall_seconds", "rhs_evaluations"})
     EXPECT_TRUE(std::isfinite(metric(r, s.n_uav, k))) << k;
@@ -75,15 +81,18 @@ TEST(SimFailures, ObstacleOnThePathCollides) {
   expect_partial_metrics(r, s);
   EXPECT_EQ(metric(r, 2, "collided"), 1.0);
   EXPECT_DOUBLE_EQ(metric(r, 2, "collision_time"), r.t_fail);
-  EXPECT_LT(std::min({metric(r, 2, "clearance_min_uav"), metric(r, 2, "clearance_min_load"),
-                      metric(r, 2, "clearance_min_cable")}),
-            0.0);
+  // Located: the run ends where the least clearance reaches 0 (to the root finder's tolerance).
+  const double least = std::min({metric(r, 2, "clearance_min_uav"), metric(r, 2, "clearance_min_load"),
+                                 metric(r, 2, "clearance_min_cable")});
+  EXPECT_LE(least, 1e-9);
+  EXPECT_GT(least, -1e-6);
+  EXPECT_DOUBLE_EQ(metric(r, 2, "t_last"), r.t_fail);
   EXPECT_GT(r.t_fail, 5.0);
   EXPECT_LT(r.t_fail, 15.0);
   EXPECT_NE(r.message.find("obstacle clearance"), std::string::npos) << r.message;
 }
 
-// H_Z "auto" (MODEL.md §9) is max |a_r| over the whole horizon at dt_out, also
+// H_Z "auto" (MODEL.md §9) is sup |a_r| over the whole horizon (in closed form), also
 // for a run stopped early: here the UAVs collide at once, while the min-jerk
 // reference starts at rest and accelerates over the whole 2 s horizon.
 TEST(SimFailures, StoppedRunStillMeasuresHzOverTheWholeHorizon) {
@@ -216,11 +225,11 @@ TEST(SimFailures, StepCountsAreConsistent) {
 TEST(SimFailures, RunAndTrajectorySizesAreBoundedBeforeAllocating) {
   Scenario s = paper();
   s.integration.dt_out = 1e-9;  // 4e10 samples
-  EXPECT_THROW(slung::simulate(s, slung::RunOptions{false, 1}), slung::InputError);
+  EXPECT_THROW(slung::simulate(s, slung::RunOptions{false, 1, {}}), slung::InputError);
   s = paper();
   s.integration.t_end = 1e5;  // 1e7 samples: allowed, but as a trajectory 8e8 values
   try {
-    slung::simulate(s, slung::RunOptions{true, 1});
+    slung::simulate(s, slung::RunOptions{true, 1, {}});
     ADD_FAILURE() << "no InputError";
   } catch (const slung::InputError& e) {
     EXPECT_EQ(e.path(), "integration.dt_out");

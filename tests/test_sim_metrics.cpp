@@ -168,9 +168,9 @@ TEST(SimMetrics, TiltMaxIsTheLeastCosineProductExactly) {
   check({{0.1, 0.1, 0.0, 0.0}, {0.0, 0.0, 2.5, 2.5}, {0.2, 0.0, 0.0, 0.0}});
 }
 
-// The maxima of norms (weights, APF term, cable acceleration, reference
-// acceleration) and the final norms are those of the norms themselves,
-// bit for bit, though the accumulator keeps them squared.
+// The maxima of norms (weights, APF term, cable acceleration) and the final
+// norms are those of the norms themselves, bit for bit, though the
+// accumulator keeps them squared; Ds_Z is the largest tension over m_q.
 TEST(SimMetrics, NormMaximaAreExactlyTheLargestNorms) {
   const slung::Scenario s = slung::test::scenario(R"({"integration": {"t_end": 1.0, "dt_out": 0.1}})");
   const slung::StateLayout layout(2, 26, true);
@@ -182,7 +182,7 @@ TEST(SimMetrics, NormMaximaAreExactlyTheLargestNorms) {
   slung::MetricAccumulator acc(s, layout);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> u(-3.0, 3.0);
-  double w_max[2] = {0, 0}, w_last[2] = {0, 0}, chi_last[2] = {0, 0}, apf = 0, cable = 0, accel = 0;
+  double w_max[2] = {0, 0}, w_last[2] = {0, 0}, chi_last[2] = {0, 0}, apf = 0, cable = 0;
   const double m_q = s.plant.uav.mass * s.plant.mass_scale;
   for (int k = 0; k <= 10; ++k) {
     for (int i = 0; i < 2; ++i) {
@@ -190,19 +190,17 @@ TEST(SimMetrics, NormMaximaAreExactlyTheLargestNorms) {
       xv.chi_hat(i) = Vec3(u(rng), u(rng), u(rng));
       d.a_obs[i] = Vec3(u(rng), u(rng), u(rng));
       d.cable_force[i] = Vec3(u(rng), u(rng), 10 * u(rng));
+      d.tension[i] = d.cable_force[i].norm();
       w_last[i] = xv.weights(i).norm();
       w_max[i] = std::max(w_max[i], w_last[i]);
       chi_last[i] = xv.chi_hat(i).norm();
       apf = std::max(apf, d.a_obs[i].norm());
       cable = std::max(cable, d.cable_force[i].norm() / m_q);
     }
-    d.ref.a = Vec3(u(rng), u(rng), u(rng));
-    accel = std::max(accel, d.ref.a.norm());
     acc.observe(0.1 * k, x, d);
   }
   EXPECT_EQ(acc.max_cable_accel(), cable);
   EXPECT_EQ(acc.max_weight_norm(), std::max(w_max[0], w_max[1]));
-  EXPECT_EQ(acc.max_reference_accel(), accel);
   const auto v = acc.values(slung::RunCost{});
   const auto& cols = slung::metric_columns(2);
   std::map<std::string, double> want = {{"weights_max_uav1", w_max[0]},    {"weights_max_uav2", w_max[1]},

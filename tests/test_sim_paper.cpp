@@ -202,11 +202,11 @@ TEST_F(Paper, UubRowIsFilledAndMeasured) {
   EXPECT_EQ(uub(r, "Ds_Z_measured"), 1.0);
   EXPECT_EQ(uub(r, "H_Z_measured"), 1.0);
   EXPECT_EQ(uub(r, "M_Z_measured"), 1.0);
-  // Ds_Z: the lift-off snatch (≈ 22 m/s², MODEL.md §9) = max tension / m_q.
+  // Ds_Z: the lift-off snatch (≈ 26 m/s², MODEL.md §9) = max tension / m_q.
   EXPECT_NEAR(uub(r, "Ds_Z"), metric(r, 2, "tension_max") / 0.429, 1e-9);
-  EXPECT_NEAR(uub(r, "Ds_Z"), 22.0, 3.0);
-  // H_Z: min-jerk max acceleration 10/√3 |Δ|/T² with |Δ| = 15√3, T = 20 s.
-  EXPECT_NEAR(uub(r, "H_Z"), 10.0 / std::sqrt(3.0) * 15.0 * std::sqrt(3.0) / 400.0, 1e-3);
+  EXPECT_NEAR(uub(r, "Ds_Z"), 26.0, 3.0);
+  // H_Z: min-jerk max acceleration 10/√3 |Δ|/T² with |Δ| = 15√3, T = 20 s, exactly (closed form).
+  EXPECT_NEAR(uub(r, "H_Z"), 10.0 / std::sqrt(3.0) * 15.0 * std::sqrt(3.0) / 400.0, 1e-12);
   EXPECT_EQ(uub(r, "conditions_hold"), 0.0);  // default gains do not satisfy §9
   EXPECT_NEAR(uub(r, "phi_settled_max"), metric(r, 2, "consensus_settled_max"), 1e-15);
   EXPECT_GT(uub(r, "e1_settled_max"), 0.0);

@@ -76,6 +76,7 @@ Outcome drop(double tol, bool locate, double t_end, const Drop& d = from_height(
   while (stepper.current_time() < t_end) {
     stepper.do_step(std::ref(sys));
     if (locate && locator.after_step(stepper)) ++out.discarded;
+    if (locate) locator.finish(stepper);
   }
   out.x = StageState(2);
   stepper.calc_state(t_end, out.x);

@@ -56,7 +56,7 @@ int run_sim(const SimOptions& opts) {
   const bool keep = !o.no_trajectory;
   RunResult r;
   try {
-    r = simulate(sc, RunOptions{keep, o.every});
+    r = simulate(sc, RunOptions{keep, o.every, {}});
   } catch (const InputError& e) {  // cannot be built, or too large to keep: exit 2, naming the file
     throw InputError(e.path(), o.scenario + ": " + e.what(), InputError::Verbatim{});
   }

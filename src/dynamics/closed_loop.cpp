@@ -37,6 +37,8 @@ struct ClosedLoop::Impl {
   mutable std::vector<Vector6d> zs;
   mutable std::vector<Vec3> e_apf;
   mutable std::vector<UavInput> inputs;
+  mutable ReferenceSample ref_last;  // the last evaluation's reference and APF sum (last_outputs)
+  mutable Vec3 e_sum_last = Vec3::Zero();
   mutable long evals = 0;
 
   explicit Impl(const Scenario& s);
@@ -110,6 +112,7 @@ template <bool rates>
 void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics* diag) const {
   const int n = layout.n_uav;
   const ReferenceSample ref = evaluate_reference(sc.reference, t);
+  ref_last = ref;
   const auto xv = view(layout, x);
   const auto dv = view(layout, dxdt);
 
@@ -123,6 +126,7 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
       e_apf[i] = e;
       e_sum += e;
     }
+    e_sum_last = e_sum;
   }
 
   auto a_obs = [&](int i) -> Vec3 {
@@ -246,6 +250,21 @@ void ClosedLoop::operator()(const State& x, State& dxdt, double t) const { (*thi
 void ClosedLoop::operator()(const double* x, double* dxdt, double t) const {
   ++impl_->evals;
   impl_->eval<true>(x, t, dxdt, nullptr);
+}
+
+void ClosedLoop::last_outputs(Diagnostics& d) const {
+  const Impl& m = *impl_;
+  if (static_cast<int>(d.tension.size()) != m.layout.n_uav) d = make_diagnostics();
+  d.ref = m.ref_last;
+  const bool sum = m.sc.control.apf.share == ApfShare::sum;
+  for (int i = 0; i < m.layout.n_uav; ++i) {
+    d.u_cmd[i] = m.us[i];
+    d.a_obs[i] = !m.apf_on ? Vec3::Zero() : sum ? m.e_sum_last : m.e_apf[i];
+    d.u_applied[i] = m.inputs[i].u;
+    d.e1[i] = m.e1s[i];
+    d.e2[i] = m.e2s[i];
+    d.r[i] = m.rs[i];
+  }
 }
 
 Diagnostics ClosedLoop::make_diagnostics() const {

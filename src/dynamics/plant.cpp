@@ -4,7 +4,9 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace slung {
@@ -271,6 +273,48 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
     diag->load_on_ground = quasi_static_ ? qs.on_ground : (ground_ && p_l[2] < 0.0);
     diag->cable_overstretched = qs.overstretched;
   }
+}
+
+void Plant::cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched) const {
+  const auto xv = view(layout_, x);
+  overstretched = false;
+  if (quasi_static_) {
+    Vec3 p[2] = {Vec3::Zero(), Vec3::Zero()};  // n ≤ 2 entries used
+    for (int i = 0; i < n_; ++i) p[i] = xv.uav_position(i);
+    const QuasiStaticLoad qs = solve_quasi_static(n_, p, l_.data(), m_l_, ground_);
+    for (int i = 0; i < n_; ++i) tension[i] = qs.tension[i];
+    p_load = qs.p_load;
+    on_ground = qs.on_ground;
+    overstretched = qs.overstretched;
+    return;
+  }
+  p_load = xv.load_position();
+  const Vec3 v_l = xv.load_velocity();
+  for (int i = 0; i < n_; ++i) {  // the same expressions as derivative()
+    const Vec3 d = p_load - xv.uav_position(i);
+    const double ell = d.norm();
+    const Vec3 n = ell > 0.0 ? Vec3(d / ell) : Vec3(-Vec3::UnitZ());
+    const double s = ell - l_[i];
+    tension[i] = s > 0.0 ? std::max(0.0, k_c_ * s + c_c_ * n.dot(v_l - xv.uav_velocity(i))) : 0.0;
+  }
+  on_ground = ground_ && p_load[2] < 0.0;
+}
+
+double Plant::tension_rate(const double* x, const double* dxdt, int i) const {
+  if (quasi_static_) return std::numeric_limits<double>::quiet_NaN();
+  const auto xv = view(layout_, x);
+  const auto dv = view(layout_, dxdt);
+  const Vec3 d = xv.load_position() - xv.uav_position(i);
+  const double ell = d.norm();
+  if (!(ell > 0.0)) return 0.0;
+  const Vec3 n = d / ell;
+  const Vec3 dv_rel = xv.load_velocity() - xv.uav_velocity(i);
+  const double s = ell - l_[i], s_dot = n.dot(dv_rel);
+  if (!(s > 0.0) || !(k_c_ * s + c_c_ * s_dot > 0.0)) return 0.0;
+  // ṅ = (Δv − n (n·Δv)) / ℓ, so s̈ = ṅ·Δv + n·Δa = (|Δv|² − ṡ²) / ℓ + n·Δa.
+  const Vec3 da_rel = dv.load_velocity() - dv.uav_velocity(i);
+  const double s_ddot = (dv_rel.squaredNorm() - s_dot * s_dot) / ell + n.dot(da_rel);
+  return k_c_ * s_dot + c_c_ * s_ddot;
 }
 
 void Plant::stiff_derivative(const double* x, double* f) const {

@@ -77,4 +77,47 @@ ReferenceSample evaluate_reference(const ReferenceParams& ref, double t) {
   return {};
 }
 
+namespace {
+
+// max |a| of the min-jerk move (a → b over T) on local times [0, t_hi].
+double min_jerk_accel_max(const Vec3& a, const Vec3& b, double T, double t_hi) {
+  if (!(T > 0.0) || !(t_hi > 0.0)) return 0.0;
+  const double hi = std::min(t_hi, T);
+  const double r3 = std::sqrt(3.0);
+  double best = min_jerk(a, b, T, hi).a.norm();  // the clipped end
+  for (double tau : {(3.0 - r3) / 6.0, (3.0 + r3) / 6.0})
+    if (tau * T <= hi) best = std::max(best, min_jerk(a, b, T, tau * T).a.norm());
+  return best;
+}
+
+}  // namespace
+
+double reference_accel_max(const ReferenceParams& ref, double t_end) {
+  if (!(t_end > 0.0)) return 0.0;
+  switch (ref.kind) {
+    case ReferenceKind::min_jerk:
+      return min_jerk_accel_max(ref.start, ref.goal, ref.duration, t_end);
+    case ReferenceKind::step_filtered:
+      // |a| = ω²|Δ| |1 − ωt| e^{−ωt}: largest as t → 0⁺ (the local extremum at ωt = 2 is e^{−2} of it).
+      return ref.omega * ref.omega * (ref.start - ref.goal).norm();
+    case ReferenceKind::waypoints: {
+      const auto& w = ref.waypoints;
+      if (w.empty()) return 0.0;
+      const std::size_t segs = std::min(w.size() - 1, ref.segment_durations.size());
+      double t0 = 0.0, best = 0.0;
+      for (std::size_t k = 0; k < segs && t0 < t_end; ++k) {
+        const double T = ref.segment_durations[k];
+        best = std::max(best, min_jerk_accel_max(w[k], w[k + 1], T, t_end - t0));
+        t0 += T;
+      }
+      return best;
+    }
+    case ReferenceKind::circle: {
+      const double om = 2.0 * kPi / ref.circle_period;
+      return ref.circle_radius * om * om;
+    }
+  }
+  return 0.0;
+}
+
 }  // namespace slung

@@ -1,13 +1,19 @@
 // Online metrics of MODEL.md §8 and the metric column catalogue.
 #include <slung/sim/metrics.hpp>
 
+#include <slung/dynamics/vmath.hpp>
+
 #include <Eigen/Geometry>
+
+#include <boost/math/tools/minima.hpp>
+#include <boost/math/tools/toms748_solve.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <mutex>
+#include <sstream>
 #include <string>
 
 namespace slung {
@@ -25,6 +31,13 @@ std::string pair_suffix(int i, int j, int n) {
 }
 
 double nan_if(bool undefined, double v) { return undefined ? kNaN : v; }
+
+std::string fmt_number(double v) {
+  std::ostringstream o;
+  o.precision(4);
+  o << v;
+  return o.str();
+}
 
 }  // namespace
 
@@ -61,11 +74,14 @@ void MetricAccumulator::init(int n) {
     u.clearance_min = kInf;
     u.w_final_sq = kNaN;
     u.chi_final_sq = kNaN;
+    u.tension_max_time = kNaN;
   }
   pair_.clear();
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n; ++j) pair_.push_back(Pair{i, j, 0.0, kInf, -kInf});
   t_last_ = kNaN;
+  t_point_ = kNaN;
+  tension_max_time_ = kNaN;
   consensus_settled_max_ = kNaN;
   dist_min_all_ = kInf;
   swing_max_lifted_ = kNaN;
@@ -75,6 +91,7 @@ void MetricAccumulator::init(int n) {
   ground_last_time_ = kNaN;
   clear_uav_ = clear_load_ = clear_cable_ = kInf;
   collision_time_ = kNaN;
+  pending_collision_ = kNaN;
   e1_settled_max_ = r_settled_max_ = kNaN;
 }
 
@@ -82,46 +99,418 @@ MetricAccumulator::MetricAccumulator(int n) : s_(nullptr), layout_(n, 0, false),
   init(n);
 }
 
-MetricAccumulator::MetricAccumulator(const Scenario& s, const StateLayout& layout)
-    : s_(&s), layout_(layout) {
+MetricAccumulator::MetricAccumulator(const Scenario& s, const StateLayout& layout, const Plant* plant)
+    : s_(&s), plant_(plant), layout_(layout) {
   const double t_end = s.integration.t_end;
   t_settle_ = t_end - s.metrics.settle_fraction * t_end;
   m_q_plant_ = s.plant.uav.mass * s.plant.mass_scale;
   offsets_ = s.formation.offsets;
   init(layout.n_uav);
   for (auto& p : pair_) p.desired = (offsets_[p.i] - offsets_[p.j]).norm();
+  const std::size_t n = static_cast<std::size_t>(layout.n_uav), no = s.obstacles.size();
+  for (PointGeometry* g : {&geo_, &geo_prev_, &geo_probe_}) {
+    g->clearance.assign((n + 1) * no, kInf);
+    g->clearance_rate.assign((n + 1) * no, kNaN);
+    g->cable_clearance.assign(n * no, kInf);
+    g->pair.assign(pair_.size(), kInf);
+    g->pair_rate.assign(pair_.size(), kNaN);
+  }
+  probe_.assign(static_cast<std::size_t>(layout.size()), 0.0);
+  probe_tension_.assign(n, 0.0);
 }
 
-SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnostics& d) {
+namespace {
+
+// The largest value inside (0, h) of the cubic Hermite through (0, q0) and
+// (h, q1) with slopes m0, m1 (−inf if it has no interior maximum). The
+// trigger for a search on the dense output, never a value itself.
+double hermite_interior_max(double q0, double m0, double q1, double m1, double h) {
+  if (!(h > 0.0) || !std::isfinite(m0) || !std::isfinite(m1)) return -kInf;
+  const double a = 6 * q0 + 3 * h * m0 - 6 * q1 + 3 * h * m1;  // q'(s) = a s² + b s + c on s ∈ (0, 1)
+  const double b = -6 * q0 - 4 * h * m0 + 6 * q1 - 2 * h * m1;
+  const double c = h * m0;
+  auto value = [&](double s) {
+    const double s2 = s * s, s3 = s2 * s;
+    return (2 * s3 - 3 * s2 + 1) * q0 + (s3 - 2 * s2 + s) * h * m0 + (-2 * s3 + 3 * s2) * q1 + (s3 - s2) * h * m1;
+  };
+  double best = -kInf;
+  auto consider = [&](double s) {
+    if (s > 0.0 && s < 1.0 && 2 * a * s + b < 0.0) best = std::max(best, value(s));
+  };
+  if (std::abs(a) < 1e-300) {
+    if (b != 0.0) consider(-c / b);
+  } else {
+    const double disc = b * b - 4 * a * c;
+    if (disc >= 0.0) {
+      const double r = std::sqrt(disc);
+      consider((-b + r) / (2 * a));
+      consider((-b - r) / (2 * a));
+    }
+  }
+  return best;
+}
+
+double hermite_interior_min(double q0, double m0, double q1, double m1, double h) {
+  return -hermite_interior_max(-q0, -m0, -q1, -m1, h);
+}
+
+// The maximum of f on [a, b] (Brent), with its argument.
+template <class F>
+std::pair<double, double> maximise(F&& f, double a, double b) {
+  std::uintmax_t iters = 60;
+  const auto r = boost::math::tools::brent_find_minima([&](double t) { return -f(t); }, a, b,
+                                                       std::numeric_limits<double>::digits / 2, iters);
+  return {r.first, -r.second};
+}
+
+// A root of g on [a, b] with g(a) > 0 ≥ g(b): the earliest time with g ≤ 0 to rounding (TOMS 748).
+template <class G>
+double first_nonpositive(G&& g, double a, double b, double ga, double gb) {
+  if (!(ga > 0.0)) return a;
+  if (!(gb <= 0.0)) return b;
+  std::uintmax_t iters = 60;
+  try {
+    const auto r = boost::math::tools::toms748_solve(g, a, b, ga, gb, boost::math::tools::eps_tolerance<double>(), iters);
+    return r.second;
+  } catch (const std::exception&) {  // a bracket TOMS 748 cannot use: the end of the segment
+    return b;
+  }
+}
+
+}  // namespace
+
+void MetricAccumulator::geometry(const double* x, const Vec3& p_load, const Vec3& v_load, bool v_load_known,
+                                 const Vec3& p_ref, PointGeometry& g) const {
+  const auto xv = view(layout_, x);
+  const int n = layout_.n_uav;
+  const auto& obstacles = s_->obstacles;
+  const std::size_t no = obstacles.size();
+  const double r_uav = s_->metrics.uav_radius, r_cable = s_->metrics.cable_radius, r_load = s_->metrics.load_radius;
+  g.margin = kInf;
+  g.ref_distance = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const Vec3 p = xv.uav_position(i), v = xv.uav_velocity(i);
+    const double dr = (p - p_ref).norm();
+    g.ref_distance = dr > g.ref_distance || std::isnan(dr) ? dr : g.ref_distance;
+    for (std::size_t o = 0; o < no; ++o) {
+      const Vec3 dv = p - obstacles[o].center;
+      const double dn = dv.norm();
+      const std::size_t k = static_cast<std::size_t>(i) * no + o;
+      const double c = dn - obstacles[o].radius - r_uav;
+      g.clearance[k] = c;
+      g.clearance_rate[k] = dn > 0.0 ? dv.dot(v) / dn : 0.0;
+      const double cc = point_segment_distance(obstacles[o].center, p, p_load) - obstacles[o].radius - r_cable;
+      g.cable_clearance[k] = cc;
+      g.margin = std::min({g.margin, c, cc});
+    }
+  }
+  for (std::size_t o = 0; o < no; ++o) {
+    const Vec3 dv = p_load - obstacles[o].center;
+    const double dn = dv.norm();
+    const std::size_t k = static_cast<std::size_t>(n) * no + o;
+    g.clearance[k] = dn - obstacles[o].radius - r_load;
+    g.clearance_rate[k] = !v_load_known ? kNaN : dn > 0.0 ? dv.dot(v_load) / dn : 0.0;
+    g.margin = std::min(g.margin, g.clearance[k]);
+  }
+  for (std::size_t k = 0; k < pair_.size(); ++k) {
+    const Vec3 dp = xv.uav_position(pair_[k].i) - xv.uav_position(pair_[k].j);
+    const double dist = dp.norm();
+    g.pair[k] = dist;
+    g.pair_rate[k] = dist > 0.0 ? dp.dot(xv.uav_velocity(pair_[k].i) - xv.uav_velocity(pair_[k].j)) / dist : 0.0;
+    g.margin = std::min(g.margin, dist - 2.0 * r_uav);
+  }
+}
+
+const MetricAccumulator::PointGeometry& MetricAccumulator::dense_geometry(double t, const DenseOutput& dense) const {
+  dense.state_at(t, probe_);
+  Vec3 p_load;
+  bool on_ground = false, over = false;
+  plant_->cables(probe_.data(), probe_tension_.data(), p_load, on_ground, over);
+  const Vec3 v_load = layout_.load_states ? Vec3(view(layout_, probe_).load_velocity()) : Vec3::Zero();
+  geometry(probe_.data(), p_load, v_load, layout_.load_states, evaluate_reference(s_->reference, t).p, geo_probe_);
+  return geo_probe_;
+}
+
+double MetricAccumulator::first_collision(double t, const PointGeometry& g, const DenseOutput* dense) const {
+  const bool have = points_ > 0 && dense != nullptr && plant_ != nullptr;
+  if (!have) return g.margin < 0.0 ? t : kNaN;
+  const double tp = t_point_, h = t - tp;
+  if (!(geo_prev_.margin >= 0.0)) return kNaN;  // ongoing (or undefined) since an earlier point
+  auto margin = [&](double tt) { return dense_geometry(tt, *dense).margin; };
+  if (g.margin < 0.0) return first_nonpositive(margin, tp, t, geo_prev_.margin, g.margin);
+  // Both ends clear: a dip between them, from the clearances' and distances' slopes at the ends.
+  double t_dip = kNaN, deepest = 0.0;
+  auto dip = [&](double q0, double m0, double q1, double m1, double limit) {
+    if (hermite_interior_min(q0, m0, q1, m1, h) < limit + 1e-3 * std::abs(q1 - q0) + 1e-12) {
+      const auto r = maximise([&](double tt) { return -margin(tt); }, tp, t);
+      if (-r.second < deepest) {
+        deepest = -r.second;
+        t_dip = r.first;
+      }
+    }
+  };
+  for (std::size_t k = 0; k < g.clearance.size(); ++k)
+    dip(geo_prev_.clearance[k], geo_prev_.clearance_rate[k], g.clearance[k], g.clearance_rate[k], 0.0);
+  const double two_r = 2.0 * s_->metrics.uav_radius;
+  for (std::size_t k = 0; k < g.pair.size(); ++k)
+    dip(geo_prev_.pair[k], geo_prev_.pair_rate[k], g.pair[k], g.pair_rate[k], two_r);
+  if (std::isnan(t_dip)) return kNaN;
+  return first_nonpositive(margin, tp, t_dip, geo_prev_.margin, deepest);
+}
+
+PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const {
+  const bool have = points_ > 0 && dense != nullptr && plant_ != nullptr;
+  const double radius = s_->integration.divergence_radius;
+  if (!g.finite) return {RunStatus::diverged, t, "state holds NaN/Inf"};
+  if (!(g.ref_distance <= radius)) {
+    double te = t;
+    if (have && geo_prev_.ref_distance <= radius)
+      te = first_nonpositive([&](double tt) { return radius - dense_geometry(tt, *dense).ref_distance; }, t_point_, t,
+                             radius - geo_prev_.ref_distance, radius - g.ref_distance);
+    return {RunStatus::diverged, te, "a UAV is farther than divergence_radius " + fmt_number(radius) + " m from the reference"};
+  }
+  if (g.overstretched)
+    return {RunStatus::cable_overstretched, t, "quasi-static cables cannot reach the load (UAVs farther apart than l_1 + l_2)"};
+  if (s_->metrics.stop_on_collision && !collided_) {
+    const double tc = first_collision(t, g, dense);
+    if (!std::isnan(tc)) {
+      pending_collision_ = tc;
+      const PointGeometry& gc = have && tc != t ? dense_geometry(tc, *dense) : g;
+      double pair_min = kInf;
+      for (double d : gc.pair) pair_min = std::min(pair_min, d);
+      const double two_r = 2.0 * s_->metrics.uav_radius;
+      // Say what touched: an obstacle clearance of 30 m next to a UAV pair 0.1 m apart misleads.
+      const std::string what = pair_min - two_r <= gc.margin ? "UAVs " + fmt_number(pair_min) + " m apart, 2 uav_radius = " +
+                                                                   fmt_number(two_r) + " m"
+                                                             : "obstacle clearance reached 0";
+      return {RunStatus::collided, tc, what};
+    }
+  }
+  return {};
+}
+
+PointStop MetricAccumulator::observe_point(double t, const double* x, const Diagnostics& d, const double* dxdt,
+                                           const DenseOutput* dense, bool check_stop) {
+  const Vec3 v_load = layout_.load_states ? Vec3(view(layout_, x).load_velocity()) : Vec3::Zero();
+  geometry(x, d.p_load, v_load, layout_.load_states, d.ref.p, geo_);
+  geo_.finite = all_finite(x, layout_.size());
+  geo_.overstretched = d.cable_overstretched;
+  if (check_stop) {
+    PointStop stop = locate_stop(t, geo_, dense);
+    // A stop inside the segment: the caller takes the point at stop.t; a NaN state is no point.
+    if (stop.status != RunStatus::ok && (stop.t < t || !geo_.finite)) return stop;
+    if (stop.status != RunStatus::ok) {
+      take_point(t, x, d, dxdt, dense);
+      return stop;
+    }
+  }
+  take_point(t, x, d, dxdt, dense);
+  return {};
+}
+
+void MetricAccumulator::take_point(double t, const double* x, const Diagnostics& d, const double* dxdt,
+                                   const DenseOutput* dense) {
   const auto xv = view(layout_, x);
   const int n = layout_.n_uav;
   const bool settled = t >= t_settle_ - 1e-9;
+  const bool have = points_ > 0 && dense != nullptr && plant_ != nullptr;
+  const double tp = t_point_, h = t - tp;
+  const Vec3& pr = d.ref.p;
+  const bool dynamic = s_->plant.load.model == LoadModel::dynamic;
+
+  auto lifted_at = [&](const double* tension, const Vec3& p_load, bool on_ground) {
+    bool taut = false;
+    for (int i = 0; i < n; ++i) taut = taut || tension[i] > 0.0;
+    return dynamic ? (p_load.z() >= 0.0 && taut) : !on_ground;
+  };
+  if (!lifted_ && lifted_at(d.tension.data(), d.p_load, d.load_on_ground)) {
+    lifted_ = true;
+    liftoff_time_ = t;
+    if (have) {  // the condition is a conjunction: bisect it on the dense output to 1e-9 s
+      double lo = tp, hi = t;
+      while (hi - lo > 1e-9 * std::max(1.0, std::abs(t))) {
+        const double mid = 0.5 * (lo + hi);
+        dense->state_at(mid, probe_);
+        Vec3 pl;
+        bool og = false, over = false;
+        plant_->cables(probe_.data(), probe_tension_.data(), pl, og, over);
+        (lifted_at(probe_tension_.data(), pl, og) ? hi : lo) = mid;
+      }
+      liftoff_time_ = hi;
+    }
+  }
+  if (d.load_on_ground) ground_last_time_ = t;
+
+  // Collisions (the run may go on after one: stop_on_collision false).
+  if (!collided_) {
+    const double tc = !std::isnan(pending_collision_) ? pending_collision_ : first_collision(t, geo_, dense);
+    if (!std::isnan(tc)) {
+      collided_ = true;
+      collision_time_ = tc;
+    }
+  }
+
+  double cons_sq = 0, e1_sq = 0, r_sq = 0;
+  Vec3 mean = Vec3::Zero();
+  const std::size_t no = s_->obstacles.size();
+  for (int i = 0; i < n; ++i) {
+    Uav& u = uav_[i];
+    const Vec3 p = xv.uav_position(i);
+    mean += p;
+    const double e = (p - offsets_[i] - pr).norm();
+    cons_sq += e * e;
+    u.track_max = std::max(u.track_max, e);
+    if (settled) u.track_settled_max = std::isnan(u.track_settled_max) ? e : std::max(u.track_settled_max, e);
+
+    const double w_sq = xv.weights(i).squaredNorm();
+    u.w_max_sq = std::max(u.w_max_sq, w_sq);
+    m_z_sq_ = std::max(m_z_sq_, w_sq);
+
+    // Tension: at the point, and inside the segment where its end values and slopes put a maximum
+    // above the largest so far (then located on the dense output).
+    const double tension = d.tension[i];
+    const double rate = dxdt != nullptr && plant_ != nullptr ? plant_->tension_rate(x, dxdt, i) : kNaN;
+    if (tension > u.tension_max) {
+      u.tension_max = tension;
+      u.tension_max_time = t;
+    }
+    if (have && hermite_interior_max(u.tension_prev, u.tension_rate_prev, tension, rate, h) > u.tension_max) {
+      const auto r = maximise(
+          [&](double tt) {
+            dense->state_at(tt, probe_);
+            Vec3 pl;
+            bool og = false, over = false;
+            plant_->cables(probe_.data(), probe_tension_.data(), pl, og, over);
+            return probe_tension_[i];
+          },
+          tp, t);
+      if (r.second > u.tension_max) {
+        u.tension_max = r.second;
+        u.tension_max_time = r.first;
+      }
+    }
+    u.tension_prev = tension;
+    u.tension_rate_prev = rate;
+    if (lifted_) {
+      const bool taut = tension > 0.0;
+      if (u.taut_prev && !taut) ++slack_events_;
+      u.taut_prev = taut;
+    }
+
+    e1_sq += d.e1[i].squaredNorm();
+    r_sq += d.r[i].squaredNorm();
+    u1_max_ = std::max(u1_max_, d.u_applied[i](0));
+    // acos once, at the end. cos x ≥ 1 − x²/2, so a point whose lower bound of cos φ cos θ is above
+    // the least so far (by far more than rounding) cannot lower it: no cos calls for most points.
+    const double phi = xv.euler(i).x(), theta = xv.euler(i).y();
+    const double a = 1.0 - 0.5 * phi * phi, b = 1.0 - 0.5 * theta * theta;
+    if (!(a > 0.0 && b > 0.0 && a * b > min_cos_tilt_ + 1e-12))
+      min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(phi) * std::cos(theta));
+    apf_max_sq_ = std::max(apf_max_sq_, d.a_obs[i].squaredNorm());
+
+    // Clearances at the point, and their minima inside the segment (slopes from the velocities).
+    for (std::size_t o = 0; o < no; ++o) {
+      const std::size_t k = static_cast<std::size_t>(i) * no + o;
+      double c = geo_.clearance[k];
+      if (have && hermite_interior_min(geo_prev_.clearance[k], geo_prev_.clearance_rate[k], c, geo_.clearance_rate[k], h) <
+                      u.clearance_min) {
+        const Vec3 centre = s_->obstacles[o].center;
+        const double off = s_->obstacles[o].radius + s_->metrics.uav_radius;
+        const auto r = maximise(
+            [&](double tt) {
+              dense->state_at(tt, probe_);
+              return off - (Vec3(view(layout_, probe_).uav_position(i)) - centre).norm();
+            },
+            tp, t);
+        c = std::min(c, -r.second);
+      }
+      u.clearance_min = std::min(u.clearance_min, c);
+      clear_uav_ = std::min(clear_uav_, c);
+      clear_cable_ = std::min(clear_cable_, geo_.cable_clearance[k]);
+    }
+  }
+  for (std::size_t o = 0; o < no; ++o) {
+    const std::size_t k = static_cast<std::size_t>(n) * no + o;
+    double c = geo_.clearance[k];
+    if (have && hermite_interior_min(geo_prev_.clearance[k], geo_prev_.clearance_rate[k], c, geo_.clearance_rate[k], h) <
+                    clear_load_) {
+      const Vec3 centre = s_->obstacles[o].center;
+      const double off = s_->obstacles[o].radius + s_->metrics.load_radius;
+      const auto r = maximise(
+          [&](double tt) {
+            dense->state_at(tt, probe_);
+            return off - (Vec3(view(layout_, probe_).load_position()) - centre).norm();
+          },
+          tp, t);
+      c = std::min(c, -r.second);
+    }
+    clear_load_ = std::min(clear_load_, c);
+  }
+  const double t_max = tension_max_overall();
+  for (const Uav& u : uav_)
+    if (u.tension_max == t_max) {
+      tension_max_time_ = u.tension_max_time;
+      break;
+    }
+
+  if (settled) {
+    const double cons = std::sqrt(cons_sq);
+    consensus_settled_max_ = std::isnan(consensus_settled_max_) ? cons : std::max(consensus_settled_max_, cons);
+    e1_settled_max_ = std::isnan(e1_settled_max_) ? std::sqrt(e1_sq) : std::max(e1_settled_max_, std::sqrt(e1_sq));
+    r_settled_max_ = std::isnan(r_settled_max_) ? std::sqrt(r_sq) : std::max(r_settled_max_, std::sqrt(r_sq));
+  }
+
+  for (std::size_t k = 0; k < pair_.size(); ++k) {
+    Pair& pp = pair_[k];
+    double lo = geo_.pair[k], hi = geo_.pair[k];
+    if (have) {
+      auto dist = [&](double tt) {
+        dense->state_at(tt, probe_);
+        const auto pv = view(layout_, probe_);
+        return (Vec3(pv.uav_position(pp.i)) - Vec3(pv.uav_position(pp.j))).norm();
+      };
+      const double q0 = geo_prev_.pair[k], m0 = geo_prev_.pair_rate[k], m1 = geo_.pair_rate[k];
+      if (hermite_interior_min(q0, m0, lo, m1, h) < pp.d_min) lo = std::min(lo, -maximise([&](double tt) { return -dist(tt); }, tp, t).second);
+      if (hermite_interior_max(q0, m0, hi, m1, h) > pp.d_max) hi = std::max(hi, maximise(dist, tp, t).second);
+    }
+    pp.d_min = std::min(pp.d_min, lo);
+    pp.d_max = std::max(pp.d_max, hi);
+    dist_min_all_ = std::min(dist_min_all_, lo);
+  }
+
+  mean /= n;
+  const double sigma = swing_angle(d.p_load - mean);
+  swing_max_ = std::max(swing_max_, sigma);
+  if (lifted_) swing_max_lifted_ = std::isnan(swing_max_lifted_) ? sigma : std::max(swing_max_lifted_, sigma);
+  if (settled) swing_max_settled_ = std::isnan(swing_max_settled_) ? sigma : std::max(swing_max_settled_, sigma);
+  if (n == 2 && lifted_) {
+    const double alpha = out_of_plane_angle(xv.uav_position(0), xv.uav_position(1), d.p_load);
+    alpha_max_lifted_ = std::isnan(alpha_max_lifted_) ? alpha : std::max(alpha_max_lifted_, alpha);
+  }
+
+  std::swap(geo_, geo_prev_);
+  pending_collision_ = kNaN;
+  t_point_ = t;
+  ++points_;
+}
+
+double MetricAccumulator::tension_max_overall() const {
+  double m = -kInf;
+  for (const Uav& u : uav_) m = std::max(m, u.tension_max);
+  return m;
+}
+
+void MetricAccumulator::observe_sample(double t, const State& x, const Diagnostics& d) {
+  const auto xv = view(layout_, x);
+  const int n = layout_.n_uav;
+  const bool settled = t >= t_settle_ - 1e-9;
+  const bool lifted = lifted_ && t >= liftoff_time_;
   const Vec3& pr = d.ref.p;
   ++n_;
   if (settled) ++n_settled_;
-  const double ref_accel_sq = d.ref.a.squaredNorm();
-  h_z_sq_ = std::max(h_z_sq_, ref_accel_sq);
+  if (lifted) ++n_lifted_;
 
-  if (!lifted_) {
-    bool taut = false;
-    for (int i = 0; i < n; ++i) taut = taut || d.tension[i] > 0.0;
-    const bool off = s_->plant.load.model == LoadModel::dynamic ? (d.p_load.z() >= 0.0 && taut)
-                                                                 : !d.load_on_ground;
-    if (off) {
-      lifted_ = true;
-      liftoff_time_ = t;
-    }
-  }
-  if (lifted_) ++n_lifted_;
-  if (d.load_on_ground) ground_last_time_ = t;
-
-  const auto& obstacles = s_->obstacles;
-  const double r_uav = s_->metrics.uav_radius;
-  SampleEvents ev;
-  ev.min_clearance = kInf;
-  ev.min_pair_distance = kInf;
-
-  double cons_sq = 0, e1_sq = 0, r_sq = 0, u2 = 0;
+  double cons_sq = 0, u2 = 0;
   Vec3 mean = Vec3::Zero();
   for (int i = 0; i < n; ++i) {
     Uav& u = uav_[i];
@@ -130,104 +519,47 @@ SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnost
     const double e = (p - offsets_[i] - pr).norm();
     cons_sq += e * e;
     u.track_sq += e * e;
-    u.track_max = std::max(u.track_max, e);
-    if (settled) u.track_settled_max = n_settled_ == 1 ? e : std::max(u.track_settled_max, e);
     u.track_final = e;
-
     if (d.rotor_saturated[i]) ++u.sat_count;
     u.att_sq += (xv.filter(i) - xv.euler(i)).squaredNorm();
-    const double w_sq = xv.weights(i).squaredNorm();
-    u.w_final_sq = w_sq;
-    u.w_max_sq = std::max(u.w_max_sq, w_sq);
-    m_z_sq_ = std::max(m_z_sq_, w_sq);
+    u.w_final_sq = xv.weights(i).squaredNorm();
     u.chi_final_sq = xv.chi_hat(i).squaredNorm();
-
-    const double tension = d.tension[i];
-    u.tension_max = std::max(u.tension_max, tension);
-    if (lifted_) {
-      const bool taut = tension > 0.0;
-      if (u.taut_prev && !taut) ++slack_events_;
-      u.taut_prev = taut;
-    }
     if (settled) u.beta_settled_sum += cable_angle(p, d.p_load);
-
-    e1_sq += d.e1[i].squaredNorm();
-    r_sq += d.r[i].squaredNorm();
     u2 += d.u_cmd[i].squaredNorm();
-    u1_max_ = std::max(u1_max_, d.u_applied[i](0));
-    // acos once, at the end. cos x ≥ 1 − x²/2, so a sample whose lower bound of cos φ cos θ is above
-    // the least so far (by far more than rounding) cannot lower it: no cos calls for most samples.
-    const double phi = xv.euler(i).x(), theta = xv.euler(i).y();
-    const double a = 1.0 - 0.5 * phi * phi, b = 1.0 - 0.5 * theta * theta;
-    if (!(a > 0.0 && b > 0.0 && a * b > min_cos_tilt_ + 1e-12))
-      min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(phi) * std::cos(theta));
-    apf_max_sq_ = std::max(apf_max_sq_, d.a_obs[i].squaredNorm());
-    ds_z_sq_ = std::max(ds_z_sq_, d.cable_force[i].squaredNorm());
-
-    for (const auto& o : obstacles) {
-      const double cu = (p - o.center).norm() - o.radius - r_uav;
-      u.clearance_min = std::min(u.clearance_min, cu);
-      clear_uav_ = std::min(clear_uav_, cu);
-      const double cc = point_segment_distance(o.center, p, d.p_load) - o.radius - s_->metrics.cable_radius;
-      clear_cable_ = std::min(clear_cable_, cc);
-      ev.min_clearance = std::min({ev.min_clearance, cu, cc});
-    }
   }
-  for (const auto& o : obstacles) {
-    const double cl = (d.p_load - o.center).norm() - o.radius - s_->metrics.load_radius;
-    clear_load_ = std::min(clear_load_, cl);
-    ev.min_clearance = std::min(ev.min_clearance, cl);
-  }
-
-  const double cons = std::sqrt(cons_sq);
   consensus_sq_ += cons_sq;
-  if (settled) {
-    const bool first = n_settled_ == 1;
-    consensus_settled_max_ = first ? cons : std::max(consensus_settled_max_, cons);
-    e1_settled_max_ = first ? std::sqrt(e1_sq) : std::max(e1_settled_max_, std::sqrt(e1_sq));
-    r_settled_max_ = first ? std::sqrt(r_sq) : std::max(r_settled_max_, std::sqrt(r_sq));
-    // |a_r| as Eigen's norm() takes it: the root of the squared norm above.
-    if (!ref_moving_settled_ && (d.ref.v.norm() > 1e-6 || std::sqrt(ref_accel_sq) > 1e-6)) ref_moving_settled_ = true;
-  }
+  if (settled && !ref_moving_settled_ && (d.ref.v.norm() > 1e-6 || d.ref.a.norm() > 1e-6)) ref_moving_settled_ = true;
 
   for (auto& pp : pair_) {
     const double dist = (xv.uav_position(pp.i) - xv.uav_position(pp.j)).norm();
-    pp.d_min = std::min(pp.d_min, dist);
-    pp.d_max = std::max(pp.d_max, dist);
     pp.dev_sq += (dist - pp.desired) * (dist - pp.desired);
     if (settled) pp.settled_sum += dist;
-    dist_min_all_ = std::min(dist_min_all_, dist);
-    ev.min_pair_distance = std::min(ev.min_pair_distance, dist);
   }
 
   mean /= n;
   const double sigma = swing_angle(d.p_load - mean);
-  swing_max_ = std::max(swing_max_, sigma);
   swing_sq_ += sigma * sigma;
-  if (lifted_) {
-    swing_max_lifted_ = n_lifted_ == 1 ? sigma : std::max(swing_max_lifted_, sigma);
-    swing_sq_lifted_ += sigma * sigma;
-  }
-  if (settled) {
-    swing_max_settled_ = n_settled_ == 1 ? sigma : std::max(swing_max_settled_, sigma);
-    swing_sq_settled_ += sigma * sigma;
-  }
-  if (n == 2) {
-    const double alpha = out_of_plane_angle(xv.uav_position(0), xv.uav_position(1), d.p_load);
-    if (lifted_) alpha_max_lifted_ = n_lifted_ == 1 ? alpha : std::max(alpha_max_lifted_, alpha);
-    if (settled) alpha_settled_sum_ += alpha;
-  }
+  if (lifted) swing_sq_lifted_ += sigma * sigma;
+  if (settled) swing_sq_settled_ += sigma * sigma;
+  if (n == 2 && settled) alpha_settled_sum_ += out_of_plane_angle(xv.uav_position(0), xv.uav_position(1), d.p_load);
 
   if (n_ > 1) effort_ += 0.5 * (u2 + u2_prev_) * (t - t_prev_);
   u2_prev_ = u2;
   t_prev_ = t;
   t_last_ = t;
+}
 
-  ev.collision = ev.min_clearance < 0.0 || ev.min_pair_distance < 2.0 * r_uav;
-  if (ev.collision && !collided_) {
-    collided_ = true;
-    collision_time_ = t;
-  }
+SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnostics& d) {
+  observe_point(t, x.data(), d, nullptr, nullptr, false);
+  observe_sample(t, x, d);
+  SampleEvents ev;
+  ev.min_clearance = kInf;
+  ev.min_pair_distance = kInf;
+  const PointGeometry& g = geo_prev_;  // the point just taken
+  for (double c : g.clearance) ev.min_clearance = std::min(ev.min_clearance, c);
+  for (double c : g.cable_clearance) ev.min_clearance = std::min(ev.min_clearance, c);
+  for (double p : g.pair) ev.min_pair_distance = std::min(ev.min_pair_distance, p);
+  ev.collision = g.margin < 0.0;
   return ev;
 }
 
@@ -243,8 +575,8 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
   };
   auto rms = [](double sq, long k) { return k > 0 ? std::sqrt(sq / k) : kNaN; };
 
-  f("t_last", "s", "time of the last observer sample (t_end unless the run failed)", t_last_);
-  f("samples", "1", "number of observer samples (dt_out apart)", double(n_));
+  f("t_last", "s", "time of the last observer sample (t_end unless the run failed; then its failure time)", t_last_);
+  f("samples", "1", "number of observer samples (dt_out apart; a failed run's last one at its failure time)", double(n_));
   f("reference_moving_settled", "1", "1 if the reference still moves in the settled window (settled metrics then include transients)",
     ref_moving_settled_ ? 1.0 : 0.0);
 
@@ -298,14 +630,17 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
     f("beta_settled_mean" + uav_suffix(i), "rad",
       "mean angle between cable " + std::to_string(i + 1) + " and the downward vertical in the settled window",
       nan_if(no_settled, uav_[i].beta_settled_sum / std::max(1L, n_settled_)));
-  f("liftoff_time", "s", "first sample with the load off the ground and a cable taut (NaN: never)", liftoff_time_);
+  f("liftoff_time", "s", "first instant with the load off the ground and a cable taut, located on the dense output (NaN: never)",
+    liftoff_time_);
   // A load dragged over the ground hops: MODEL.md §8's lift-off fires at the first hop, ~1 s before it leaves.
-  f("ground_last_time", "s", "last sample with the load on the ground (it has left for good after it; NaN: never on it)",
+  f("ground_last_time", "s", "last instant with the load on the ground (it has left for good after it; NaN: never on it)",
     ground_last_time_);
   for (int i = 0; i < n; ++i)
-    f("tension_max" + uav_suffix(i), "N", "max tension of cable " + std::to_string(i + 1), nan_if(none, uav_[i].tension_max));
-  f("tension_max", "N", "max tension over all cables", nan_if(none, fmax([](const Uav& u) { return u.tension_max; })));
-  f("slack_events", "1", "taut-to-slack transitions (all cables, between samples) after lift-off", double(slack_events_));
+    f("tension_max" + uav_suffix(i), "N", "max tension of cable " + std::to_string(i + 1) + " over the continuous trajectory",
+      nan_if(none, uav_[i].tension_max));
+  f("tension_max", "N", "max tension over all cables (continuous trajectory)", nan_if(none, fmax([](const Uav& u) { return u.tension_max; })));
+  f("tension_max_time", "s", "time of tension_max (the lift-off snatch, or a swing later)", nan_if(none, tension_max_time_));
+  f("slack_events", "1", "taut-to-slack transitions after lift-off (all cables, at every step)", double(slack_events_));
   (void)no_lift;
 
   // Obstacles.
@@ -318,7 +653,7 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
   f("clearance_min_cable", "m", "min clearance of any cable (segment thickened by cable_radius) to any obstacle",
     nan_if(no_obst || none, clear_cable_));
   f("collided", "1", "1 if a clearance went below 0 or two UAVs came closer than 2 uav_radius", collided_ ? 1.0 : 0.0);
-  f("collision_time", "s", "first sample of a collision (NaN: none)", collision_time_);
+  f("collision_time", "s", "first instant of a collision, located on the dense output (NaN: none)", collision_time_);
 
   // Effort.
   f("effort", "m^2/s^3", "integral of sum_i |u_i|^2 dt (commanded accelerations incl. APF; trapezoid over samples)", effort_);

@@ -57,6 +57,7 @@ using Clock = std::chrono::steady_clock;
 struct StopRun {
   RunStatus status;
   std::string message;
+  double t = std::numeric_limits<double>::quiet_NaN();  ///< located time of a stop found at a point
 };
 
 // The steppers integrate a StageState (an aligned vector) under StageAlgebra
@@ -64,27 +65,55 @@ struct StopRun {
 // the whole state, with odeint's operations in odeint's order.
 
 /// The odeint system: the closed loop plus a count of the stepper's calls.
+/// It remembers where its last derivative went: after a step of bs3 or
+/// dopri5 (FSAL) that is ẋ at the step's end, the slopes of the metrics'
+/// point there (MODEL.md §8).
 struct CountingSystem {
   const ClosedLoop* cl;
   long evals = 0;
+  const double* last_dxdt = nullptr;
   void operator()(const StageState& x, StageState& dxdt, double t) {
     ++evals;
     (*cl)(x.data(), dxdt.data(), t);
+    last_dxdt = dxdt.data();
   }
 };
 
 /// The split system of the ark4 stepper: the whole closed loop (counted) and
-/// the plant's stiff part (cables, ground; MODEL.md §7).
+/// the plant's stiff part (cables, ground; MODEL.md §7). ark4 evaluates the
+/// whole derivative at the new state last in an accepted step.
 struct SplitSystem {
   const ClosedLoop* cl;
   long evals = 0;
+  const double* last_dxdt = nullptr;
   void full(const double* x, double* dxdt, double t) {
     ++evals;
     (*cl)(x, dxdt, t);
+    last_dxdt = dxdt;
   }
   void stiff(const double* x, double* f) const { cl->plant().stiff_derivative(x, f); }
   const std::vector<int>& mechanical() const { return cl->plant().mechanical_indices(); }
   static int mechanical_dimension() { return 3; }  // p(3) v(3) per body (Plant::mechanical_indices)
+};
+
+/// The current step's dense output, for the metrics' events and interior extrema.
+template <class Stepper>
+struct StepperDense final : DenseOutput {
+  const Stepper* stepper = nullptr;
+  void state_at(double t, State& x) const override { stepper->calc_state(t, x); }
+};
+
+/// rk4's dense output: the cubic Hermite interpolant of its steps' ends and
+/// derivatives (as ark4's), for samples between steps and the metrics' events.
+struct HermiteDense final : DenseOutput {
+  double ta = 0, tb = 0;
+  State ya, fa, yb, fb;
+  void state_at(double t, State& out) const override {
+    const double h = tb - ta, s = h > 0.0 ? (t - ta) / h : 1.0;
+    const double h00 = (1 + 2 * s) * (1 - s) * (1 - s), h10 = s * (1 - s) * (1 - s), h01 = s * s * (3 - 2 * s),
+                 h11 = s * s * (s - 1);
+    for (std::size_t k = 0; k < ya.size(); ++k) out[k] = h00 * ya[k] + h01 * yb[k] + h * (h10 * fa[k] + h11 * fb[k]);
+  }
 };
 
 std::string fmt(double v) {
@@ -94,45 +123,45 @@ std::string fmt(double v) {
   return o.str();
 }
 
+/// Feeds the metrics: points (every step's end, events, the settle window's
+/// start, the horizon's end) and samples (t_k = k dt_out), and keeps the
+/// trajectory. A reason to stop found at a point ends the run at its located
+/// time, with a last sample there (kept in a thinned trajectory too).
 class Observer {
  public:
   Observer(const ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
            std::size_t expected)
-      : cl_(cl), s_(s), start_(start), diag_(cl.make_diagnostics()),
-        metrics_(s, cl.layout()) {
+      : cl_(cl), s_(s), start_(start), diag_(cl.make_diagnostics()), point_diag_(cl.make_diagnostics()),
+        dxdt_(static_cast<std::size_t>(cl.layout().size()), 0.0), metrics_(s, cl.layout(), &cl.plant()) {
     if (opt.keep_trajectory) traj_.emplace(cl.layout(), opt.trajectory_every, expected);
   }
 
-  void operator()(const State& x, double t) {
-    last_t_ = t;
-    if (!all_finite(x.data(), static_cast<long>(x.size())))
-      throw StopRun{RunStatus::diverged, "state holds NaN/Inf at t = " + fmt(t) + " s"};
-    cl_.evaluate(x, t, nullptr, diag_);  // the diagnostics alone: ẋ is not needed here
-    const SampleEvents ev = metrics_.observe(t, x, diag_);
-    if (traj_) traj_->observe(index_, t, x, diag_);
-    ++index_;
-
-    const auto xv = view(cl_.layout(), x);
-    const double radius = s_.integration.divergence_radius;
-    for (int i = 0; i < cl_.layout().n_uav; ++i) {
-      const double dist = (xv.uav_position(i) - diag_.ref.p).norm();
-      if (!(dist <= radius))
-        throw StopRun{RunStatus::diverged, "UAV " + std::to_string(i + 1) + " is " + fmt(dist) +
-                                               " m from the reference at t = " + fmt(t) + " s (divergence_radius " +
-                                               fmt(radius) + " m)"};
-    }
-    if (diag_.cable_overstretched)
-      throw StopRun{RunStatus::cable_overstretched,
-                    "quasi-static cables cannot reach the load (UAVs farther apart than l_1 + l_2) at t = " + fmt(t) + " s"};
-    if (ev.collision && s_.metrics.stop_on_collision) {
-      // Say what touched: an obstacle clearance of 30 m next to a UAV pair 0.1 m apart misleads.
-      const double two_r = 2.0 * s_.metrics.uav_radius;
-      const std::string what =
-          ev.min_clearance < 0.0 ? "obstacle clearance " + fmt(ev.min_clearance) + " m < 0"
-                                 : "UAVs " + fmt(ev.min_pair_distance) + " m apart < 2 uav_radius = " + fmt(two_r) + " m";
-      throw StopRun{RunStatus::collided, "collision at t = " + fmt(t) + " s (" + what + ")"};
-    }
+  /// The end of a step whose last evaluation was at that end (bs3, dopri5, ark4).
+  PointStop step_point(const double* x, double t, const double* dxdt, const DenseOutput* dense) {
+    cl_.last_outputs(point_diag_);
+    cl_.plant().cables(x, point_diag_.tension.data(), point_diag_.p_load, point_diag_.load_on_ground,
+                       point_diag_.cable_overstretched);
+    return metrics_.observe_point(t, x, point_diag_, dxdt, dense, true);
   }
+  /// A point evaluated here (t = 0, the settle start, the horizon's end, a located stop).
+  PointStop full_point(const State& x, double t, const DenseOutput* dense, bool check_stop = true) {
+    cl_.evaluate(x, t, &dxdt_, point_diag_);
+    return metrics_.observe_point(t, x.data(), point_diag_, dxdt_.data(), dense, check_stop);
+  }
+  /// A point whose diagnostics and ẋ the caller evaluated (rk4's steps: ẋ is its dense output's too).
+  PointStop given_point(const State& x, double t, const Diagnostics& d, const State& dxdt, const DenseOutput* dense) {
+    return metrics_.observe_point(t, x.data(), d, dxdt.data(), dense, true);
+  }
+  const State& last_dxdt() const { return dxdt_; }
+  void sample(const State& x, double t, bool last) {
+    last_t_ = t;
+    cl_.evaluate(x, t, nullptr, diag_);  // the diagnostics alone: ẋ is not needed here
+    metrics_.observe_sample(t, x, diag_);
+    if (traj_) traj_->observe(index_, t, x, diag_, last);
+    ++index_;
+  }
+
+  void mark_last(double t) { last_t_ = t; }
 
   void check_wall(double t) const {
     const double budget = s_.integration.max_wall_seconds;
@@ -148,7 +177,8 @@ class Observer {
   const ClosedLoop& cl_;
   const Scenario& s_;
   Clock::time_point start_;
-  Diagnostics diag_;
+  Diagnostics diag_, point_diag_;
+  State dxdt_;
   MetricAccumulator metrics_;
   std::optional<TrajectoryRecorder> traj_;
   long index_ = 0;
@@ -200,6 +230,12 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
 
   RunResult res;
   State x_obs = cl.initial_state();  // the state handed to the observer
+  if (!opt.initial_state.empty()) {
+    if (opt.initial_state.size() != x_obs.size())
+      throw InputError("initial_state", "has " + std::to_string(opt.initial_state.size()) + " entries; this scenario's state has " +
+                                            std::to_string(x_obs.size()) + " (MODEL.md §6)");
+    x_obs = opt.initial_state;
+  }
   StageState x(x_obs.begin(), x_obs.end());
   CountingSystem sys{&cl};
   SplitSystem split{&cl};
@@ -209,58 +245,133 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   RunCost cost;
 
   const int max_steps = max_steps_per_sample(dt_out);
+  const double t_horizon = static_cast<double>(n_out) * dt_out;  // the last sample's time
+  const double t_settle = ip.t_end - s.metrics.settle_fraction * ip.t_end;
   double t_stepper = 0.0;
+  long k = 1;  // the next sample
+  auto t_sample = [&](long j) { return static_cast<double>(j) * dt_out; };
+  // A stop found at a point: the point at its time, the samples before it, a last sample at it.
+  State x_point = x_obs;
+  auto stop_run = [&](const PointStop& stop, double t_point, const DenseOutput* dense, auto&& state_at) {
+    if (stop.t < t_point) {
+      state_at(stop.t, x_point);
+      obs.full_point(x_point, stop.t, dense, false);
+    }
+    for (; k <= n_out && t_sample(k) < stop.t; ++k) {
+      state_at(t_sample(k), x_obs);
+      obs.sample(x_obs, t_sample(k), false);
+    }
+    state_at(stop.t, x_obs);
+    if (all_finite(x_obs.data(), static_cast<long>(x_obs.size())))
+      obs.sample(x_obs, stop.t, true);
+    else
+      obs.mark_last(stop.t);  // a NaN state has no sample; it is the run's final state
+    throw StopRun{stop.status, stop.what + " at t = " + fmt(stop.t) + " s", stop.t};
+  };
+  // The points a step ending at tb brings, in time order: the settle window's start, then the
+  // step's end (end_point()) or, past the horizon, the horizon's end.
+  bool settle_pending = t_settle > 0.0 && t_settle < t_horizon;
+  auto step_points = [&](double tb, const DenseOutput& dense, auto&& state_at, auto&& end_point) {
+    auto point = [&](double t) {
+      state_at(t, x_point);
+      const PointStop stop = obs.full_point(x_point, t, &dense);
+      if (stop.status != RunStatus::ok) stop_run(stop, t, &dense, state_at);
+    };
+    if (settle_pending && t_settle <= tb) {
+      settle_pending = false;
+      point(t_settle);
+    }
+    if (tb >= t_horizon) return point(t_horizon);
+    const PointStop stop = end_point();
+    if (stop.status != RunStatus::ok) stop_run(stop, tb, &dense, state_at);
+  };
   try {
-    obs(x_obs, 0.0);
+    {
+      const PointStop stop = obs.full_point(x_obs, 0.0, nullptr);
+      if (stop.status != RunStatus::ok) {
+        obs.sample(x_obs, 0.0, true);
+        throw StopRun{stop.status, stop.what + " at t = 0 s", 0.0};
+      }
+      obs.sample(x_obs, 0.0, n_out == 0);
+    }
     if (ip.stepper == StepperKind::rk4) {
-      // Equal sub-steps h ≤ dt that land exactly on every sample time.
-      const long n_sub = std::max(1L, static_cast<long>(std::ceil(dt_out / ip.dt - 1e-9)));
-      const double h = dt_out / static_cast<double>(n_sub);
+      // Fixed steps t_j = j dt, whatever dt_out; samples between them on the cubic Hermite of the
+      // steps' ends and derivatives (one evaluation more per step), a point at every step.
       Rk4Stepper rk;
-      for (long k = 1; k <= n_out; ++k) {
-        const double t0 = static_cast<double>(k - 1) * dt_out;
-        for (long j = 0; j < n_sub; ++j) {
-          t_stepper = t0 + static_cast<double>(j) * h;
-          rk.do_step(std::ref(sys), x, t_stepper, h);
-          ++step_calls;
-          ++cost.steps_accepted;
-          // The wall clock every 256 steps (at every sample it cost ≈ 1% of a run), and once at the end.
-          if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
+      HermiteDense dense;
+      dense.yb = x_obs;
+      dense.fb = obs.last_dxdt();  // ẋ(0) of the first point
+      dense.ya = dense.fa = dense.yb;
+      Diagnostics diag_b = cl.make_diagnostics();
+      auto state_at = [&](double t, State& out) { dense.state_at(t, out); };
+      for (long j = 0; k <= n_out; ++j) {
+        const double ta = static_cast<double>(j) * ip.dt, tb = static_cast<double>(j + 1) * ip.dt;
+        t_stepper = ta;
+        rk.do_step(std::ref(sys), x, ta, ip.dt);
+        ++step_calls;
+        ++cost.steps_accepted;
+        t_stepper = tb;
+        // The wall clock every 256 steps (at every sample it cost ≈ 1% of a run), and once at the end.
+        if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
+        std::swap(dense.ya, dense.yb);
+        std::swap(dense.fa, dense.fb);
+        dense.ta = ta;
+        dense.tb = tb;
+        std::copy(x.data(), x.data() + x.size(), dense.yb.begin());
+        cl.evaluate(dense.yb, tb, &dense.fb, diag_b);
+        step_points(tb, dense, state_at, [&] { return obs.given_point(dense.yb, tb, diag_b, dense.fb, &dense); });
+        for (; k <= n_out && t_sample(k) <= tb + 1e-12 * std::max(1.0, tb); ++k) {
+          // A sample on a step (to rounding: k dt_out = j dt) is the step's state.
+          if (std::abs(t_sample(k) - tb) <= 1e-12 * std::max(1.0, tb))
+            x_obs = dense.yb;
+          else
+            state_at(t_sample(k), x_obs);
+          obs.sample(x_obs, t_sample(k), k == n_out);
         }
-        t_stepper = static_cast<double>(k) * dt_out;
-        std::copy(x.data(), x.data() + x.size(), x_obs.begin());
-        obs(x_obs, t_stepper);
       }
     } else {
-      // Both adaptive steppers: step, locate switches, sample the dense output at every t_k.
+      // The adaptive steppers: step, locate switches, take the step's end as a point (and the
+      // settle window's start and the horizon's end on the dense output), sample every t_k.
       SwitchLocator<Plant> sw(cl.plant(), x.size(), cost.stepper_restarts);
-      auto integrate = [&](auto& stepper, auto&& step) {
-        stepper.initialize(x, 0.0, std::min(ip.dt, dt_out));
+      auto integrate = [&](auto& stepper, auto&& step, const double* const& last_dxdt) {
+        using Stepper = std::decay_t<decltype(stepper)>;
+        StepperDense<Stepper> dense;
+        dense.stepper = &stepper;
+        auto state_at = [&](double t, State& out) { stepper.calc_state(t, out); };
+        stepper.initialize(x, 0.0, ip.dt);
         odeint::max_step_checker checker(max_steps);
-        for (long k = 1; k <= n_out; ++k) {
-          const double t_obs = static_cast<double>(k) * dt_out;
-          while (stepper.current_time() < t_obs) {
-            step();
-            ++step_calls;
-            if (!sw.after_step(stepper)) ++cost.steps_accepted;  // else discarded: it stepped over a switch
-            // Where the stepper is after the locator, which may have restarted it and set its next step.
-            t_stepper = stepper.current_time();
-            checker();
-            if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
-            const double next = stepper.current_time_step();
-            if (!(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
-              throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
-                                                        fmt(t_stepper) + " s"};
+        while (k <= n_out) {
+          step();
+          ++step_calls;
+          if (!sw.after_step(stepper)) {  // else discarded: it stepped over a switch
+            ++cost.steps_accepted;
+            const double tb = stepper.current_time();
+            step_points(tb, dense, state_at,
+                        [&] { return obs.step_point(stepper.current_state().data(), tb, last_dxdt, &dense); });
+            bool sampled = false;
+            for (; k <= n_out && t_sample(k) <= tb; ++k, sampled = true) {
+              stepper.calc_state(t_sample(k), x_obs);
+              obs.sample(x_obs, t_sample(k), k == n_out);
+            }
+            if (sampled) checker.reset();
           }
-          checker.reset();
-          stepper.calc_state(t_obs, x_obs);
-          obs(x_obs, t_obs);
+          sw.finish(stepper);  // a restart the locator asked for, after the step's dense output was used
+          // Where the stepper is after the locator, which may have restarted it and set its next step.
+          t_stepper = stepper.current_time();
+          checker();
+          if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
+          const double next = stepper.current_time_step();
+          if (k <= n_out && !(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
+            throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
+                                                      fmt(t_stepper) + " s"};
         }
       };
       if (ip.stepper == StepperKind::dopri5 || ip.stepper == StepperKind::bs3) {
         const std::optional<StageState> weights = rate_weights(cl.layout(), ip.rate_tol_scale);
         const StageState* w = weights ? &*weights : nullptr;
-        auto run_explicit = [&](auto stepper) { integrate(stepper, [&] { stepper.do_step(std::ref(sys)); }); };
+        auto run_explicit = [&](auto stepper) {
+          integrate(stepper, [&] { stepper.do_step(std::ref(sys)); }, sys.last_dxdt);
+        };
         if (ip.stepper == StepperKind::dopri5)
           run_explicit(make_dopri5_dense(ip.abs_tol, ip.rel_tol, w, &control_rejections));
         else
@@ -268,7 +379,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
       } else {
         ImexArk43<SplitSystem> stepper(split, ip.abs_tol, ip.rel_tol);
         try {
-          integrate(stepper, [&] { stepper.do_step(); });
+          integrate(stepper, [&] { stepper.do_step(); }, split.last_dxdt);
         } catch (...) {
           control_rejections = stepper.rejected();
           throw;
@@ -281,8 +392,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   } catch (const StopRun& stop) {
     res.status = stop.status;
     res.message = stop.message;
-    res.t_fail = stop.status == RunStatus::step_failed || stop.status == RunStatus::timeout ? t_stepper
-                                                                                            : obs.last_t();
+    res.t_fail = !std::isnan(stop.t) ? stop.t : t_stepper;
     if (stop.status == RunStatus::timeout) res.t_fail = std::max(t_stepper, obs.last_t());
   } catch (const odeint::odeint_error& e) {
     // max_step_checker (no_progress_error) or failed_step_checker (step_adjustment_error).
@@ -298,7 +408,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
                    " s); settled metrics include the transient";
   }
 
-  // MODEL.md §9. H_Z auto: max |a_r| over the whole horizon at dt_out.
+  // MODEL.md §9: the measured inputs are extrema of the continuous trajectory (§8).
   uub::Inputs in;
   in.eps_z = s.uub.eps_z;
   in.ds_z_measured = !s.uub.ds_z.has_value();
@@ -306,15 +416,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   in.m_z_measured = !s.uub.m_z.has_value();
   in.m_z = s.uub.m_z.value_or(m.max_weight_norm());
   in.h_z_measured = !s.uub.h_z.has_value();
-  if (s.uub.h_z) {
-    in.h_z = *s.uub.h_z;
-  } else {
-    // The samples the observer saw (t_k = k dt_out, as here) and those a stopped run did not reach.
-    double h = m.max_reference_accel();
-    for (long k = m.samples(); k <= n_out; ++k)
-      h = std::max(h, evaluate_reference(s.reference, static_cast<double>(k) * dt_out).a.norm());
-    in.h_z = h;
-  }
+  // H_Z auto: sup |a_r| over the whole horizon, in closed form (a stopped run's included).
+  in.h_z = s.uub.h_z.value_or(reference_accel_max(s.reference, ip.t_end));
   const NngdacParams& g = s.control.nngdac;
   const uub::Measured meas{m.e1_settled_max(), m.r_settled_max(), m.phi_settled_max()};
   try {

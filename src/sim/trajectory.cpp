@@ -44,7 +44,7 @@ TrajectoryRecorder::TrajectoryRecorder(const StateLayout& layout, int every, std
   add("load_on_ground", "1", "1 while the load rests on the ground", {});
   if (layout.n_uav == 2) add("alpha", "rad", "out-of-plane angle alpha of the load (N = 2)", {});
   // Bounded before allocating: the scenario limits samples, not their width (N UAVs).
-  const std::size_t kept = expected / every_ + 1;
+  const std::size_t kept = expected / every_ + 2;  // and the last sample, kept whatever every_ is
   auto inner = [](const Series& s) {
     std::size_t w = 1;
     for (auto k : s.inner_shape) w *= k;
@@ -60,8 +60,8 @@ TrajectoryRecorder::TrajectoryRecorder(const StateLayout& layout, int every, std
   for (Series& s : traj_.series) s.data.reserve(inner(s) * kept);
 }
 
-void TrajectoryRecorder::observe(long index, double t, const State& x, const Diagnostics& d) {
-  if (index % every_ != 0) return;
+void TrajectoryRecorder::observe(long index, double t, const State& x, const Diagnostics& d, bool last) {
+  if (index % every_ != 0 && !last) return;
   const auto xv = view(layout_, x);
   const int n = layout_.n_uav;
   auto& S = traj_.series;

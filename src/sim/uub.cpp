@@ -92,7 +92,7 @@ void emit_uub(F&& f, const uub::Bound& b, const uub::Inputs& in, double k, doubl
   f("cond_k_ge_k_min", "1", "1 if k >= k_min", flag(b.cond_k));
   f("conditions_hold", "1", "1 if all three conditions hold (and q > 0, Q > 0)", flag(b.conditions_hold()));
   f("Ds_Z", "m/s^2", "bound on |F_cable,i|/m_q", in.ds_z);
-  f("Ds_Z_measured", "1", "1 if Ds_Z was measured (auto) from the samples", flag(in.ds_z_measured));
+  f("Ds_Z_measured", "1", "1 if Ds_Z was measured (auto) from the trajectory", flag(in.ds_z_measured));
   f("eps_Z", "m/s^2", "NN approximation error bound (given)", in.eps_z);
   f("H_Z", "m/s^2", "bound on |a_r|", in.h_z);
   f("H_Z_measured", "1", "1 if H_Z was measured (auto) from the reference", flag(in.h_z_measured));

@@ -269,11 +269,11 @@ OneRun run_one(const SweepSource& src, std::size_t run, const RunFunction& fn, b
   try {
     const Scenario sc = src.scenario(run);
     bool keep = force_trajectory || src.trajectories.keeps(run, false);
-    RunResult r = fn ? fn(sc, RunOptions{keep, every}) : simulate(sc, RunOptions{keep, every});
+    RunResult r = fn ? fn(sc, RunOptions{keep, every, {}}) : simulate(sc, RunOptions{keep, every, {}});
     if (!keep && src.trajectories.keeps(run, failed(r.status))) {
       // "failed" selections: the run is deterministic, so rerunning it with
       // the recorder gives this run's trajectory without recording every run.
-      RunResult again = fn ? fn(sc, RunOptions{true, every}) : simulate(sc, RunOptions{true, every});
+      RunResult again = fn ? fn(sc, RunOptions{true, every, {}}) : simulate(sc, RunOptions{true, every, {}});
       r.trajectory = std::move(again.trajectory);
       keep = true;
     }

@@ -86,5 +86,5 @@ slung_expect(sim_output_trailing_slash EXIT 0 MATCH "wrote .*sim_dir/short.h5" C
 slung_expect(output_existing_directory EXIT 2 MATCH "it is a directory .write .*existing_dir/ to put tiny.h5 in it"
              ABSENT ${_h}/existing_dir/tiny.h5 ARGS run ${_h}/tiny.json -o ${_h}/existing_dir --quiet)
 slung_expect(sim_trajectory_too_large EXIT 2
-             MATCH "long_run.json: `integration.dt_out`: a kept trajectory of 10000002 samples x 83 values is more than the limit of 1e8 values"
+             MATCH "long_run.json: `integration.dt_out`: a kept trajectory of 10000003 samples x 83 values is more than the limit of 1e8 values"
              ABSENT ${_h}/long_run.h5 ARGS sim ${_h}/long_run.json -o ${_h}/long_run.h5)

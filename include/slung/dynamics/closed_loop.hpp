@@ -48,6 +48,14 @@ class ClosedLoop {
   /// (weight rates, thrust direction, rotational and load accelerations).
   void evaluate(const State& x, double t, State* dxdt, Diagnostics& diag) const;
 
+  /// The controller outputs of the last evaluation (operator() or evaluate()),
+  /// read from the workspace it left: ref, u_cmd, a_obs, u_applied, e1, e2, r
+  /// (the other fields are left as they are). Called right after a stepper's
+  /// step whose last evaluation is at its end (the FSAL stage of bs3 and
+  /// dopri5, ark4's derivative at the new state), it gives that point's
+  /// values without evaluating again (MODEL.md §8, extrema between samples).
+  void last_outputs(Diagnostics& d) const;
+
   /// Diagnostics sized for this scenario (allocate once, reuse).
   Diagnostics make_diagnostics() const;
 

@@ -1,15 +1,18 @@
 #pragma once
 /// \file metrics.hpp
-/// Online metric accumulators of MODEL.md §8, fed once per observer sample
-/// (uniform dt_out); nothing of the trajectory is stored. The column order
-/// is metric_columns(n_uav) of run.hpp.
+/// Online metric accumulators of MODEL.md §8: extrema and events over the
+/// continuous trajectory (every step, located events, the dense output in
+/// between), averages over the observer samples; nothing of the trajectory
+/// is stored. The column order is metric_columns(n_uav) of run.hpp.
 #include <slung/dynamics/closed_loop.hpp>
+#include <slung/dynamics/plant.hpp>
 #include <slung/scenario.hpp>
 #include <slung/sim/run.hpp>
 
 #include <Eigen/Core>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 namespace slung {
@@ -28,11 +31,26 @@ double out_of_plane_angle(const Vec3& p1, const Vec3& p2, const Vec3& p_load);
 /// Angle between the cable p_uav → p_load and −e3 (rad), 0 for a zero-length cable.
 double cable_angle(const Vec3& p_uav, const Vec3& p_load);
 
-/// What the driver needs from one sample to decide on `collided`.
+/// What one sample or point says about collisions (for tests and the driver).
 struct SampleEvents {
   double min_clearance = 0;      ///< min over UAVs, load, cables (m); +inf without obstacles
   double min_pair_distance = 0;  ///< min UAV–UAV distance (m); +inf for N = 1
   bool collision = false;        ///< clearance < 0 or a pair closer than 2 uav_radius
+};
+
+/// The state on the current step's interval, from the stepper's dense output
+/// (events and interior extrema between two points, MODEL.md §8).
+class DenseOutput {
+ public:
+  virtual ~DenseOutput() = default;
+  virtual void state_at(double t, State& x) const = 0;
+};
+
+/// A reason to end the run found on the segment up to a point, located.
+struct PointStop {
+  RunStatus status = RunStatus::ok;  ///< ok: none
+  double t = 0;                      ///< located time (s)
+  std::string what;                  ///< for the run's message
 };
 
 /// Cost of the run (filled by the driver).
@@ -44,27 +62,46 @@ struct RunCost {
   long stepper_restarts = 0; ///< dopri5/ark4 restarts by switch location, one evaluation each
 };
 
+/// Metrics of MODEL.md §8 in two streams. Points (observe_point): every
+/// accepted step's end, located events, the settle window's start and the
+/// horizon's end, in time order; extrema and events come from them and from
+/// the dense output between them, so they do not depend on dt_out. Samples
+/// (observe_sample, at dt_out): averages, RMS, integrals, final values.
 class MetricAccumulator {
  public:
-  MetricAccumulator(const Scenario& s, const StateLayout& layout);
+  /// `plant` (optional) computes tensions and the load from states on the
+  /// dense output; without it no event is located and no interior extremum
+  /// sought (synthetic tests).
+  MetricAccumulator(const Scenario& s, const StateLayout& layout, const Plant* plant = nullptr);
 
-  /// One observer sample at time t (samples must be uniformly spaced).
+  /// A point of the trajectory: the end of the segment from the previous
+  /// point. dxdt (optional): ẋ at the point, for the slopes that find
+  /// interior extrema; dense (optional): the state over the segment.
+  /// With `check_stop`, a reason to end the run on the segment (a collision
+  /// when stop_on_collision, divergence, overstretched cables) is located
+  /// and returned *without* taking the point: call again with the state at
+  /// the returned time and check_stop = false, which takes it as the last.
+  PointStop observe_point(double t, const double* x, const Diagnostics& d, const double* dxdt,
+                          const DenseOutput* dense, bool check_stop = true);
+  /// One observer sample (uniform dt_out; the run's last one may be off the grid).
+  void observe_sample(double t, const State& x, const Diagnostics& d);
+  /// A point and a sample at once (synthetic tests): the collision flags of the point.
   SampleEvents observe(double t, const State& x, const Diagnostics& d);
 
   /// Values aligned with metric_columns(n_uav).
   std::vector<double> values(const RunCost& cost) const;
 
-  // Measured inputs of MODEL.md §9 (over the samples seen so far).
+  // Measured inputs of MODEL.md §9 (over the trajectory so far, as every extremum).
   // Maxima of norms are kept squared, one sqrt at the end: sqrt and x/m are monotone and
   // correctly rounded, so the max of the roots is the root of the max, bit for bit.
-  double max_cable_accel() const { return std::sqrt(ds_z_sq_) / m_q_plant_; }  ///< max_t,i |F_cable,i|/m_q (m/s²)
+  double max_cable_accel() const { return tension_max_overall() / m_q_plant_; }  ///< max_t,i |F_cable,i|/m_q = max T/m_q (m/s²)
   double max_weight_norm() const { return std::sqrt(m_z_sq_); }   ///< max_t,i |M̂_i|_F
-  double max_reference_accel() const { return std::sqrt(h_z_sq_); }  ///< max over the samples seen of |a_r| (m/s²)
   double e1_settled_max() const { return e1_settled_max_; }   ///< stacked |e1| (m); NaN if none
   double r_settled_max() const { return r_settled_max_; }     ///< stacked |r| (m/s)
   double phi_settled_max() const { return consensus_settled_max_; }  ///< stacked |φ| (m)
   bool reference_moving_in_settled() const { return ref_moving_settled_; }
   long samples() const { return n_; }
+  double last_point_time() const { return t_point_; }  ///< NaN before the first point
   double settle_start() const { return t_settle_; }
 
  private:
@@ -81,11 +118,29 @@ class MetricAccumulator {
     long sat_count = 0;
     double att_sq = 0;
     double w_final_sq, w_max_sq = 0, chi_final_sq;  // squared (see max_weight_norm)
-    double tension_max = 0;
+    double tension_max = 0, tension_max_time;
     double beta_settled_sum = 0;
     bool taut_prev = false;
-    double tension_prev = 0;
+    double tension_prev = 0, tension_rate_prev = 0;  // at the previous point
   };
+  /// Quantities of one point that decide on stopping and on interior minima.
+  struct PointGeometry {
+    std::vector<double> clearance, clearance_rate;  // per UAV × obstacle, then load × obstacle (m, m/s)
+    std::vector<double> cable_clearance;            // per UAV × obstacle (m)
+    std::vector<double> pair, pair_rate;            // per pair (m, m/s)
+    double margin = 0;                              // min(clearances, pair − 2 r_uav): < 0 is a collision
+    double ref_distance = 0;                        // max_i |p_i − p_r| (m)
+    bool finite = true, overstretched = false;
+  };
+  void geometry(const double* x, const Vec3& p_load, const Vec3& v_load, bool v_load_known, const Vec3& p_ref,
+                PointGeometry& g) const;
+  /// The geometry of the state at t on the dense output (into a scratch).
+  const PointGeometry& dense_geometry(double t, const DenseOutput& dense) const;
+  void take_point(double t, const double* x, const Diagnostics& d, const double* dxdt, const DenseOutput* dense);
+  double tension_max_overall() const;
+  PointStop locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const;
+  /// First time in [t_point_, t] where the margin drops below 0 (or NaN).
+  double first_collision(double t, const PointGeometry& g, const DenseOutput* dense) const;
   struct Pair {
     int i, j;
     double desired;
@@ -93,7 +148,16 @@ class MetricAccumulator {
   };
 
   const Scenario* s_;
+  const Plant* plant_ = nullptr;
   StateLayout layout_;
+  PointGeometry geo_, geo_prev_;  // this point's and the previous point's
+  mutable PointGeometry geo_probe_;
+  mutable double pending_collision_;  // located by locate_stop, taken by the next point
+  mutable State probe_;           // a state on the dense output
+  mutable std::vector<double> probe_tension_;
+  double t_point_;                // time of the previous point (NaN: none yet)
+  long points_ = 0;
+  double tension_max_time_;
   double t_settle_;
   double m_q_plant_;
   std::vector<Vec3> offsets_;
@@ -115,7 +179,7 @@ class MetricAccumulator {
   double collision_time_;
   double effort_ = 0, u2_prev_ = 0, t_prev_ = 0;
   double u1_max_ = 0, min_cos_tilt_ = 1, apf_max_sq_ = 0;
-  double ds_z_sq_ = 0, m_z_sq_ = 0, h_z_sq_ = 0;  // squared: |F_cable|², |M̂|_F², |a_r|²
+  double m_z_sq_ = 0;  // squared: |M̂|_F²
   double e1_settled_max_, r_settled_max_;
   bool ref_moving_settled_ = false;
 };

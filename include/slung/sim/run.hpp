@@ -46,7 +46,11 @@ struct Trajectory {
 
 struct RunOptions {
   bool keep_trajectory = false;
-  int trajectory_every = 1;  ///< keep every k-th observer sample
+  int trajectory_every = 1;  ///< keep every k-th observer sample (the last one always)
+  /// Empty: start from MODEL.md §6's initial state. Else the state at t = 0
+  /// (§6 layout, ClosedLoop::initial_state() to start from), e.g. a load
+  /// dropped onto a taut cable; its size is checked (InputError).
+  std::vector<double> initial_state;
 };
 
 struct RunResult {

@@ -50,7 +50,8 @@ class SwitchLocator {
 
   /// Call after each accepted step of `stepper` (the first after initialize
   /// included). True when the step was discarded: the stepper then restarts
-  /// at the step's start.
+  /// at the step's start. A kept step may leave a restart at its end pending
+  /// (the step's dense output stays valid until then): call finish() next.
   template <class Dense>
   bool after_step(Dense& stepper) {
     if (n_ == 0) return false;
@@ -86,7 +87,7 @@ class SwitchLocator {
         if (!crossed && tb < land_at_) return false;  // the controller shortened the step: keep landing
         if (!crossed && tb == land_at_) {             // just before the switch: cross it in one short step
           phase_ = Phase::crossing;
-          restart(stepper, stepper.current_state(), tb, 2.0 * kLandMargin * scale(tb));
+          defer(tb, 2.0 * kLandMargin * scale(tb));
           return false;
         }
         break;
@@ -96,8 +97,16 @@ class SwitchLocator {
     // Crossed, or the switch lies later than its estimate (attempts_ then still counts toward
     // kMaxAttempts): go on with the step size from before the switch.
     phase_ = Phase::free;
-    restart(stepper, stepper.current_state(), tb, resume_dt_);
+    defer(tb, resume_dt_);
     return false;
+  }
+
+  /// The restart a kept step left pending, from its end (after the caller used its dense output).
+  template <class Dense>
+  void finish(Dense& stepper) {
+    if (!deferred_) return;
+    deferred_ = false;
+    restart(stepper, stepper.current_state(), deferred_t_, deferred_dt_);
   }
 
  private:
@@ -146,6 +155,12 @@ class SwitchLocator {
     return first;
   }
 
+  void defer(double t, double dt) {
+    deferred_ = true;
+    deferred_t_ = t;
+    deferred_dt_ = dt;
+  }
+
   template <class Dense, class X>
   void restart(Dense& stepper, const X& x, double t, double dt) {
     stepper.initialize(x, t, dt);
@@ -163,6 +178,8 @@ class SwitchLocator {
   int attempts_ = 0;
   double resume_dt_ = 0.0;
   double land_at_ = 0.0;  // the landing step's end
+  bool deferred_ = false;  // a restart from the kept step's end, for finish()
+  double deferred_t_ = 0.0, deferred_dt_ = 0.0;
 };
 
 }  // namespace slung

@@ -18,8 +18,9 @@ class TrajectoryRecorder {
  public:
   /// Throws InputError past kMaxTrajectoryValues.
   TrajectoryRecorder(const StateLayout& layout, int every, std::size_t expected_samples);
-  /// Sample number `index` (0-based, at dt_out); kept when index % every == 0.
-  void observe(long index, double t, const State& x, const Diagnostics& d);
+  /// Sample number `index` (0-based, at dt_out); kept when index % every == 0
+  /// or when it is the run's last (`last`: the horizon's end or the failure).
+  void observe(long index, double t, const State& x, const Diagnostics& d, bool last = false);
   Trajectory take() { return std::move(traj_); }
 
  private:
