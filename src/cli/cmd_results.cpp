@@ -378,6 +378,8 @@ int cmd_info(const std::string& file) {
   std::printf("%s\n", truns.size() > 10 ? ", ..." : "");
   std::printf("columns: %zu params, %zu metrics, %zu uub (h5ls -r %s lists them)\n", names.size(),
               rd.columns().metrics.size(), rd.columns().uub.size(), file.c_str());
+  std::fflush(stdout);
+  tune::print_tuning_file(std::cout, rd);  // a tuning file: its best candidate and verdict
   return 0;
 }
 

@@ -55,7 +55,8 @@ int lead_tune(const TuneOpts& o, PreparedTune& p, sweep::Executor* executor) {
   if (s.interrupted) return 130;
   if (s.already_complete) return 0;
   if (!o.quiet) tune::print_summary(std::cerr, p.plan, s);
-  return s.best_feasible && std::isfinite(s.in_sample.objective) ? 0 : 3;
+  if (!s.best_feasible || !std::isfinite(s.in_sample.objective)) return 3;
+  return s.breaks_out_of_sample() ? 4 : 0;
 }
 
 int cmd_tune(const TuneOpts& o) {
@@ -104,7 +105,9 @@ void register_tune(CLI::App& app, Action& action) {
   c->add_flag("--overwrite", o->overwrite, "replace an existing output (and checkpoint)")->excludes(resume);
   c->add_flag("-q,--quiet", o->quiet, "no line per candidate and no summary");
   c->footer("Exit codes: 0 done with a feasible best candidate, 1 error, 2 bad input (nothing ran), 3 no\n"
-            "candidate met the constraints (the file is written), 130 interrupted (finish with --resume).");
+            "candidate met the constraints (the file is written), 4 the best candidate met them on the runs\n"
+            "searched but breaks one on the out-of-sample check (the file is written), 130 interrupted (finish\n"
+            "with --resume).");
   c->callback([o, &action] { action = [o] { return cmd_tune(*o); }; });
 }
 

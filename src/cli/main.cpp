@@ -24,7 +24,8 @@ int main(int argc, char** argv) {
                                         slung::to_string(slung::simd_level()));
   app.require_subcommand(1);
   app.footer("Exit codes: 0 success, 1 error, 2 bad input (nothing ran), 3 expectations or tolerances not met\n"
-             "(run, check, compare), or no feasible candidate (tune), 130 interrupted.");
+             "(run, check, compare), or no feasible candidate (tune), 4 the tuned best breaks a constraint out of\n"
+             "sample (tune), 130 interrupted.");
   slung::cli::Action action;
   slung::cli::register_sim(app, action);
   slung::cli::register_results(app, action);

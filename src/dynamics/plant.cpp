@@ -275,7 +275,8 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
   }
 }
 
-void Plant::cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched) const {
+void Plant::cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched,
+                   const double* dxdt, double* rate) const {
   const auto xv = view(layout_, x);
   overstretched = false;
   if (quasi_static_) {
@@ -283,6 +284,7 @@ void Plant::cables(const double* x, double* tension, Vec3& p_load, bool& on_grou
     for (int i = 0; i < n_; ++i) p[i] = xv.uav_position(i);
     const QuasiStaticLoad qs = solve_quasi_static(n_, p, l_.data(), m_l_, ground_);
     for (int i = 0; i < n_; ++i) tension[i] = qs.tension[i];
+    if (rate != nullptr) std::fill_n(rate, n_, std::numeric_limits<double>::quiet_NaN());
     p_load = qs.p_load;
     on_ground = qs.on_ground;
     overstretched = qs.overstretched;
@@ -290,31 +292,25 @@ void Plant::cables(const double* x, double* tension, Vec3& p_load, bool& on_grou
   }
   p_load = xv.load_position();
   const Vec3 v_l = xv.load_velocity();
+  const auto dv = view(layout_, dxdt);
   for (int i = 0; i < n_; ++i) {  // the same expressions as derivative()
     const Vec3 d = p_load - xv.uav_position(i);
     const double ell = d.norm();
     const Vec3 n = ell > 0.0 ? Vec3(d / ell) : Vec3(-Vec3::UnitZ());
     const double s = ell - l_[i];
-    tension[i] = s > 0.0 ? std::max(0.0, k_c_ * s + c_c_ * n.dot(v_l - xv.uav_velocity(i))) : 0.0;
+    const Vec3 dv_rel = v_l - xv.uav_velocity(i);
+    const double s_dot = n.dot(dv_rel), pull = k_c_ * s + c_c_ * s_dot;
+    tension[i] = s > 0.0 ? std::max(0.0, pull) : 0.0;
+    if (rate == nullptr) continue;
+    if (!(tension[i] > 0.0) || !(ell > 0.0)) {
+      rate[i] = 0.0;
+      continue;
+    }
+    // ṅ = (Δv − n (n·Δv)) / ℓ, so s̈ = ṅ·Δv + n·Δa = (|Δv|² − ṡ²) / ℓ + n·Δa.
+    const Vec3 da_rel = dv.load_velocity() - dv.uav_velocity(i);
+    rate[i] = k_c_ * s_dot + c_c_ * ((dv_rel.squaredNorm() - s_dot * s_dot) / ell + n.dot(da_rel));
   }
   on_ground = ground_ && p_load[2] < 0.0;
-}
-
-double Plant::tension_rate(const double* x, const double* dxdt, int i) const {
-  if (quasi_static_) return std::numeric_limits<double>::quiet_NaN();
-  const auto xv = view(layout_, x);
-  const auto dv = view(layout_, dxdt);
-  const Vec3 d = xv.load_position() - xv.uav_position(i);
-  const double ell = d.norm();
-  if (!(ell > 0.0)) return 0.0;
-  const Vec3 n = d / ell;
-  const Vec3 dv_rel = xv.load_velocity() - xv.uav_velocity(i);
-  const double s = ell - l_[i], s_dot = n.dot(dv_rel);
-  if (!(s > 0.0) || !(k_c_ * s + c_c_ * s_dot > 0.0)) return 0.0;
-  // ṅ = (Δv − n (n·Δv)) / ℓ, so s̈ = ṅ·Δv + n·Δa = (|Δv|² − ṡ²) / ℓ + n·Δa.
-  const Vec3 da_rel = dv.load_velocity() - dv.uav_velocity(i);
-  const double s_ddot = (dv_rel.squaredNorm() - s_dot * s_dot) / ell + n.dot(da_rel);
-  return k_c_ * s_dot + c_c_ * s_ddot;
 }
 
 void Plant::stiff_derivative(const double* x, double* f) const {

@@ -251,6 +251,27 @@ std::vector<double> ResultsReader::numeric_column(const std::string& dataset) co
   return guarded(impl_->path, dataset + " as numbers", [&] { return read_doubles(impl_->file.openDataSet(dataset)); });
 }
 
+ResultsReader::GroupAttributes ResultsReader::group_attributes(const std::string& group) const {
+  return guarded(impl_->path, group + "'s attributes", [&] {
+    GroupAttributes out;
+    if (!impl_->file.nameExists(group)) return out;
+    out.exists = true;
+    const H5::Group g = impl_->file.openGroup(group);
+    for (int k = 0; k < g.getNumAttrs(); ++k) {
+      const H5::Attribute a = g.openAttribute(static_cast<unsigned>(k));
+      const H5T_class_t cls = a.getTypeClass();
+      if (cls == H5T_STRING) {
+        out.text[a.getName()] = h5::read_attr_str(g, a.getName());
+      } else if ((cls == H5T_FLOAT || cls == H5T_INTEGER) && a.getSpace().getSimpleExtentNpoints() == 1) {
+        double v = 0;
+        a.read(H5::PredType::NATIVE_DOUBLE, &v);
+        out.numbers[a.getName()] = v;
+      }
+    }
+    return out;
+  });
+}
+
 std::vector<std::size_t> ResultsReader::shape(const std::string& dataset) const {
   return guarded(impl_->path, dataset, [&] {
     const auto d = h5::dims_of(impl_->file.openDataSet(dataset));

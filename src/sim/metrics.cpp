@@ -49,19 +49,51 @@ double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
   return (p - (a + s * ab)).norm();
 }
 
-double swing_angle(const Vec3& d) {
+namespace {
+
+// The cosines of the angles below: acos is decreasing, so a maximum angle is the acos of the least
+// cosine, taken once at the end (the points need no acos).
+double swing_cosine(const Vec3& d) {
   const double n = d.norm();
-  if (n < 1e-9) return 0.0;
-  return std::acos(std::clamp(-d.z() / n, -1.0, 1.0));
+  if (n < 1e-9) return 1.0;
+  return std::clamp(-d.z() / n, -1.0, 1.0);
 }
 
-double out_of_plane_angle(const Vec3& p1, const Vec3& p2, const Vec3& pl) {
+double out_of_plane_cosine(const Vec3& p1, const Vec3& p2, const Vec3& pl) {
   const Vec3 u = p2 - p1;
   const Vec3 n_load = u.cross(pl - p1);
   const Vec3 n_vert = u.cross(Vec3::UnitZ());
   const double a = n_load.norm(), b = n_vert.norm();
-  if (a < 1e-9 * std::max(1.0, u.squaredNorm()) || b < 1e-9 * std::max(1.0, u.norm())) return 0.0;
-  return std::acos(std::clamp(std::abs(n_load.dot(n_vert)) / (a * b), 0.0, 1.0));
+  if (a < 1e-9 * std::max(1.0, u.squaredNorm()) || b < 1e-9 * std::max(1.0, u.norm())) return 1.0;
+  return std::clamp(std::abs(n_load.dot(n_vert)) / (a * b), 0.0, 1.0);
+}
+
+double min_or_first(double least, double c) { return std::isnan(least) ? c : std::min(least, c); }
+
+// Monotone stand-ins without roots for the points: cos σ |cos σ| and cos² α (α ∈ [0, π/2]).
+double swing_signed_cos_sq(const Vec3& d) {
+  const double n2 = d.squaredNorm();
+  if (n2 < 1e-18) return 1.0;
+  return std::clamp(-d.z() * std::abs(d.z()) / n2, -1.0, 1.0);
+}
+double signed_root(double c_abs_c) { return std::copysign(std::sqrt(std::abs(c_abs_c)), c_abs_c); }
+
+double out_of_plane_cos_sq(const Vec3& p1, const Vec3& p2, const Vec3& pl) {
+  const Vec3 u = p2 - p1;
+  const Vec3 n_load = u.cross(pl - p1);
+  const Vec3 n_vert = u.cross(Vec3::UnitZ());
+  const double a2 = n_load.squaredNorm(), b2 = n_vert.squaredNorm(), u2 = u.squaredNorm();
+  if (a2 < 1e-18 * std::max(1.0, u2) * std::max(1.0, u2) || b2 < 1e-18 * std::max(1.0, u2)) return 1.0;
+  const double dot = n_load.dot(n_vert);
+  return std::clamp(dot * dot / (a2 * b2), 0.0, 1.0);
+}
+
+}  // namespace
+
+double swing_angle(const Vec3& d) { return std::acos(swing_cosine(d)); }
+
+double out_of_plane_angle(const Vec3& p1, const Vec3& p2, const Vec3& pl) {
+  return std::acos(out_of_plane_cosine(p1, p2, pl));
 }
 
 double cable_angle(const Vec3& p_uav, const Vec3& p_load) { return swing_angle(p_load - p_uav); }
@@ -69,7 +101,7 @@ double cable_angle(const Vec3& p_uav, const Vec3& p_load) { return swing_angle(p
 void MetricAccumulator::init(int n) {
   uav_.assign(n, Uav{});
   for (auto& u : uav_) {
-    u.track_settled_max = kNaN;
+    u.track_settled_max_sq = kNaN;
     u.track_final = kNaN;
     u.clearance_min = kInf;
     u.w_final_sq = kNaN;
@@ -78,15 +110,14 @@ void MetricAccumulator::init(int n) {
   }
   pair_.clear();
   for (int i = 0; i < n; ++i)
-    for (int j = i + 1; j < n; ++j) pair_.push_back(Pair{i, j, 0.0, kInf, -kInf});
+    for (int j = i + 1; j < n; ++j) pair_.push_back(Pair{i, j, 0.0, kInf, 0.0});
   t_last_ = kNaN;
   t_point_ = kNaN;
   tension_max_time_ = kNaN;
   consensus_settled_max_ = kNaN;
-  dist_min_all_ = kInf;
-  swing_max_lifted_ = kNaN;
-  swing_max_settled_ = kNaN;
-  alpha_max_lifted_ = kNaN;
+  dist_min_all_sq_ = kInf;
+  swing_cos_min_ = 1.0;
+  swing_cos_min_lifted_ = swing_cos_min_settled_ = alpha_cos_min_lifted_ = kNaN;
   liftoff_time_ = kNaN;
   ground_last_time_ = kNaN;
   clear_uav_ = clear_load_ = clear_cable_ = kInf;
@@ -109,12 +140,19 @@ MetricAccumulator::MetricAccumulator(const Scenario& s, const StateLayout& layou
   for (auto& p : pair_) p.desired = (offsets_[p.i] - offsets_[p.j]).norm();
   const std::size_t n = static_cast<std::size_t>(layout.n_uav), no = s.obstacles.size();
   for (PointGeometry* g : {&geo_, &geo_prev_, &geo_probe_}) {
-    g->clearance.assign((n + 1) * no, kInf);
-    g->clearance_rate.assign((n + 1) * no, kNaN);
-    g->cable_clearance.assign(n * no, kInf);
-    g->pair.assign(pair_.size(), kInf);
-    g->pair_rate.assign(pair_.size(), kNaN);
+    g->dist_sq.assign((n + 1) * no, kInf);
+    g->dist_sq_rate.assign((n + 1) * no, kNaN);
+    g->cable_dist_sq.assign(n * no, kInf);
+    g->pair_sq.assign(pair_.size(), kInf);
+    g->pair_sq_rate.assign(pair_.size(), kNaN);
   }
+  auto sq = [](double v) { return v * v; };
+  for (const Obstacle& o : s.obstacles) {
+    reach_uav_sq_.push_back(sq(o.radius + s.metrics.uav_radius));
+    reach_load_sq_.push_back(sq(o.radius + s.metrics.load_radius));
+    reach_cable_sq_.push_back(sq(o.radius + s.metrics.cable_radius));
+  }
+  pair_reach_sq_ = sq(2.0 * s.metrics.uav_radius);
   probe_.assign(static_cast<std::size_t>(layout.size()), 0.0);
   probe_tension_.assign(n, 0.0);
 }
@@ -124,7 +162,7 @@ namespace {
 // The largest value inside (0, h) of the cubic Hermite through (0, q0) and
 // (h, q1) with slopes m0, m1 (−inf if it has no interior maximum). The
 // trigger for a search on the dense output, never a value itself.
-double hermite_interior_max(double q0, double m0, double q1, double m1, double h) {
+inline double hermite_interior_max(double q0, double m0, double q1, double m1, double h) {
   if (!(h > 0.0) || !std::isfinite(m0) || !std::isfinite(m1)) return -kInf;
   const double a = 6 * q0 + 3 * h * m0 - 6 * q1 + 3 * h * m1;  // q'(s) = a s² + b s + c on s ∈ (0, 1)
   const double b = -6 * q0 - 4 * h * m0 + 6 * q1 - 2 * h * m1;
@@ -150,8 +188,16 @@ double hermite_interior_max(double q0, double m0, double q1, double m1, double h
   return best;
 }
 
-double hermite_interior_min(double q0, double m0, double q1, double m1, double h) {
-  return -hermite_interior_max(-q0, -m0, -q1, -m1, h);
+// Whether that cubic rises above `best` inside the step. Its Bernstein control points q0 + h m0/3 and
+// q1 − h m1/3 bound it (convex hull): most steps are ruled out by two products, the exact test runs
+// for the rest.
+[[gnu::always_inline]] inline bool hermite_exceeds(double q0, double m0, double q1, double m1, double h, double best) {
+  if (!(q0 + h * m0 / 3.0 > best || q1 - h * m1 / 3.0 > best)) return false;
+  return hermite_interior_max(q0, m0, q1, m1, h) > best;
+}
+
+[[gnu::always_inline]] inline bool hermite_falls_below(double q0, double m0, double q1, double m1, double h, double best) {
+  return hermite_exceeds(-q0, -m0, -q1, -m1, h, -best);
 }
 
 // The maximum of f on [a, b] (Brent), with its argument.
@@ -179,45 +225,49 @@ double first_nonpositive(G&& g, double a, double b, double ga, double gb) {
 
 }  // namespace
 
+// Squared distance from p to the segment [a, b] (no root: the points compare squares).
+double point_segment_distance_sq(const Vec3& p, const Vec3& a, const Vec3& b, double inv_len2) {
+  const Vec3 ab = b - a;
+  if (!(inv_len2 > 0.0)) return (p - a).squaredNorm();
+  const double s = std::clamp((p - a).dot(ab) * inv_len2, 0.0, 1.0);
+  return (p - (a + s * ab)).squaredNorm();
+}
+
 void MetricAccumulator::geometry(const double* x, const Vec3& p_load, const Vec3& v_load, bool v_load_known,
                                  const Vec3& p_ref, PointGeometry& g) const {
   const auto xv = view(layout_, x);
   const int n = layout_.n_uav;
   const auto& obstacles = s_->obstacles;
   const std::size_t no = obstacles.size();
-  const double r_uav = s_->metrics.uav_radius, r_cable = s_->metrics.cable_radius, r_load = s_->metrics.load_radius;
   g.margin = kInf;
-  g.ref_distance = 0.0;
+  g.ref_distance_sq = 0.0;
   for (int i = 0; i < n; ++i) {
     const Vec3 p = xv.uav_position(i), v = xv.uav_velocity(i);
-    const double dr = (p - p_ref).norm();
-    g.ref_distance = dr > g.ref_distance || std::isnan(dr) ? dr : g.ref_distance;
+    const double dr = (p - p_ref).squaredNorm();
+    g.ref_distance_sq = dr > g.ref_distance_sq || std::isnan(dr) ? dr : g.ref_distance_sq;
+    if (no == 0) continue;
+    const double len2 = (p_load - p).squaredNorm(), inv_len2 = len2 > 0.0 ? 1.0 / len2 : 0.0;
     for (std::size_t o = 0; o < no; ++o) {
       const Vec3 dv = p - obstacles[o].center;
-      const double dn = dv.norm();
       const std::size_t k = static_cast<std::size_t>(i) * no + o;
-      const double c = dn - obstacles[o].radius - r_uav;
-      g.clearance[k] = c;
-      g.clearance_rate[k] = dn > 0.0 ? dv.dot(v) / dn : 0.0;
-      const double cc = point_segment_distance(obstacles[o].center, p, p_load) - obstacles[o].radius - r_cable;
-      g.cable_clearance[k] = cc;
-      g.margin = std::min({g.margin, c, cc});
+      g.dist_sq[k] = dv.squaredNorm();
+      g.dist_sq_rate[k] = 2.0 * dv.dot(v);
+      g.cable_dist_sq[k] = point_segment_distance_sq(obstacles[o].center, p, p_load, inv_len2);
+      g.margin = std::min({g.margin, g.dist_sq[k] - reach_uav_sq_[o], g.cable_dist_sq[k] - reach_cable_sq_[o]});
     }
   }
   for (std::size_t o = 0; o < no; ++o) {
     const Vec3 dv = p_load - obstacles[o].center;
-    const double dn = dv.norm();
     const std::size_t k = static_cast<std::size_t>(n) * no + o;
-    g.clearance[k] = dn - obstacles[o].radius - r_load;
-    g.clearance_rate[k] = !v_load_known ? kNaN : dn > 0.0 ? dv.dot(v_load) / dn : 0.0;
-    g.margin = std::min(g.margin, g.clearance[k]);
+    g.dist_sq[k] = dv.squaredNorm();
+    g.dist_sq_rate[k] = v_load_known ? 2.0 * dv.dot(v_load) : kNaN;
+    g.margin = std::min(g.margin, g.dist_sq[k] - reach_load_sq_[o]);
   }
   for (std::size_t k = 0; k < pair_.size(); ++k) {
     const Vec3 dp = xv.uav_position(pair_[k].i) - xv.uav_position(pair_[k].j);
-    const double dist = dp.norm();
-    g.pair[k] = dist;
-    g.pair_rate[k] = dist > 0.0 ? dp.dot(xv.uav_velocity(pair_[k].i) - xv.uav_velocity(pair_[k].j)) / dist : 0.0;
-    g.margin = std::min(g.margin, dist - 2.0 * r_uav);
+    g.pair_sq[k] = dp.squaredNorm();
+    g.pair_sq_rate[k] = 2.0 * dp.dot(xv.uav_velocity(pair_[k].i) - xv.uav_velocity(pair_[k].j));
+    g.margin = std::min(g.margin, g.pair_sq[k] - pair_reach_sq_);
   }
 }
 
@@ -238,10 +288,10 @@ double MetricAccumulator::first_collision(double t, const PointGeometry& g, cons
   if (!(geo_prev_.margin >= 0.0)) return kNaN;  // ongoing (or undefined) since an earlier point
   auto margin = [&](double tt) { return dense_geometry(tt, *dense).margin; };
   if (g.margin < 0.0) return first_nonpositive(margin, tp, t, geo_prev_.margin, g.margin);
-  // Both ends clear: a dip between them, from the clearances' and distances' slopes at the ends.
+  // Both ends clear: a dip between them, from the squared distances' slopes at the ends.
   double t_dip = kNaN, deepest = 0.0;
   auto dip = [&](double q0, double m0, double q1, double m1, double limit) {
-    if (hermite_interior_min(q0, m0, q1, m1, h) < limit + 1e-3 * std::abs(q1 - q0) + 1e-12) {
+    if (hermite_falls_below(q0, m0, q1, m1, h, limit + 1e-3 * std::abs(q1 - q0) + 1e-12)) {
       const auto r = maximise([&](double tt) { return -margin(tt); }, tp, t);
       if (-r.second < deepest) {
         deepest = -r.second;
@@ -249,47 +299,51 @@ double MetricAccumulator::first_collision(double t, const PointGeometry& g, cons
       }
     }
   };
-  for (std::size_t k = 0; k < g.clearance.size(); ++k)
-    dip(geo_prev_.clearance[k], geo_prev_.clearance_rate[k], g.clearance[k], g.clearance_rate[k], 0.0);
-  const double two_r = 2.0 * s_->metrics.uav_radius;
-  for (std::size_t k = 0; k < g.pair.size(); ++k)
-    dip(geo_prev_.pair[k], geo_prev_.pair_rate[k], g.pair[k], g.pair_rate[k], two_r);
+  const std::size_t no = s_->obstacles.size();
+  for (std::size_t body = 0, k = 0; body <= static_cast<std::size_t>(layout_.n_uav); ++body)  // the UAVs, then the load
+    for (std::size_t o = 0; o < no; ++o, ++k)
+      dip(geo_prev_.dist_sq[k], geo_prev_.dist_sq_rate[k], g.dist_sq[k], g.dist_sq_rate[k],
+          body < static_cast<std::size_t>(layout_.n_uav) ? reach_uav_sq_[o] : reach_load_sq_[o]);
+  for (std::size_t k = 0; k < g.pair_sq.size(); ++k)
+    dip(geo_prev_.pair_sq[k], geo_prev_.pair_sq_rate[k], g.pair_sq[k], g.pair_sq_rate[k], pair_reach_sq_);
   if (std::isnan(t_dip)) return kNaN;
   return first_nonpositive(margin, tp, t_dip, geo_prev_.margin, deepest);
 }
 
 PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const {
   const bool have = points_ > 0 && dense != nullptr && plant_ != nullptr;
-  const double radius = s_->integration.divergence_radius;
+  const double radius = s_->integration.divergence_radius, radius_sq = radius * radius;
   if (!g.finite) return {RunStatus::diverged, t, "state holds NaN/Inf"};
-  if (!(g.ref_distance <= radius)) {
+  if (!(g.ref_distance_sq <= radius_sq)) {
     double te = t;
-    if (have && geo_prev_.ref_distance <= radius)
-      te = first_nonpositive([&](double tt) { return radius - dense_geometry(tt, *dense).ref_distance; }, t_point_, t,
-                             radius - geo_prev_.ref_distance, radius - g.ref_distance);
+    if (have && geo_prev_.ref_distance_sq <= radius_sq)
+      te = first_nonpositive([&](double tt) { return radius_sq - dense_geometry(tt, *dense).ref_distance_sq; }, t_point_,
+                             t, radius_sq - geo_prev_.ref_distance_sq, radius_sq - g.ref_distance_sq);
     return {RunStatus::diverged, te, "a UAV is farther than divergence_radius " + fmt_number(radius) + " m from the reference"};
   }
   if (g.overstretched)
     return {RunStatus::cable_overstretched, t, "quasi-static cables cannot reach the load (UAVs farther apart than l_1 + l_2)"};
   if (s_->metrics.stop_on_collision && !collided_) {
     const double tc = first_collision(t, g, dense);
+    collision_checked_ = true;  // the point's own check is this one
+    pending_collision_ = tc;
     if (!std::isnan(tc)) {
-      pending_collision_ = tc;
       const PointGeometry& gc = have && tc != t ? dense_geometry(tc, *dense) : g;
-      double pair_min = kInf;
-      for (double d : gc.pair) pair_min = std::min(pair_min, d);
+      double pair_min_sq = kInf;
+      for (double d : gc.pair_sq) pair_min_sq = std::min(pair_min_sq, d);
       const double two_r = 2.0 * s_->metrics.uav_radius;
       // Say what touched: an obstacle clearance of 30 m next to a UAV pair 0.1 m apart misleads.
-      const std::string what = pair_min - two_r <= gc.margin ? "UAVs " + fmt_number(pair_min) + " m apart, 2 uav_radius = " +
-                                                                   fmt_number(two_r) + " m"
-                                                             : "obstacle clearance reached 0";
+      const std::string what = pair_min_sq - pair_reach_sq_ <= gc.margin
+                                   ? "UAVs " + fmt_number(std::sqrt(pair_min_sq)) + " m apart, 2 uav_radius = " +
+                                         fmt_number(two_r) + " m"
+                                   : "obstacle clearance reached 0";
       return {RunStatus::collided, tc, what};
     }
   }
   return {};
 }
 
-PointStop MetricAccumulator::observe_point(double t, const double* x, const Diagnostics& d, const double* dxdt,
+PointStop MetricAccumulator::observe_point(double t, const double* x, const Diagnostics& d, const double* tension_rate,
                                            const DenseOutput* dense, bool check_stop) {
   const Vec3 v_load = layout_.load_states ? Vec3(view(layout_, x).load_velocity()) : Vec3::Zero();
   geometry(x, d.p_load, v_load, layout_.load_states, d.ref.p, geo_);
@@ -300,15 +354,15 @@ PointStop MetricAccumulator::observe_point(double t, const double* x, const Diag
     // A stop inside the segment: the caller takes the point at stop.t; a NaN state is no point.
     if (stop.status != RunStatus::ok && (stop.t < t || !geo_.finite)) return stop;
     if (stop.status != RunStatus::ok) {
-      take_point(t, x, d, dxdt, dense);
+      take_point(t, x, d, tension_rate, dense);
       return stop;
     }
   }
-  take_point(t, x, d, dxdt, dense);
+  take_point(t, x, d, tension_rate, dense);
   return {};
 }
 
-void MetricAccumulator::take_point(double t, const double* x, const Diagnostics& d, const double* dxdt,
+void MetricAccumulator::take_point(double t, const double* x, const Diagnostics& d, const double* tension_rate,
                                    const DenseOutput* dense) {
   const auto xv = view(layout_, x);
   const int n = layout_.n_uav;
@@ -343,7 +397,7 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
 
   // Collisions (the run may go on after one: stop_on_collision false).
   if (!collided_) {
-    const double tc = !std::isnan(pending_collision_) ? pending_collision_ : first_collision(t, geo_, dense);
+    const double tc = collision_checked_ || !std::isnan(pending_collision_) ? pending_collision_ : first_collision(t, geo_, dense);
     if (!std::isnan(tc)) {
       collided_ = true;
       collision_time_ = tc;
@@ -357,10 +411,10 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
     Uav& u = uav_[i];
     const Vec3 p = xv.uav_position(i);
     mean += p;
-    const double e = (p - offsets_[i] - pr).norm();
-    cons_sq += e * e;
-    u.track_max = std::max(u.track_max, e);
-    if (settled) u.track_settled_max = std::isnan(u.track_settled_max) ? e : std::max(u.track_settled_max, e);
+    const double e_sq = (p - offsets_[i] - pr).squaredNorm();  // the maxima squared, rooted at the end
+    cons_sq += e_sq;
+    u.track_max_sq = std::max(u.track_max_sq, e_sq);
+    if (settled) u.track_settled_max_sq = std::isnan(u.track_settled_max_sq) ? e_sq : std::max(u.track_settled_max_sq, e_sq);
 
     const double w_sq = xv.weights(i).squaredNorm();
     u.w_max_sq = std::max(u.w_max_sq, w_sq);
@@ -369,12 +423,12 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
     // Tension: at the point, and inside the segment where its end values and slopes put a maximum
     // above the largest so far (then located on the dense output).
     const double tension = d.tension[i];
-    const double rate = dxdt != nullptr && plant_ != nullptr ? plant_->tension_rate(x, dxdt, i) : kNaN;
+    const double rate = tension_rate != nullptr ? tension_rate[i] : kNaN;
     if (tension > u.tension_max) {
       u.tension_max = tension;
       u.tension_max_time = t;
     }
-    if (have && hermite_interior_max(u.tension_prev, u.tension_rate_prev, tension, rate, h) > u.tension_max) {
+    if (have && hermite_exceeds(u.tension_prev, u.tension_rate_prev, tension, rate, h, u.tension_max)) {
       const auto r = maximise(
           [&](double tt) {
             dense->state_at(tt, probe_);
@@ -397,8 +451,10 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
       u.taut_prev = taut;
     }
 
-    e1_sq += d.e1[i].squaredNorm();
-    r_sq += d.r[i].squaredNorm();
+    if (settled) {
+      e1_sq += d.e1[i].squaredNorm();
+      r_sq += d.r[i].squaredNorm();
+    }
     u1_max_ = std::max(u1_max_, d.u_applied[i](0));
     // acos once, at the end. cos x ≥ 1 − x²/2, so a point whose lower bound of cos φ cos θ is above
     // the least so far (by far more than rounding) cannot lower it: no cos calls for most points.
@@ -408,43 +464,49 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
       min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(phi) * std::cos(theta));
     apf_max_sq_ = std::max(apf_max_sq_, d.a_obs[i].squaredNorm());
 
-    // Clearances at the point, and their minima inside the segment (slopes from the velocities).
+    // Clearances at the point, and their minima inside the segment (slopes from the velocities), in
+    // squared distances: a root only for a new minimum.
     for (std::size_t o = 0; o < no; ++o) {
       const std::size_t k = static_cast<std::size_t>(i) * no + o;
-      double c = geo_.clearance[k];
-      if (have && hermite_interior_min(geo_prev_.clearance[k], geo_prev_.clearance_rate[k], c, geo_.clearance_rate[k], h) <
-                      u.clearance_min) {
+      const double reach = s_->obstacles[o].radius + s_->metrics.uav_radius;
+      const double q = geo_.dist_sq[k], below = u.clearance_min + reach;  // a new minimum: |p − c| < below
+      if (below > 0.0 && q < below * below) u.clearance_min = std::sqrt(q) - reach;
+      const double below_now = u.clearance_min + reach;
+      if (have && below_now > 0.0 &&
+          hermite_falls_below(geo_prev_.dist_sq[k], geo_prev_.dist_sq_rate[k], q, geo_.dist_sq_rate[k], h,
+                              below_now * below_now)) {
         const Vec3 centre = s_->obstacles[o].center;
-        const double off = s_->obstacles[o].radius + s_->metrics.uav_radius;
         const auto r = maximise(
             [&](double tt) {
               dense->state_at(tt, probe_);
-              return off - (Vec3(view(layout_, probe_).uav_position(i)) - centre).norm();
+              return -(Vec3(view(layout_, probe_).uav_position(i)) - centre).squaredNorm();
             },
             tp, t);
-        c = std::min(c, -r.second);
+        u.clearance_min = std::min(u.clearance_min, std::sqrt(-r.second) - reach);
       }
-      u.clearance_min = std::min(u.clearance_min, c);
-      clear_uav_ = std::min(clear_uav_, c);
-      clear_cable_ = std::min(clear_cable_, geo_.cable_clearance[k]);
+      clear_uav_ = std::min(clear_uav_, u.clearance_min);
+      const double reach_c = s_->obstacles[o].radius + s_->metrics.cable_radius, below_c = clear_cable_ + reach_c;
+      if (below_c > 0.0 && geo_.cable_dist_sq[k] < below_c * below_c) clear_cable_ = std::sqrt(geo_.cable_dist_sq[k]) - reach_c;
     }
   }
   for (std::size_t o = 0; o < no; ++o) {
     const std::size_t k = static_cast<std::size_t>(n) * no + o;
-    double c = geo_.clearance[k];
-    if (have && hermite_interior_min(geo_prev_.clearance[k], geo_prev_.clearance_rate[k], c, geo_.clearance_rate[k], h) <
-                    clear_load_) {
+    const double reach = s_->obstacles[o].radius + s_->metrics.load_radius;
+    const double q = geo_.dist_sq[k], below = clear_load_ + reach;
+    if (below > 0.0 && q < below * below) clear_load_ = std::sqrt(q) - reach;
+    const double below_now = clear_load_ + reach;
+    if (have && below_now > 0.0 &&
+        hermite_falls_below(geo_prev_.dist_sq[k], geo_prev_.dist_sq_rate[k], q, geo_.dist_sq_rate[k], h,
+                            below_now * below_now)) {
       const Vec3 centre = s_->obstacles[o].center;
-      const double off = s_->obstacles[o].radius + s_->metrics.load_radius;
       const auto r = maximise(
           [&](double tt) {
             dense->state_at(tt, probe_);
-            return off - (Vec3(view(layout_, probe_).load_position()) - centre).norm();
+            return -(Vec3(view(layout_, probe_).load_position()) - centre).squaredNorm();
           },
           tp, t);
-      c = std::min(c, -r.second);
+      clear_load_ = std::min(clear_load_, std::sqrt(-r.second) - reach);
     }
-    clear_load_ = std::min(clear_load_, c);
   }
   const double t_max = tension_max_overall();
   for (const Uav& u : uav_)
@@ -462,34 +524,35 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
 
   for (std::size_t k = 0; k < pair_.size(); ++k) {
     Pair& pp = pair_[k];
-    double lo = geo_.pair[k], hi = geo_.pair[k];
+    double lo = geo_.pair_sq[k], hi = geo_.pair_sq[k];
     if (have) {
-      auto dist = [&](double tt) {
+      auto dist_sq = [&](double tt) {
         dense->state_at(tt, probe_);
         const auto pv = view(layout_, probe_);
-        return (Vec3(pv.uav_position(pp.i)) - Vec3(pv.uav_position(pp.j))).norm();
+        return (Vec3(pv.uav_position(pp.i)) - Vec3(pv.uav_position(pp.j))).squaredNorm();
       };
-      const double q0 = geo_prev_.pair[k], m0 = geo_prev_.pair_rate[k], m1 = geo_.pair_rate[k];
-      if (hermite_interior_min(q0, m0, lo, m1, h) < pp.d_min) lo = std::min(lo, -maximise([&](double tt) { return -dist(tt); }, tp, t).second);
-      if (hermite_interior_max(q0, m0, hi, m1, h) > pp.d_max) hi = std::max(hi, maximise(dist, tp, t).second);
+      const double q0 = geo_prev_.pair_sq[k], m0 = geo_prev_.pair_sq_rate[k], m1 = geo_.pair_sq_rate[k];
+      if (hermite_falls_below(q0, m0, lo, m1, h, pp.d_min_sq))
+        lo = std::min(lo, -maximise([&](double tt) { return -dist_sq(tt); }, tp, t).second);
+      if (hermite_exceeds(q0, m0, hi, m1, h, pp.d_max_sq)) hi = std::max(hi, maximise(dist_sq, tp, t).second);
     }
-    pp.d_min = std::min(pp.d_min, lo);
-    pp.d_max = std::max(pp.d_max, hi);
-    dist_min_all_ = std::min(dist_min_all_, lo);
+    pp.d_min_sq = std::min(pp.d_min_sq, lo);
+    pp.d_max_sq = std::max(pp.d_max_sq, hi);
+    dist_min_all_sq_ = std::min(dist_min_all_sq_, lo);
   }
 
   mean /= n;
-  const double sigma = swing_angle(d.p_load - mean);
-  swing_max_ = std::max(swing_max_, sigma);
-  if (lifted_) swing_max_lifted_ = std::isnan(swing_max_lifted_) ? sigma : std::max(swing_max_lifted_, sigma);
-  if (settled) swing_max_settled_ = std::isnan(swing_max_settled_) ? sigma : std::max(swing_max_settled_, sigma);
-  if (n == 2 && lifted_) {
-    const double alpha = out_of_plane_angle(xv.uav_position(0), xv.uav_position(1), d.p_load);
-    alpha_max_lifted_ = std::isnan(alpha_max_lifted_) ? alpha : std::max(alpha_max_lifted_, alpha);
-  }
+  const double cos_sigma = swing_signed_cos_sq(d.p_load - mean);
+  swing_cos_min_ = std::min(swing_cos_min_, cos_sigma);
+  if (lifted_) swing_cos_min_lifted_ = min_or_first(swing_cos_min_lifted_, cos_sigma);
+  if (settled) swing_cos_min_settled_ = min_or_first(swing_cos_min_settled_, cos_sigma);
+  if (n == 2 && lifted_)
+    alpha_cos_min_lifted_ =
+        min_or_first(alpha_cos_min_lifted_, out_of_plane_cos_sq(xv.uav_position(0), xv.uav_position(1), d.p_load));
 
   std::swap(geo_, geo_prev_);
   pending_collision_ = kNaN;
+  collision_checked_ = false;
   t_point_ = t;
   ++points_;
 }
@@ -522,8 +585,6 @@ void MetricAccumulator::observe_sample(double t, const State& x, const Diagnosti
     u.track_final = e;
     if (d.rotor_saturated[i]) ++u.sat_count;
     u.att_sq += (xv.filter(i) - xv.euler(i)).squaredNorm();
-    u.w_final_sq = xv.weights(i).squaredNorm();
-    u.chi_final_sq = xv.chi_hat(i).squaredNorm();
     if (settled) u.beta_settled_sum += cable_angle(p, d.p_load);
     u2 += d.u_cmd[i].squaredNorm();
   }
@@ -549,16 +610,32 @@ void MetricAccumulator::observe_sample(double t, const State& x, const Diagnosti
   t_last_ = t;
 }
 
+void MetricAccumulator::final_sample_state(const double* x) {
+  const auto xv = view(layout_, x);
+  for (int i = 0; i < layout_.n_uav; ++i) {
+    uav_[i].w_final_sq = xv.weights(i).squaredNorm();
+    uav_[i].chi_final_sq = xv.chi_hat(i).squaredNorm();
+  }
+}
+
 SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnostics& d) {
   observe_point(t, x.data(), d, nullptr, nullptr, false);
   observe_sample(t, x, d);
+  final_sample_state(x.data());
   SampleEvents ev;
   ev.min_clearance = kInf;
   ev.min_pair_distance = kInf;
   const PointGeometry& g = geo_prev_;  // the point just taken
-  for (double c : g.clearance) ev.min_clearance = std::min(ev.min_clearance, c);
-  for (double c : g.cable_clearance) ev.min_clearance = std::min(ev.min_clearance, c);
-  for (double p : g.pair) ev.min_pair_distance = std::min(ev.min_pair_distance, p);
+  const std::size_t no = s_->obstacles.size(), n = static_cast<std::size_t>(layout_.n_uav);
+  for (std::size_t k = 0; k < g.dist_sq.size(); ++k) {
+    const Obstacle& o = s_->obstacles[k % no];
+    const double r = k < n * no ? s_->metrics.uav_radius : s_->metrics.load_radius;
+    ev.min_clearance = std::min(ev.min_clearance, std::sqrt(g.dist_sq[k]) - o.radius - r);
+  }
+  for (std::size_t k = 0; k < g.cable_dist_sq.size(); ++k)
+    ev.min_clearance = std::min(ev.min_clearance, std::sqrt(g.cable_dist_sq[k]) - s_->obstacles[k % no].radius -
+                                                      s_->metrics.cable_radius);
+  for (double p : g.pair_sq) ev.min_pair_distance = std::min(ev.min_pair_distance, std::sqrt(p));
   ev.collision = g.margin < 0.0;
   return ev;
 }
@@ -583,17 +660,17 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
   // Tracking |p_i − p_r − Δ_i|.
   f("tracking_rms", "m", "max over UAVs of the RMS tracking error |p_i - p_r - Delta_i| (all samples)",
     nan_if(none, fmax([&](const Uav& u) { return rms(u.track_sq, n_); })));
-  f("tracking_max", "m", "max over UAVs and samples of the tracking error", nan_if(none, fmax([](const Uav& u) { return u.track_max; })));
+  f("tracking_max", "m", "max over UAVs and the whole run of the tracking error", nan_if(none, fmax([](const Uav& u) { return std::sqrt(u.track_max_sq); })));
   f("tracking_settled_max", "m", "max over UAVs of the tracking error in the settled window",
-    nan_if(no_settled, fmax([](const Uav& u) { return u.track_settled_max; })));
+    nan_if(no_settled, fmax([](const Uav& u) { return std::sqrt(u.track_settled_max_sq); })));
   f("tracking_final", "m", "max over UAVs of the tracking error at the last sample",
     nan_if(none, fmax([](const Uav& u) { return u.track_final; })));
   for (int i = 0; i < n; ++i) {
     const auto& u = uav_[i];
     const std::string sfx = uav_suffix(i), who = " of UAV " + std::to_string(i + 1);
     f("tracking_rms" + sfx, "m", "RMS tracking error" + who + " (all samples)", rms(u.track_sq, n_));
-    f("tracking_max" + sfx, "m", "max tracking error" + who, nan_if(none, u.track_max));
-    f("tracking_settled_max" + sfx, "m", "max tracking error" + who + " in the settled window", u.track_settled_max);
+    f("tracking_max" + sfx, "m", "max tracking error" + who, nan_if(none, std::sqrt(u.track_max_sq)));
+    f("tracking_settled_max" + sfx, "m", "max tracking error" + who + " in the settled window", std::sqrt(u.track_settled_max_sq));
     f("tracking_final" + sfx, "m", "tracking error" + who + " at the last sample", u.track_final);
   }
   f("consensus_rms", "m", "RMS of the stacked consensus disagreement |phi| (3N vector, all samples)", rms(consensus_sq_, n_));
@@ -603,26 +680,26 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
   for (const auto& p : pair_) {
     const std::string sfx = pair_suffix(p.i, p.j, n);
     const std::string who = " between UAVs " + std::to_string(p.i + 1) + " and " + std::to_string(p.j + 1);
-    f("distance_min" + sfx, "m", "min inter-agent distance" + who, nan_if(none, p.d_min));
-    f("distance_max" + sfx, "m", "max inter-agent distance" + who, nan_if(none, p.d_max));
+    f("distance_min" + sfx, "m", "min inter-agent distance" + who, nan_if(none, std::sqrt(p.d_min_sq)));
+    f("distance_max" + sfx, "m", "max inter-agent distance" + who, nan_if(none, std::sqrt(p.d_max_sq)));
     f("distance_rms_dev" + sfx, "m", "RMS deviation of the inter-agent distance" + who + " from the desired |Delta_i - Delta_j|",
       rms(p.dev_sq, n_));
     f("distance_settled_mean" + sfx, "m", "mean inter-agent distance" + who + " in the settled window",
       nan_if(no_settled, p.settled_sum / std::max(1L, n_settled_)));
   }
-  f("distance_min", "m", "min distance over all UAV pairs and samples (NaN for N = 1)",
-    nan_if(none || pair_.empty(), dist_min_all_));
+  f("distance_min", "m", "min distance over all UAV pairs and the whole run (NaN for N = 1)",
+    nan_if(none || pair_.empty(), std::sqrt(dist_min_all_sq_)));
 
   // Load.
-  f("swing_max", "rad", "max load swing angle sigma between p_l - mean(p_i) and -e3 (all samples)", nan_if(none, swing_max_));
+  f("swing_max", "rad", "max load swing angle sigma between p_l - mean(p_i) and -e3 (whole run)", nan_if(none, std::acos(signed_root(swing_cos_min_))));
   f("swing_rms", "rad", "RMS load swing angle (all samples)", rms(swing_sq_, n_));
-  f("swing_max_lifted", "rad", "max load swing angle after lift-off", swing_max_lifted_);
+  f("swing_max_lifted", "rad", "max load swing angle after lift-off", std::acos(signed_root(swing_cos_min_lifted_)));
   f("swing_rms_lifted", "rad", "RMS load swing angle after lift-off", rms(swing_sq_lifted_, n_lifted_));
-  f("swing_max_settled", "rad", "max load swing angle in the settled window", swing_max_settled_);
+  f("swing_max_settled", "rad", "max load swing angle in the settled window", std::acos(signed_root(swing_cos_min_settled_)));
   f("swing_rms_settled", "rad", "RMS load swing angle in the settled window", rms(swing_sq_settled_, n_settled_));
   if (n == 2) {
     f("alpha_max_lifted", "rad", "max out-of-plane angle alpha (load plane vs vertical plane through both UAVs) after lift-off",
-      alpha_max_lifted_);
+      std::acos(std::sqrt(alpha_cos_min_lifted_)));
     f("alpha_settled_mean", "rad", "mean out-of-plane angle alpha in the settled window",
       nan_if(no_settled, alpha_settled_sum_ / std::max(1L, n_settled_)));
   }

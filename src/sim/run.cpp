@@ -132,7 +132,9 @@ class Observer {
   Observer(const ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
            std::size_t expected)
       : cl_(cl), s_(s), start_(start), diag_(cl.make_diagnostics()), point_diag_(cl.make_diagnostics()),
-        dxdt_(static_cast<std::size_t>(cl.layout().size()), 0.0), metrics_(s, cl.layout(), &cl.plant()) {
+        dxdt_(static_cast<std::size_t>(cl.layout().size()), 0.0),
+        tension_rate_(static_cast<std::size_t>(cl.layout().n_uav), 0.0),
+        tension_scratch_(static_cast<std::size_t>(cl.layout().n_uav), 0.0), metrics_(s, cl.layout(), &cl.plant()) {
     if (opt.keep_trajectory) traj_.emplace(cl.layout(), opt.trajectory_every, expected);
   }
 
@@ -140,17 +142,17 @@ class Observer {
   PointStop step_point(const double* x, double t, const double* dxdt, const DenseOutput* dense) {
     cl_.last_outputs(point_diag_);
     cl_.plant().cables(x, point_diag_.tension.data(), point_diag_.p_load, point_diag_.load_on_ground,
-                       point_diag_.cable_overstretched);
-    return metrics_.observe_point(t, x, point_diag_, dxdt, dense, true);
+                       point_diag_.cable_overstretched, dxdt, tension_rate_.data());
+    return metrics_.observe_point(t, x, point_diag_, tension_rate_.data(), dense, true);
   }
   /// A point evaluated here (t = 0, the settle start, the horizon's end, a located stop).
   PointStop full_point(const State& x, double t, const DenseOutput* dense, bool check_stop = true) {
     cl_.evaluate(x, t, &dxdt_, point_diag_);
-    return metrics_.observe_point(t, x.data(), point_diag_, dxdt_.data(), dense, check_stop);
+    return metrics_.observe_point(t, x.data(), point_diag_, rates(x.data(), dxdt_.data()), dense, check_stop);
   }
   /// A point whose diagnostics and ẋ the caller evaluated (rk4's steps: ẋ is its dense output's too).
   PointStop given_point(const State& x, double t, const Diagnostics& d, const State& dxdt, const DenseOutput* dense) {
-    return metrics_.observe_point(t, x.data(), d, dxdt.data(), dense, true);
+    return metrics_.observe_point(t, x.data(), d, rates(x.data(), dxdt.data()), dense, true);
   }
   const State& last_dxdt() const { return dxdt_; }
   void sample(const State& x, double t, bool last) {
@@ -162,6 +164,13 @@ class Observer {
   }
 
   void mark_last(double t) { last_t_ = t; }
+  /// dT_i/dt at x (Plant::cables).
+  const double* rates(const double* x, const double* dxdt) {
+    Vec3 p_load;
+    bool on_ground = false, over = false;
+    cl_.plant().cables(x, tension_scratch_.data(), p_load, on_ground, over, dxdt, tension_rate_.data());
+    return tension_rate_.data();
+  }
 
   void check_wall(double t) const {
     const double budget = s_.integration.max_wall_seconds;
@@ -170,6 +179,7 @@ class Observer {
   }
 
   const MetricAccumulator& metrics() const { return metrics_; }
+  MetricAccumulator& metrics_for_final() { return metrics_; }
   double last_t() const { return last_t_; }
   Trajectory take_trajectory() { return traj_ ? traj_->take() : Trajectory{}; }
 
@@ -179,6 +189,7 @@ class Observer {
   Clock::time_point start_;
   Diagnostics diag_, point_diag_;
   State dxdt_;
+  std::vector<double> tension_rate_, tension_scratch_;  // per cable
   MetricAccumulator metrics_;
   std::optional<TrajectoryRecorder> traj_;
   long index_ = 0;
@@ -252,6 +263,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   auto t_sample = [&](long j) { return static_cast<double>(j) * dt_out; };
   // A stop found at a point: the point at its time, the samples before it, a last sample at it.
   State x_point = x_obs;
+  std::optional<State> nan_state;
   auto stop_run = [&](const PointStop& stop, double t_point, const DenseOutput* dense, auto&& state_at) {
     if (stop.t < t_point) {
       state_at(stop.t, x_point);
@@ -261,11 +273,14 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
       state_at(t_sample(k), x_obs);
       obs.sample(x_obs, t_sample(k), false);
     }
-    state_at(stop.t, x_obs);
-    if (all_finite(x_obs.data(), static_cast<long>(x_obs.size())))
+    state_at(stop.t, x_point);
+    if (all_finite(x_point.data(), static_cast<long>(x_point.size()))) {
+      x_obs = x_point;
       obs.sample(x_obs, stop.t, true);
-    else
-      obs.mark_last(stop.t);  // a NaN state has no sample; it is the run's final state
+    } else {
+      nan_state = x_point;  // a NaN state has no sample; it is the run's final state
+      obs.mark_last(stop.t);
+    }
     throw StopRun{stop.status, stop.what + " at t = " + fmt(stop.t) + " s", stop.t};
   };
   // The points a step ending at tb brings, in time order: the settle window's start, then the
@@ -428,7 +443,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     res.uub.assign(uub_columns().size(), std::numeric_limits<double>::quiet_NaN());
   }
 
-  res.final_state = x_obs;
+  if (obs.metrics().samples() > 0) obs.metrics_for_final().final_sample_state(x_obs.data());  // x_obs: the last sample
+  res.final_state = nan_state ? *nan_state : x_obs;
   res.t_final = obs.last_t();
   res.trajectory = obs.take_trajectory();
   cost.rhs_evaluations = sys.evals + split.evals;

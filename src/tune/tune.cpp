@@ -9,6 +9,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <limits>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -464,12 +465,18 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
             {"variables", nlohmann::json(decision_paths).dump()},
             {"stop_reason", result.stop_reason}};
   g.numbers = {{"n_candidates", double(n_cand)},
+               {"best_feasible_out_of_sample", sum.has_out_of_sample ? (sum.out_of_sample.feasible ? 1.0 : 0.0)
+                                                                    : std::numeric_limits<double>::quiet_NaN()},
                {"inner_runs", double(n_inner)},
                {"calls", double(result.calls)},
                {"best_candidate", double(sum.best)},
                {"best_feasible", sum.best_feasible ? 1.0 : 0.0},
                {"best_objective", sum.in_sample.objective}};
   for (std::size_t i = 0; i < t.vary.size(); ++i) g.numbers.push_back({"best." + t.vary[i].path, sum.best_x[i]});
+  for (std::size_t k = 0; k < t.constraints.size(); ++k) {  // which constraints the best candidate meets
+    g.numbers.push_back({"best_constraint." + std::to_string(k), sum.in_sample.constraints[k]});
+    g.numbers.push_back({"best_holds." + std::to_string(k), t.constraints[k].bound.holds(sum.in_sample.constraints[k]) ? 1.0 : 0.0});
+  }
   groups.push_back(g);
   io::ExtraGroup gx{"tune/x", {}, {}, {}};
   for (std::size_t i = 0; i < t.vary.size(); ++i) {
@@ -492,8 +499,11 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
                   {"seed", double(t.out_of_sample_seed)},
                   {"objective", sum.out_of_sample.objective},
                   {"feasible", sum.out_of_sample.feasible ? 1.0 : 0.0}};
-    for (std::size_t k = 0; k < t.constraints.size(); ++k)
+    for (std::size_t k = 0; k < t.constraints.size(); ++k) {
       go.numbers.push_back({"constraint." + std::to_string(k), sum.out_of_sample.constraints[k]});
+      go.numbers.push_back(
+          {"holds." + std::to_string(k), t.constraints[k].bound.holds(sum.out_of_sample.constraints[k]) ? 1.0 : 0.0});
+    }
     groups.push_back(go);
   }
 
@@ -511,6 +521,57 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   journal->release();
   sum.wall_seconds = seconds_since(t_start);
   return sum;
+}
+
+bool print_tuning_file(std::ostream& os, const io::ResultsReader& reader) {
+  const io::ResultsReader::GroupAttributes g = reader.group_attributes("/tune");
+  if (!g.exists) return false;
+  const io::ResultsReader::GroupAttributes oos = reader.group_attributes("/tune/out_of_sample");
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  auto num = [](const io::ResultsReader::GroupAttributes& a, const std::string& k) {
+    const auto it = a.numbers.find(k);
+    return it == a.numbers.end() ? kNaN : it->second;
+  };
+  auto text = [&](const std::string& k) {
+    const auto it = g.text.find(k);
+    return it == g.text.end() ? std::string() : it->second;
+  };
+  auto list = [&](const std::string& k) {
+    const nlohmann::json j = nlohmann::json::parse(text(k), nullptr, false);
+    std::vector<std::string> out;
+    if (j.is_array())
+      for (const auto& e : j)
+        if (e.is_string()) out.push_back(e.get<std::string>());
+    return out;
+  };
+  auto holds = [](double flag) { return std::isnan(flag) ? "?" : flag != 0.0 ? "holds" : "BROKEN"; };
+  os << "tuning: " << text("algorithm") << ", " << text("sense") << " " << text("objective") << "; "
+     << number(num(g, "n_candidates")) << " candidates x " << number(num(g, "inner_runs")) << " inner runs; stopped by: "
+     << text("stop_reason") << '\n';
+  os << "  best: candidate " << number(num(g, "best_candidate")) << " [";
+  const std::vector<std::string> vars = list("variables");
+  for (std::size_t i = 0; i < vars.size(); ++i) os << (i ? ", " : "") << vars[i] << " = " << number(num(g, "best." + vars[i]));
+  os << "]\n  objective " << text("objective") << ": " << number(num(g, "best_objective")) << " in sample";
+  if (oos.exists) os << ", " << number(num(oos, "objective")) << " out of sample (" << number(num(oos, "runs")) << " runs)";
+  os << '\n';
+  const std::vector<std::string> cons = list("constraints");
+  for (std::size_t k = 0; k < cons.size(); ++k) {
+    const std::string key = std::to_string(k);
+    os << "  constraint " << cons[k] << ": " << number(num(g, "best_constraint." + key)) << " in sample ("
+       << holds(num(g, "best_holds." + key)) << ")";
+    if (oos.exists)
+      os << ", " << number(num(oos, "constraint." + key)) << " out of sample (" << holds(num(oos, "holds." + key)) << ")";
+    os << '\n';
+  }
+  const bool feasible = num(g, "best_feasible") == 1.0;
+  const double feasible_oos = num(g, "best_feasible_out_of_sample");
+  os << "  verdict: "
+     << (!feasible                 ? "no candidate met the constraints (exit 3)"
+         : feasible_oos == 0.0     ? "NOT a feasible best: it breaks a constraint out of sample (exit 4)"
+         : std::isnan(feasible_oos) && oos.exists ? "feasible in sample (this file predates the out-of-sample verdict)"
+                                                  : "a feasible best (exit 0)")
+     << '\n';
+  return true;
 }
 
 void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSummary& s) {
@@ -534,6 +595,9 @@ void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSum
   };
   figures("in sample", s.in_sample);
   if (s.has_out_of_sample) figures("out of sample", s.out_of_sample);
+  if (s.breaks_out_of_sample())
+    os << "  NOT A FEASIBLE BEST: the best candidate meets the constraints on the runs searched but breaks them on "
+          "the out-of-sample check; exit 4\n";
   os << "  output: " << s.output << "\n  look at it:\n    slung info " << s.output << "\n    slung report "
      << s.output << " -o report/\n";
 }

@@ -267,3 +267,37 @@ def test_validate_lists_the_search(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "minimize mean of tracking_rms by cobyla, at most 30 evaluations x 4 inner runs" in p.stdout, p.stdout
     assert "vary       control.nngdac.k in [4, 16] log, from 8" in p.stdout, p.stdout
+
+
+def test_a_best_that_breaks_a_constraint_out_of_sample_exits_4_and_info_says_so(tmp_path):
+    """The best candidate meets its constraint on the inner runs but not on
+    the out-of-sample check: not a feasible best (exit 4), in the summary and
+    in `slung info`; the same candidate with a bound both sides meet exits 0."""
+    spec = copy.deepcopy(SPEC)
+    spec["tune"]["vary"] = {"control.nngdac.k": {"bounds": [4, 16], "scale": "log"}}
+    spec["tune"]["max_evaluations"] = 1  # the start point only: the bound cannot steer the search
+    spec["tune"]["constraints"] = [{"metric": "tension_max", "statistic": "max", "max": 1e6}]
+    loose = tmp_path / "loose.h5"
+    p = slung("tune", write(tmp_path, spec, "loose.json"), "-o", loose, "-j", 2)
+    assert p.returncode == 0, p.stderr
+    with h5py.File(loose, "r") as f:
+        inside = float(f["tune"].attrs["best_constraint.0"])
+        outside = float(f["tune/out_of_sample"].attrs["constraint.0"])
+    assert inside != outside
+    # A bound between the two, on the side the inner runs meet.
+    bound = {"min" if inside > outside else "max": 0.5 * (inside + outside)}
+    spec["tune"]["constraints"] = [dict({"metric": "tension_max", "statistic": "max"}, **bound)]
+    out = tmp_path / "breaks.h5"
+    p = slung("tune", write(tmp_path, spec, "breaks.json"), "-o", out, "-j", 2)
+    assert p.returncode == 4, p.stderr
+    assert "NOT A FEASIBLE BEST" in p.stderr and "exit 4" in p.stderr, p.stderr
+    with h5py.File(out, "r") as f:
+        assert f["tune"].attrs["best_feasible"] == 1 and f["tune"].attrs["best_feasible_out_of_sample"] == 0
+        assert f["tune"].attrs["best_holds.0"] == 1 and f["tune/out_of_sample"].attrs["holds.0"] == 0
+    info = slung("info", out)
+    assert info.returncode == 0, info.stderr
+    assert "best: candidate 0 [control.nngdac.k = 8]" in info.stdout, info.stdout
+    assert "(holds)" in info.stdout and "out of sample (BROKEN)" in info.stdout, info.stdout
+    assert "NOT a feasible best: it breaks a constraint out of sample (exit 4)" in info.stdout, info.stdout
+    info = slung("info", loose)
+    assert "verdict: a feasible best (exit 0)" in info.stdout, info.stdout

@@ -127,12 +127,11 @@ class Plant {
   /// The cables' tensions T_i (N) and the load's position from the state
   /// alone, as derivative() computes them (MODEL.md §1.2); for the metrics'
   /// points between samples (§8). `on_ground` and `overstretched` as in
-  /// Diagnostics.
-  void cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched) const;
-  /// dT_i/dt of a taut cable of the dynamic model from the state and its
-  /// derivative (k_c ṡ + c_c s̈); 0 for a slack cable, NaN in the quasi-static
-  /// model (its tensions are not a function of integrated velocities).
-  double tension_rate(const double* x, const double* dxdt, int i) const;
+  /// Diagnostics. With dxdt (ẋ at x) and `rate`, also dT_i/dt of a taut cable
+  /// of the dynamic model, k_c ṡ + c_c s̈ (0 for a slack one; NaN in the
+  /// quasi-static model, whose tensions are no function of integrated velocities).
+  void cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched,
+              const double* dxdt = nullptr, double* rate = nullptr) const;
   bool quasi_static() const { return quasi_static_; }
 
   /// Wind velocity at t (m/s), MODEL.md §1.3.

@@ -201,6 +201,14 @@ class ResultsReader {
   /// A 1-D numeric dataset (any integer, float or enum type) as doubles;
   /// `dataset` is a full path, e.g. "/params/plant.load.mass".
   std::vector<double> numeric_column(const std::string& dataset) const;
+  /// The attributes of a group (e.g. "/tune"): numbers (any numeric scalar)
+  /// and texts; `exists` false (and both empty) when the file has no such group.
+  struct GroupAttributes {
+    bool exists = false;
+    std::map<std::string, double> numbers;
+    std::map<std::string, std::string> text;
+  };
+  GroupAttributes group_attributes(const std::string& group) const;
   /// Shape of a dataset (e.g. {n_runs, 3}).
   std::vector<std::size_t> shape(const std::string& dataset) const;
   std::vector<std::uint64_t> trajectory_runs() const;  ///< ascending

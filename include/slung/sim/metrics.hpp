@@ -75,16 +75,19 @@ class MetricAccumulator {
   MetricAccumulator(const Scenario& s, const StateLayout& layout, const Plant* plant = nullptr);
 
   /// A point of the trajectory: the end of the segment from the previous
-  /// point. dxdt (optional): ẋ at the point, for the slopes that find
-  /// interior extrema; dense (optional): the state over the segment.
+  /// point. tension_rate (optional, one per cable): dT_i/dt at the point
+  /// (Plant::cables), the slopes that find interior tension peaks; dense
+  /// (optional): the state over the segment.
   /// With `check_stop`, a reason to end the run on the segment (a collision
   /// when stop_on_collision, divergence, overstretched cables) is located
   /// and returned *without* taking the point: call again with the state at
   /// the returned time and check_stop = false, which takes it as the last.
-  PointStop observe_point(double t, const double* x, const Diagnostics& d, const double* dxdt,
+  PointStop observe_point(double t, const double* x, const Diagnostics& d, const double* tension_rate,
                           const DenseOutput* dense, bool check_stop = true);
   /// One observer sample (uniform dt_out; the run's last one may be off the grid).
   void observe_sample(double t, const State& x, const Diagnostics& d);
+  /// The state of the last sample, once, for the final values (weights, χ̂).
+  void final_sample_state(const double* x);
   /// A point and a sample at once (synthetic tests): the collision flags of the point.
   SampleEvents observe(double t, const State& x, const Diagnostics& d);
 
@@ -113,7 +116,7 @@ class MetricAccumulator {
   void emit(F&& f, const RunCost& cost) const;
 
   struct Uav {
-    double track_sq = 0, track_max = 0, track_settled_max, track_final;
+    double track_sq = 0, track_max_sq = 0, track_settled_max_sq, track_final;
     double clearance_min;
     long sat_count = 0;
     double att_sq = 0;
@@ -124,19 +127,20 @@ class MetricAccumulator {
     double tension_prev = 0, tension_rate_prev = 0;  // at the previous point
   };
   /// Quantities of one point that decide on stopping and on interior minima.
+  /// In squared distances (no roots at a point; a root only for a new extremum).
   struct PointGeometry {
-    std::vector<double> clearance, clearance_rate;  // per UAV × obstacle, then load × obstacle (m, m/s)
-    std::vector<double> cable_clearance;            // per UAV × obstacle (m)
-    std::vector<double> pair, pair_rate;            // per pair (m, m/s)
-    double margin = 0;                              // min(clearances, pair − 2 r_uav): < 0 is a collision
-    double ref_distance = 0;                        // max_i |p_i − p_r| (m)
+    std::vector<double> dist_sq, dist_sq_rate;  // |p − c|² per UAV × obstacle, then load × obstacle; d/dt
+    std::vector<double> cable_dist_sq;          // per UAV × obstacle: squared distance cable segment–centre
+    std::vector<double> pair_sq, pair_sq_rate;  // per UAV pair
+    double margin = 0;                          // min over those of (squared distance − reach²): < 0 is a collision
+    double ref_distance_sq = 0;                 // max_i |p_i − p_r|²
     bool finite = true, overstretched = false;
   };
   void geometry(const double* x, const Vec3& p_load, const Vec3& v_load, bool v_load_known, const Vec3& p_ref,
                 PointGeometry& g) const;
   /// The geometry of the state at t on the dense output (into a scratch).
   const PointGeometry& dense_geometry(double t, const DenseOutput& dense) const;
-  void take_point(double t, const double* x, const Diagnostics& d, const double* dxdt, const DenseOutput* dense);
+  void take_point(double t, const double* x, const Diagnostics& d, const double* tension_rate, const DenseOutput* dense);
   double tension_max_overall() const;
   PointStop locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const;
   /// First time in [t_point_, t] where the margin drops below 0 (or NaN).
@@ -144,7 +148,7 @@ class MetricAccumulator {
   struct Pair {
     int i, j;
     double desired;
-    double d_min, d_max, dev_sq = 0, settled_sum = 0;
+    double d_min_sq, d_max_sq, dev_sq = 0, settled_sum = 0;
   };
 
   const Scenario* s_;
@@ -153,6 +157,7 @@ class MetricAccumulator {
   PointGeometry geo_, geo_prev_;  // this point's and the previous point's
   mutable PointGeometry geo_probe_;
   mutable double pending_collision_;  // located by locate_stop, taken by the next point
+  mutable bool collision_checked_ = false;  // locate_stop searched this segment (pending_collision_ is its answer)
   mutable State probe_;           // a state on the dense output
   mutable std::vector<double> probe_tension_;
   double t_point_;                // time of the previous point (NaN: none yet)
@@ -166,10 +171,13 @@ class MetricAccumulator {
   long n_ = 0, n_settled_ = 0, n_lifted_ = 0;
   double t_last_;
   double consensus_sq_ = 0, consensus_settled_max_;
-  double dist_min_all_;
-  double swing_max_ = 0, swing_sq_ = 0, swing_max_lifted_, swing_sq_lifted_ = 0,
-         swing_max_settled_, swing_sq_settled_ = 0;
-  double alpha_max_lifted_, alpha_settled_sum_ = 0;
+  double dist_min_all_sq_;
+  std::vector<double> reach_uav_sq_, reach_load_sq_, reach_cable_sq_;  // per obstacle: (radius + body radius)²
+  double pair_reach_sq_ = 0;                                          // (2 uav_radius)²
+  // The swing and out-of-plane maxima as their least cosines (NaN: an empty window).
+  double swing_cos_min_ = 1, swing_sq_ = 0, swing_cos_min_lifted_, swing_sq_lifted_ = 0, swing_cos_min_settled_,
+         swing_sq_settled_ = 0;
+  double alpha_cos_min_lifted_, alpha_settled_sum_ = 0;
   double liftoff_time_;
   double ground_last_time_;
   bool lifted_ = false;

@@ -73,6 +73,9 @@ struct TuneSummary {
   Figures in_sample;
   bool has_out_of_sample = false;
   Figures out_of_sample;
+  /// A feasible best whose out-of-sample check breaks a constraint is not a
+  /// feasible best (exit 4): the constraint held only on the runs searched.
+  bool breaks_out_of_sample() const { return best_feasible && has_out_of_sample && !out_of_sample.feasible; }
   std::string stop_reason;
   bool interrupted = false;    ///< SIGINT/SIGTERM: journal kept, exit 130
   bool already_complete = false;
@@ -116,5 +119,10 @@ class CandidateSources {
 TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& options);
 
 void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSummary& s);
+
+/// `slung info` of a tuning file: the best candidate (decision values), its
+/// objective in and out of sample, which constraints hold where, the verdict.
+/// False (nothing written) for a file without a /tune group.
+bool print_tuning_file(std::ostream& os, const io::ResultsReader& reader);
 
 }  // namespace slung::tune
