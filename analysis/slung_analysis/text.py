@@ -7,6 +7,7 @@ the PNGs saved for it (None where a figure was not drawn).
 import base64
 import html
 import os
+import re
 
 from . import columns
 from .results import FLIPPED_OK
@@ -328,14 +329,36 @@ def _inline(text):
     return "".join("<b>%s</b>" % p if k % 2 else p for k, p in enumerate(parts))
 
 
+# The page fits any window from about 600 px up, and prints: the text column is at most
+# 1200 px; figures scale down to it (never up); a table wider than the column scrolls in
+# its own box (.scroll), not the page; headers wrap, even inside a long column name.
+# tests/python/test_report_layout.py measures it in headless Chromium at 1280 and 1920 px.
+PAGE_CSS = (
+    "*,*::before,*::after{box-sizing:border-box}"
+    "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em;line-height:1.35}"
+    "figure{margin:1em 0}img{display:block;max-width:100%;height:auto}"
+    "figcaption{font-size:0.9em;color:#333}"
+    "p,figcaption,li{overflow-wrap:break-word}"
+    ".scroll{max-width:100%;overflow-x:auto}"
+    "table{border-collapse:collapse;margin:0.5em 0;font-size:0.9em}"
+    "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
+    "th{background:#eee}.skip{color:#777;font-style:italic}"
+    "nav a{margin-right:1em;display:inline-block}"
+    "@media print{body{max-width:none;padding:0}.scroll{overflow:visible}"
+    "figure,tr{break-inside:avoid}}")
+
+
+def _header(text):
+    """A table header that may wrap after `_`, `.`, `/` and `,` too (long column names)."""
+    return re.sub(r"([_./,])(?=\w)", r"\1<wbr>", html.escape(str(text)))
+
+
 def html_page(title, sections, outdir):
     """Self-contained: the PNGs in `outdir` are embedded as base64."""
-    out = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>%s</title>" % html.escape(title),
-           "<style>body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em}"
-           "table{border-collapse:collapse;margin:0.5em 0;font-size:0.9em}"
-           "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
-           "th{background:#eee}img{max-width:100%%}.skip{color:#777;font-style:italic}"
-           "nav a{margin-right:1em}</style></head><body>",
+    out = ["<!DOCTYPE html><html><head><meta charset='utf-8'>"
+           "<meta name='viewport' content='width=device-width, initial-scale=1'><title>%s</title>"
+           % html.escape(title),
+           "<style>%s</style></head><body>" % PAGE_CSS,
            "<h1>%s</h1><nav>" % html.escape(title)]
     out += ["<a href='#%s'>%s</a>" % (s.key, html.escape(s.title)) for s in sections]
     out.append("</nav>")
@@ -354,9 +377,10 @@ def html_page(title, sections, outdir):
                            "<figcaption>%s (%s)</figcaption></figure>"
                            % (html.escape(b[2]), data, _inline(b[2]), html.escape(b[1])))
             else:
-                out.append("<table><tr>%s</tr>" % "".join("<th>%s</th>" % html.escape(str(h)) for h in b[1]))
+                out.append("<div class='scroll'><table><tr>%s</tr>"
+                           % "".join("<th>%s</th>" % _header(h) for h in b[1]))
                 for row in b[2]:
                     out.append("<tr>%s</tr>" % "".join("<td>%s</td>" % html.escape(str(c)) for c in row))
-                out.append("</table>")
+                out.append("</table></div>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
