@@ -3,8 +3,9 @@
 
     plot_run.py FILE.h5 -o DIR [--run I]
 
-FILE is a `slung sim` file (run 0) or a sweep file; --run picks a run that
-kept its trajectory. Writes DIR/path_3d.png (Figs. 9, 13), positions.png
+FILE is a `slung sim` or `slung replay` file (one run: no --run needed) or a
+sweep file; --run I picks run I as the sweep numbers it (the /run column; a
+replay of run 72 holds run 72), which must have kept its trajectory. Writes DIR/path_3d.png (Figs. 9, 13), positions.png
 (Figs. 5, 10), attitude.png (Figs. 6, 12), distance.png (Figs. 7, 11),
 load_angles.png (Figs. 8, 14) and tension.png. Angles in degrees; the load
 angles are computed here from p_uav and p_load as MODEL.md §8 defines them.
@@ -38,20 +39,20 @@ def uav_name(i, n):
     return "UAV %d" % (i + 1)
 
 
-def offsets(res, run, tr):
+def offsets(res, row, tr):
     """Formation offsets Δ_i (N, 3) from /params; else the start positions
     relative to the reference (UAVs start at p_r(0) + Δ_i, MODEL.md §6)."""
     n = tr["p_uav"].shape[1]
     v = res.param_raw("formation.offsets")
-    if v is not None and np.asarray(v[run]).size == 3 * n:
-        return np.asarray(v[run], float).reshape(n, 3)
+    if v is not None and np.asarray(v[row]).size == 3 * n:
+        return np.asarray(v[row], float).reshape(n, 3)
     rows = [res.param_raw("formation.offsets.%d" % i) for i in range(n)]
     if all(r is not None for r in rows):
-        return np.array([np.asarray(r[run], float) for r in rows])
+        return np.array([np.asarray(r[row], float) for r in rows])
     return tr["p_uav"][0] - tr["p_ref"][0]
 
 
-def obstacles(res, run):
+def obstacles(res, row):
     out = []
     k = 0
     while True:
@@ -59,7 +60,7 @@ def obstacles(res, run):
         if c is None:
             break
         r = res.param_raw("obstacles.%d.radius" % k)
-        out.append((np.asarray(c[run], float), float(r[run]) if r is not None else 0.0))
+        out.append((np.asarray(c[row], float), float(r[row]) if r is not None else 0.0))
         k += 1
     return out
 
@@ -242,30 +243,52 @@ def plot_tension(tr, title, out, t_lift):
     plt.close(fig)
 
 
+def _runs_text(runs):
+    runs = [int(r) for r in runs]
+    if runs and runs == list(range(runs[0], runs[-1] + 1)) and len(runs) > 2:
+        return "%d..%d" % (runs[0], runs[-1])
+    return ", ".join(map(str, runs[:50])) + (", ..." if len(runs) > 50 else "")
+
+
+def choose_run(res, path, run):
+    """(run, row): the run index as the sweep numbers it (--run, /run, /trajectories/<run>)
+    and the row of the file that holds it. A one-run file (sim, replay) needs no --run;
+    a replay file holds only the run it re-ran, under that run's number."""
+    runs = res.trajectory_runs()
+    if run is None:
+        if res.n_runs == 1:
+            run = int(res.runs[0])
+        elif 0 in runs:
+            run = 0
+        else:
+            raise InputFileError("%s has %d runs; choose one with --run (runs with "
+                                 "trajectories: %s)" % (path, res.n_runs, _runs_text(runs) or "none"))
+    row = res.row_of(run)
+    if row is None:
+        if res.replay_of:
+            raise InputFileError("--run %d: %s is the replay of run %d of %s and holds that run only "
+                                 "(give --run %d, or no --run)"
+                                 % (run, path, res.replay_run, res.replay_of, res.replay_run))
+        raise InputFileError("--run %d is out of range: %s has runs %s"
+                             % (run, path, _runs_text(res.runs)))
+    return run, row
+
+
 def plot_run(path, outdir, run=None):
     res = Results(path)
     try:
-        runs = res.trajectory_runs()
-        if run is None:
-            if res.n_runs != 1 and 0 not in runs:
-                raise InputFileError("%s has %d runs; choose one with --run (runs with "
-                                     "trajectories: %s)" % (path, res.n_runs,
-                                                            ", ".join(map(str, runs[:50])) or "none"))
-            run = 0
-        if not 0 <= run < res.n_runs:
-            raise InputFileError("--run %d is out of range: %s has runs 0..%d"
-                                 % (run, path, res.n_runs - 1))
+        run, row = choose_run(res, path, run)
         tr = res.trajectory(run)
         need = ["t", "p_uav", "p_load", "p_ref", "euler", "euler_cmd"]
         missing = [k for k in need if k not in tr]
         if missing:
             raise InputFileError("trajectory of run %d lacks %s" % (run, ", ".join(missing)))
-        delta = offsets(res, run, tr)
-        obs = obstacles(res, run)
+        delta = offsets(res, row, tr)
+        obs = obstacles(res, row)
         ur = res.param_raw("metrics.uav_radius")
-        ur = float(ur[run]) if ur is not None else None
+        ur = float(ur[row]) if ur is not None else None
         name = res.spec_name or os.path.basename(path)
-        title = "%s, run %d (%s)" % (name, run, res.status[run])
+        title = "%s, run %d (%s)" % (name, run, res.status[row])
         os.makedirs(outdir, exist_ok=True)
         t_lift = lift_off(tr)
         plot_path(tr, obs, title, os.path.join(outdir, FIGURES[0]))

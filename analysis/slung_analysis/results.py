@@ -77,6 +77,12 @@ class Results:
         self.spec_name = _text(f.attrs.get("spec_name", self.spec.get("name", "")))
         self.varied = _json_attr(f.attrs, "varied_params", [])
         self.n_uav = int(f.attrs.get("n_uav", 0)) or self._guess_n_uav()
+        # The global run index of each row (a shard or replay file holds some runs only).
+        self.runs = (np.asarray(f["run"][()], dtype=np.int64) if "run" in f
+                     else np.arange(self.n_runs, dtype=np.int64))
+        # A `slung replay` file: the file and run it re-ran ("" / None otherwise).
+        self.replay_of = _text(f.attrs["replay_of"]) if "replay_of" in f.attrs else ""
+        self.replay_run = int(f.attrs["replay_run"]) if "replay_of" in f.attrs else None
 
     def close(self):
         self.f.close()
@@ -279,6 +285,11 @@ class Results:
     def role(self, role):
         spec = columns.MAIN_METRICS.get(role) or columns.UUB[role]
         return columns.resolve(self.f, spec)
+
+    def row_of(self, run):
+        """The row holding global run index `run`, or None."""
+        hit = np.flatnonzero(self.runs == run)
+        return int(hit[0]) if hit.size else None
 
     # ---------------------------------------------------------- trajectories
     def trajectory_runs(self):

@@ -162,7 +162,9 @@ void register_report(CLI::App& app, Action& action) {
       "attitude vs command, inter-agent distance, load angles, tensions). Runs analysis/plot_run.py.");
   plot->add_option("FILE", p->file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
   plot->add_option("-o,--out", p->out, "output directory")->required();
-  plot->add_option("--run", p->run, "run index (default 0); in a sweep file it must have kept its trajectory")
+  plot->add_option("--run", p->run,
+                   "run index as the sweep numbers it (a replay of run I holds run I; default: the one run of a "
+                   "sim or replay file, else 0); in a sweep file it must have kept its trajectory")
       ->check(CLI::NonNegativeNumber);
   plot->callback([p, &action] {
     action = [p] {

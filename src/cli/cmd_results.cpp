@@ -239,11 +239,11 @@ int cmd_replay(const ReplayOpts& opts) {
   if (fs::equivalent(o.file, o.output, ec)) throw InputError("--output", "the output is the input file");
   sweep::prepare_output(o.output, o.overwrite);
   const sweep::ReplayResult r = sweep::replay_run(o.file, o.run, o.every);
-  sweep::write_single_run(o.output, r.source, r.run);
+  sweep::write_single_run(o.output, r.source, r.run, o.file);
   std::printf("run %zu of %s: status %s", o.run, o.file.c_str(), to_string(r.run.row.status));
   if (!std::isnan(r.run.row.t_fail)) std::printf(" at t = %.3f s", r.run.row.t_fail);
-  std::printf("\nwrote %s (trajectory under /trajectories/%zu; figures: slung plot %s --run %zu -o figures/)\n",
-              o.output.c_str(), o.run, o.output.c_str(), o.run);
+  std::printf("\nwrote %s (run %zu of %s, trajectory under /trajectories/%zu; figures: slung plot %s -o figures/)\n",
+              o.output.c_str(), o.run, o.file.c_str(), o.run, o.output.c_str());
   if (r.identical) {
     std::printf("metrics identical to the stored row: yes (%zu columns compared bit for bit; wall-time columns "
                 "excluded)\n",
@@ -313,6 +313,8 @@ int cmd_info(const std::string& file) {
   const io::FileInfo& fi = rd.info();
   std::printf("%s: spec `%s`, %llu runs", file.c_str(), fi.spec_name.c_str(), (unsigned long long)fi.n_runs);
   if (fi.shard != "1/1") std::printf(" (shard %s of a %llu-run sweep)", fi.shard.c_str(), (unsigned long long)fi.n_runs_total);
+  if (!fi.replay_of.empty())
+    std::printf(" (replay of run %llu of %s)", (unsigned long long)fi.replay_run, fi.replay_of.c_str());
   std::printf(", n_uav %lld\n", (long long)fi.n_uav);
   std::printf("made by slung %s (%s) on %s with %lld rank(s) x %lld threads; spec hash %s\n",
               fi.tool_version.c_str(), fi.git_sha.c_str(), fi.created.c_str(), (long long)fi.ranks,

@@ -103,6 +103,8 @@ ResultsReader::ResultsReader(const std::string& path) {
     const std::string varied = h5::read_attr_str(root, "varied_params", "[]");
     fi.varied_params = nlohmann::json::parse(varied.empty() ? "[]" : varied).get<std::vector<std::string>>();
     fi.shard = h5::read_attr_str(root, "shard", "1/1");
+    fi.replay_of = h5::read_attr_str(root, "replay_of");
+    fi.replay_run = static_cast<std::uint64_t>(h5::read_attr_i64(root, "replay_run", 0));
     impl_->columns.metrics = read_column_infos(impl_->file.openGroup("metrics"));
     if (impl_->file.nameExists("uub")) impl_->columns.uub = read_column_infos(impl_->file.openGroup("uub"));
   } catch (const H5::Exception&) {

@@ -810,6 +810,10 @@ void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const
     h5::attr_i64(root, "n_uav", info.n_uav);
     h5::attr_str(root, "varied_params", nlohmann::json(info.varied_params).dump());
     h5::attr_str(root, "shard", info.shard);
+    if (!info.replay_of.empty()) {
+      h5::attr_str(root, "replay_of", info.replay_of);
+      h5::attr_u64(root, "replay_run", info.replay_run);
+    }
     h5::attr_str(root, "nondeterministic_attributes", R"(["created","threads","ranks"])");
     h5::attr_str(w.message, "checksum", w.message_checksum.text());
     const H5::Group group = h5::make_group(root, "params");

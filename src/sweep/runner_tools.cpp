@@ -88,11 +88,14 @@ SweepSource tuning_source(std::shared_ptr<const ExpandedPlan> inner, const std::
   return s;
 }
 
-void write_single_run(const std::string& output, const SweepSource& src, const OneRun& run) {
+void write_single_run(const std::string& output, const SweepSource& src, const OneRun& run,
+                      const std::string& replay_of) {
   std::vector<io::ResultRow> rows{run.row};
   io::WriteInput in = write_input(src, rows);
   in.info.threads = 1;
   in.info.shard = "1/1";
+  in.info.replay_of = replay_of;
+  in.info.replay_run = run.row.run;
   if (run.has_trajectory) {
     in.trajectory_runs = {run.row.run};
     in.load_trajectory = [&run](std::uint64_t) { return run.trajectory; };

@@ -100,3 +100,39 @@ def test_real_sim_file_all_figures(tmp_path):
         if "alpha" in g:
             np.testing.assert_allclose(geometry.out_of_plane_angle(g["p_uav"][()], g["p_load"][()]),
                                        g["alpha"][()], atol=1e-9)
+
+
+def test_replay_then_plot_with_the_run_number_and_without(tmp_path):
+    """`slung replay FILE --run 2 -o r.h5` records which run of which file it is; `slung plot r.h5`
+    takes --run 2 (the number the user knows) or no --run, and refuses another number by name."""
+    if not BIN:
+        pytest.skip("SLUNG_BINARY is not set (ctest sets it)")
+    import json
+    spec = {"name": "replay_plot", "seed": 3,
+            "base": {"reference": {"kind": "min_jerk", "start": [0, 0, 0], "goal": [3, 3, 3], "duration": 4},
+                     "obstacles": [{"center": [1.8, 1.4, 1.9], "radius": 0.2}],
+                     "integration": {"t_end": 5, "abs_tol": 1e-4, "rel_tol": 1e-4}},
+            "grid": {"plant.load.mass": [0.1, 0.2, 0.3]},
+            "output": {"file": str(tmp_path / "sweep.h5"), "trajectories": {"runs": "none"}}}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    run = lambda *a: subprocess.run([BIN] + [str(x) for x in a], capture_output=True, text=True, timeout=300)
+    p = run("run", tmp_path / "spec.json", "-j", "1", "--quiet")
+    assert p.returncode == 0, p.stdout + p.stderr
+    p = run("replay", tmp_path / "sweep.h5", "--run", 2, "-o", tmp_path / "replay2.h5")
+    assert p.returncode == 0, p.stdout + p.stderr
+    import h5py
+    with h5py.File(tmp_path / "replay2.h5", "r") as f:
+        assert f.attrs["replay_of"] == str(tmp_path / "sweep.h5") and int(f.attrs["replay_run"]) == 2
+        assert list(f["run"][()]) == [2] and "2" in f["trajectories"]
+    p = run("info", tmp_path / "replay2.h5")
+    assert p.returncode == 0 and "replay of run 2 of %s" % (tmp_path / "sweep.h5") in p.stdout, p.stdout
+    for extra, out in ((["--run", 2], "with"), ([], "without")):
+        p = run("plot", tmp_path / "replay2.h5", "-o", tmp_path / out, *extra)
+        assert p.returncode == 0, (extra, p.stdout + p.stderr)
+        check_figures(tmp_path / out)
+    p = run("plot", tmp_path / "replay2.h5", "-o", tmp_path / "bad", "--run", 0)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "replay of run 2 of %s" % (tmp_path / "sweep.h5") in p.stderr and "--run 2" in p.stderr, p.stderr
+    # the sweep itself kept no trajectory of run 2: plot says so and names replay
+    p = run("plot", tmp_path / "sweep.h5", "-o", tmp_path / "none", "--run", 2)
+    assert p.returncode == 2 and "slung replay" in p.stderr, p.stderr

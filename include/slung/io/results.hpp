@@ -58,6 +58,9 @@ struct FileInfo {
   std::int64_t n_uav = 0;
   std::vector<std::string> varied_params;
   std::string shard = "1/1";
+  /// A `slung replay` file: the results file its run was replayed from (as given), else "".
+  std::string replay_of;
+  std::uint64_t replay_run = 0;  ///< and that run's index there (= /run[0]), when replay_of is set
 };
 
 /// The columns of /metrics and /uub, in order (metric_columns(n_uav),

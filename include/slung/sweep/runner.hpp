@@ -209,8 +209,10 @@ struct ExpandedPlan {
 SweepSource tuning_source(std::shared_ptr<const ExpandedPlan> inner, const std::vector<std::vector<double>>& xs,
                           std::shared_ptr<const ExpandedPlan> oos = nullptr, const std::vector<double>* oos_x = nullptr);
 
-/// Writes the single-row file of one run (`slung sim`, `slung replay`).
-void write_single_run(const std::string& output, const SweepSource& source, const OneRun& run);
+/// Writes the single-row file of one run (`slung sim`, `slung replay`). `replay_of`: the results file
+/// the run was replayed from (attributes replay_of and replay_run; docs/FILE_FORMAT.md), "" for sim.
+void write_single_run(const std::string& output, const SweepSource& source, const OneRun& run,
+                      const std::string& replay_of = "");
 
 }  // namespace slung::sweep
 
