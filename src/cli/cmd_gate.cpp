@@ -6,6 +6,7 @@
 #include <slung/sweep/gate.hpp>
 #include <slung/sweep/spec.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -139,7 +140,23 @@ int cmd_check(const CheckOpts& o) {
 struct CompareOpts {
   std::string now, baseline, junit, markdown;
   sweep::CompareOptions c;
+  bool all = false;
 };
+
+// The metrics the report leads with (analysis/slung_analysis/columns.py, MAIN_METRICS: its clearance
+// is the least of the three), shown first and always; the others only when beyond tolerance or --all.
+const std::vector<std::string> kKeyMetrics{"tracking_settled_max", "swing_max_settled", "distance_min",
+                                           "clearance_min_uav",    "clearance_min_load", "clearance_min_cable",
+                                           "tension_max",          "effort"};
+
+// Largest relative change first (a value that became or stopped being NaN, or moved off 0, is inf), then
+// the largest absolute one; NaN last.
+bool larger_change(const sweep::MetricComparison* a, const sweep::MetricComparison* b) {
+  auto key = [](double x) { return std::isnan(x) ? -1.0 : x; };
+  if (key(a->max_rel) != key(b->max_rel)) return key(a->max_rel) > key(b->max_rel);
+  if (key(a->max_abs) != key(b->max_abs)) return key(a->max_abs) > key(b->max_abs);
+  return a->metric < b->metric;
+}
 
 std::string runs_text(const std::vector<std::uint64_t>& runs, std::size_t shown = 8) {
   std::string s;
@@ -184,14 +201,6 @@ int cmd_compare(const CompareOpts& o) {
   cases.push_back({"status", c.status_changed_runs.empty() ? "" : "status changed in " +
                                  std::to_string(c.status_changed_runs.size()) + " runs: " + status_text,
                    c.status_changed_runs.empty() ? "" : "runs " + runs_text(c.status_changed_runs, 50)});
-  std::printf("%-28s %11s %6s %11s %6s  %-25s %-25s %s\n", o.c.metrics.empty() ? "metric (changed only)" : "metric",
-              "max |abs|", "run", "max rel", "run", "median before -> after", "p95 before -> after", "runs beyond");
-  md << "| metric | max abs change (run) | max rel change (run) | median before → after | p95 before → after | runs "
-        "beyond tolerance |\n|---|---:|---:|---:|---:|---:|\n";
-  if (changed == 0 && o.c.metrics.empty()) {
-    std::printf("  (none)\n");
-    md << "| (no metric changed) | | | | | |\n";
-  }
   for (const auto& m : c.metrics) {
     const std::string detail = "max |abs| " + num(m.max_abs) + " (run " + std::to_string(m.max_abs_run) +
                                "), max rel " + num(m.max_rel) + " (run " + std::to_string(m.max_rel_run) +
@@ -200,14 +209,60 @@ int cmd_compare(const CompareOpts& o) {
     cases.push_back({m.metric,
                      m.beyond.empty() ? "" : std::to_string(m.beyond.size()) + " runs beyond tolerance: " + detail,
                      m.beyond.empty() ? detail : detail + "\nruns " + runs_text(m.beyond, 50)});
-    if (m.max_abs == 0.0 && o.c.metrics.empty()) continue;
-    std::printf("%-28s %11s %6llu %11s %6llu  %-25s %-25s %zu%s\n", m.metric.c_str(), num(m.max_abs).c_str(),
-                (unsigned long long)m.max_abs_run, num(m.max_rel).c_str(), (unsigned long long)m.max_rel_run,
-                shift(m.median_before, m.median_after).c_str(), shift(m.p95_before, m.p95_after).c_str(),
-                m.beyond.size(), m.beyond.empty() ? "" : (" (" + runs_text(m.beyond, 5) + ")").c_str());
-    md << "| `" << m.metric << "` | " << num(m.max_abs) << " (" << m.max_abs_run << ") | " << num(m.max_rel) << " ("
-       << m.max_rel_run << ") | " << shift(m.median_before, m.median_after) << " | " << shift(m.p95_before, m.p95_after)
-       << " | " << m.beyond.size() << (m.beyond.empty() ? "" : " (" + runs_text(m.beyond, 5) + ")") << " |\n";
+  }
+  // What the tables show: the --metrics named, in their order; else the key metrics, then the others
+  // by largest relative change (only those beyond tolerance, unless --all).
+  std::vector<const sweep::MetricComparison*> key, rest;
+  for (const std::string& k : o.c.metrics.empty() ? kKeyMetrics : std::vector<std::string>{})
+    for (const auto& m : c.metrics)
+      if (m.metric == k) key.push_back(&m);
+  for (const auto& m : c.metrics)
+    if (std::find(key.begin(), key.end(), &m) == key.end()) rest.push_back(&m);
+  if (o.c.metrics.empty()) std::stable_sort(rest.begin(), rest.end(), larger_change);
+  // Without --all: at most kOtherShown of the others beyond tolerance (the largest changes); the rest counted.
+  constexpr std::size_t kOtherShown = 10;
+  std::size_t hidden_beyond = 0, hidden_within = 0, hidden_same = 0;
+  if (!o.all && o.c.metrics.empty()) {
+    std::vector<const sweep::MetricComparison*> shown;
+    for (const sweep::MetricComparison* m : rest)
+      if (!m->beyond.empty() && shown.size() < kOtherShown)
+        shown.push_back(m);
+      else
+        ++(!m->beyond.empty() ? hidden_beyond : m->max_abs > 0.0 ? hidden_within : hidden_same);
+    rest = shown;
+  }
+  auto table = [&](const std::string& title, const std::vector<const sweep::MetricComparison*>& rows) {
+    if (rows.empty()) return;
+    std::printf("%-28s %11s %6s %11s %6s  %-25s %-25s %s\n", title.c_str(), "max |abs|", "run", "max rel", "run",
+                "median before -> after", "p95 before -> after", "runs beyond");
+    md << "| " << title << " | max abs change (run) | max rel change (run) | median before → after | p95 before → "
+       << "after | runs beyond tolerance |\n|---|---:|---:|---:|---:|---:|\n";
+    for (const sweep::MetricComparison* p : rows) {
+      const sweep::MetricComparison& m = *p;
+      std::printf("%-28s %11s %6llu %11s %6llu  %-25s %-25s %zu%s\n", m.metric.c_str(), num(m.max_abs).c_str(),
+                  (unsigned long long)m.max_abs_run, num(m.max_rel).c_str(), (unsigned long long)m.max_rel_run,
+                  shift(m.median_before, m.median_after).c_str(), shift(m.p95_before, m.p95_after).c_str(),
+                  m.beyond.size(), m.beyond.empty() ? "" : (" (" + runs_text(m.beyond, 5) + ")").c_str());
+      md << "| `" << m.metric << "` | " << num(m.max_abs) << " (" << m.max_abs_run << ") | " << num(m.max_rel)
+         << " (" << m.max_rel_run << ") | " << shift(m.median_before, m.median_after) << " | "
+         << shift(m.p95_before, m.p95_after) << " | " << m.beyond.size()
+         << (m.beyond.empty() ? "" : " (" + runs_text(m.beyond, 5) + ")") << " |\n";
+    }
+    md << "\n";
+  };
+  if (!o.c.metrics.empty()) {
+    table("metric", rest);
+  } else {
+    table("key metric", key);
+    table(o.all ? "other metric (largest rel first)" : "other metric beyond tolerance (largest rel first)", rest);
+    if (!o.all) {
+      const std::string line = (hidden_beyond ? std::to_string(hidden_beyond) + " more beyond tolerance, " : "") +
+                               std::to_string(hidden_within) + " other metric(s) changed within tolerance, " +
+                               std::to_string(hidden_same) + " unchanged" +
+                               (hidden_beyond + hidden_within ? " (--all lists every metric)" : "");
+      std::printf("%s\n", line.c_str());
+      md << line << "\n\n";
+    }
   }
   std::printf("%zu of %zu metrics changed, %zu beyond tolerance: %s%s\n", changed, c.metrics.size(), beyond,
               verdict.c_str(), c.within() ? "" : " (exit 3)");
@@ -246,7 +301,12 @@ void register_gate(CLI::App& app, Action& action) {
     c->add_option("NEW", o->now, "results file to check")->required()->check(CLI::ExistingFile);
     c->add_option("BASELINE", o->baseline, "results file of the last good build")->required()->check(CLI::ExistingFile);
     c->add_option("--metrics", o->c.metrics,
-                  "metric columns to compare (`uub.<name>` for /uub; default: every column but wall time)");
+                  "metric columns to compare, shown in this order: repeated or comma-separated (`a,b`); "
+                  "`uub.<name>` for /uub (default: every column but wall time)")
+        ->delimiter(',');
+    c->add_flag("--all", o->all,
+                "list every metric (default: the key metrics the report leads with, then only the others "
+                "beyond tolerance, and a count of the rest); sorted by largest relative change");
     c->add_option("--rtol", o->c.rtol, "relative tolerance: |new - old| <= atol + rtol |old|")->capture_default_str();
     c->add_option("--atol", o->c.atol, "absolute tolerance")->capture_default_str();
     c->add_option("--markdown", o->markdown, "also write the tables as Markdown (for a pull-request comment)");

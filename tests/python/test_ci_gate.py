@@ -215,16 +215,82 @@ def test_compare_of_other_gains_reports_changes_and_exits_3(baseline, tmp_path):
     assert p.returncode == 3, p.stdout + p.stderr
     assert "same varied parameters" in p.stdout  # the spec hash differs, the runs are the same
     assert re.search(r"^  collided -> ok +[1-9]", p.stdout, re.M), p.stdout
-    assert re.search(r"^tracking_rms +\S+ +\d+ ", p.stdout, re.M), p.stdout
+    assert re.search(r"^tracking_settled_max +\S+ +\d+ ", p.stdout, re.M), p.stdout  # a key metric
     assert "BEYOND tolerance" in p.stdout
     cases = junit_cases(xml)
     assert cases["status"] and "collided -> ok" in cases["status"]
     assert cases["tracking_rms"] and "beyond tolerance" in cases["tracking_rms"]
     text = md.read_text()
-    assert "| collided -> ok |" in text and "| `tracking_rms` |" in text
+    assert "| collided -> ok |" in text and "| `tracking_settled_max` |" in text
     # --metrics narrows it; a huge tolerance passes the metrics but not the status change
     p = slung("compare", new, baseline, "--metrics", "tracking_rms", "--rtol", 1e9, "--atol", 1e9)
     assert p.returncode == 3 and "1 of 1 metrics changed, 0 beyond tolerance" in p.stdout, p.stdout
+
+
+KEY_METRICS = ["tracking_settled_max", "swing_max_settled", "distance_min", "clearance_min_uav",
+               "clearance_min_load", "clearance_min_cable", "tension_max", "effort"]
+
+
+def table_rows(stdout):
+    """(title, [(metric, max rel, runs beyond)]) of each metric table compare printed, in order."""
+    tables = []
+    for line in stdout.splitlines():
+        w = line.split()
+        if "max |abs|" in line:
+            tables.append((line.split("  ")[0].strip(), []))
+        elif tables and len(w) >= 5 and re.fullmatch(r"\d+", w[2]) and re.fullmatch(r"\d+", w[4]):
+            tables[-1][1].append((w[0], float(w[3]), int(w[11])))
+    return tables
+
+
+def test_compare_key_metrics_first_then_a_count_or_all(baseline, tmp_path):
+    new = tmp_path / "k10.h5"
+    assert slung("run", spec_with(tmp_path, None, k=10), "-o", new, "--quiet").returncode == 0
+    # a huge tolerance: only a value that became or stopped being NaN (a collision time) is beyond it
+    p = slung("compare", new, baseline, "--rtol", 1e9, "--atol", 1e9)
+    tables = table_rows(p.stdout)
+    assert tables[0][0] == "key metric" and [r[0] for r in tables[0][1]] == KEY_METRICS, p.stdout
+    assert [t for t, _ in tables[1:]] in ([], ["other metric beyond tolerance (largest rel first)"]), p.stdout
+    shown_beyond = tables[1][1] if len(tables) > 1 else []
+    assert all(b > 0 for _, _, b in shown_beyond), p.stdout
+    n_total, n_changed = (int(re.search(r"^(\d+) of (\d+) metrics changed", p.stdout, re.M).group(k)) for k in (2, 1))
+    m = re.search(r"^(\d+) other metric\(s\) changed within tolerance, (\d+) unchanged \(--all lists every metric\)$",
+                  p.stdout, re.M)
+    assert m and int(m.group(1)) > 10, p.stdout  # none hidden beyond tolerance: no "N more beyond" before it
+    assert len(KEY_METRICS) + len(shown_beyond) + int(m.group(1)) + int(m.group(2)) == n_total
+    p_all = slung("compare", new, baseline, "--rtol", 1e9, "--atol", 1e9, "--all")
+    tables = table_rows(p_all.stdout)
+    assert [t for t, _ in tables] == ["key metric", "other metric (largest rel first)"], p_all.stdout
+    assert [r[0] for r in tables[0][1]] == KEY_METRICS
+    rel = [r[1] for r in tables[1][1]]
+    assert len(tables[0][1]) + len(rel) == n_total and rel == sorted(rel, reverse=True) and rel[0] > rel[-1]
+    assert sum(r > 0 for r in rel) + sum(r[1] > 0 for r in tables[0][1]) <= n_changed
+    assert p_all.returncode == p.returncode and "--all lists" not in p_all.stdout
+    # tight tolerance: the ten largest other changes beyond it follow the key metrics, the rest counted
+    p = slung("compare", new, baseline, "--rtol", 1e-6)
+    tables = table_rows(p.stdout)
+    assert [t for t, _ in tables] == ["key metric", "other metric beyond tolerance (largest rel first)"], p.stdout
+    assert len(tables[1][1]) == 10 and all(b > 0 for _, _, b in tables[1][1])
+    assert [r[0] for r in tables[1][1]] == [r[0] for r in table_rows(p_all.stdout)[1][1][:10]]
+    m = re.search(r"^(\d+) more beyond tolerance, (\d+) other metric\(s\) changed within tolerance, (\d+) unchanged "
+                  r"\(--all lists every metric\)$", p.stdout, re.M)
+    assert m and len(KEY_METRICS) + 10 + sum(int(x) for x in m.groups()) == n_total, p.stdout
+
+
+def test_compare_metrics_comma_list_equals_repeated(baseline, tmp_path):
+    new = tmp_path / "k12.h5"
+    assert slung("run", spec_with(tmp_path, None, k=12), "-o", new, "--quiet").returncode == 0
+    names = ["tracking_rms", "effort", "uub.B_s"]
+    comma = slung("compare", new, baseline, "--metrics", ",".join(names), "--markdown", tmp_path / "a.md")
+    repeated = slung("compare", new, baseline, *[x for n in names for x in ("--metrics", n)],
+                     "--markdown", tmp_path / "b.md")
+    assert comma.returncode == repeated.returncode == 3, comma.stdout + comma.stderr
+    assert comma.stdout.replace("a.md", "b.md") == repeated.stdout.replace("a.md", "b.md")
+    assert (tmp_path / "a.md").read_text() == (tmp_path / "b.md").read_text()
+    assert [r[0] for r in table_rows(comma.stdout)[0][1]] == names, comma.stdout
+    assert re.search(r"^\d of 3 metrics changed", comma.stdout, re.M), comma.stdout
+    p = slung("compare", new, baseline, "--metrics", "tracking_rms,effortt")
+    assert p.returncode == 2 and "effortt" in p.stderr and "did you mean `effort`" in p.stderr, p.stderr
 
 
 def test_compare_refuses_other_runs(baseline, tmp_path):
