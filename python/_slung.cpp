@@ -77,6 +77,49 @@ py::dict simulate_json(const std::string& text, bool keep_trajectory, int every)
   return run_scenario(slung::scenario_from_json(slung::parse_json_text(text, "the scenario")), keep_trajectory, every);
 }
 
+// slung.scenario: the resolved scenario (JSON text) of a scenario file (`is_path`) or JSON text with
+// `overrides` {dotted path: value} set, resolved as `slung run` resolves the one run of the spec
+// {"base_file" or "base": it, "grid": {path: [value], ...}}: the same defaults, the same derived
+// values and the same errors (an override's are named `overrides.<path>`, not `grid.<path>`).
+std::string resolve_scenario(const std::string& source, bool is_path, const std::string& overrides_text,
+                             const std::string& base_dir) {
+  nlohmann::json spec = {{"name", "scenario"}};
+  // The scenario alone first: its errors as `slung sim` (a file) or simulate() (a dict) says them.
+  if (is_path) {
+    (void)slung::load_scenario_file(source);
+    spec["base_file"] = source;
+  } else {
+    spec["base"] = slung::parse_json_text(source, "the scenario");
+    (void)slung::scenario_from_json(spec["base"]);
+  }
+  const nlohmann::json overrides = slung::parse_json_text(overrides_text, "overrides");
+  if (!overrides.is_object()) throw slung::InputError("overrides", "must be a dict {\"dotted.path\": value}");
+  if (!overrides.empty()) {
+    nlohmann::json grid = nlohmann::json::object();
+    for (const auto& [path, value] : overrides.items()) grid[path] = nlohmann::json::array({value});
+    spec["grid"] = grid;
+  }
+  const std::string name = is_path ? source : "the scenario";
+  nlohmann::json user;
+  try {  // unknown keys and wrong types, of the base and of the overrides
+    user = slung::sweep::SweepPlan::from_json(spec, name, base_dir).run(0).scenario;
+  } catch (const slung::InputError& e) {
+    std::string what = e.what(), path = e.path();
+    for (const auto& [p, v] : overrides.items()) {  // a grid's one value is `grid.<path>.0`
+      const std::string from = "`grid." + p + ".0`", to = "`overrides." + p + "`";
+      for (std::size_t at = 0; (at = what.find(from, at)) != std::string::npos; at += to.size()) what.replace(at, from.size(), to);
+    }
+    for (std::size_t at = 0; (at = what.find("`grid.", at)) != std::string::npos; at += 11) what.replace(at, 6, "`overrides.");
+    if (path.rfind("grid.", 0) == 0) path.replace(0, 5, "overrides.");
+    throw slung::InputError(path, what, slung::InputError::Verbatim{});
+  }
+  try {  // out-of-range values and what resolution refuses, as `slung sim` says them
+    return slung::scenario_to_json(slung::scenario_from_json(user)).dump();
+  } catch (const slung::InputError& e) {
+    throw slung::InputError(e.path(), name + ": " + e.what(), slung::InputError::Verbatim{});
+  }
+}
+
 // As `slung run` runs a spec, without progress output; returns the file written.
 std::string run_plan(const slung::sweep::SweepPlan& plan, const std::string& output, int threads, bool overwrite,
                      bool resume) {
@@ -111,6 +154,8 @@ PYBIND11_MODULE(_slung, m) {
 
   m.def("simulate_file", &simulate_file, py::arg("path"), py::arg("trajectory"), py::arg("every"));
   m.def("simulate_json", &simulate_json, py::arg("text"), py::arg("trajectory"), py::arg("every"));
+  m.def("resolve_scenario", &resolve_scenario, py::arg("source"), py::arg("is_path"), py::arg("overrides"),
+        py::arg("base_dir"));
   m.def(
       "run_file",
       [](const std::string& path, const std::string& output, int threads, bool overwrite, bool resume) {

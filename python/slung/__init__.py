@@ -1,7 +1,8 @@
 """slung from Python: one closed-loop run, sweeps, and their results files.
 
     import slung
-    r = slung.simulate({})                    # the paper's scenario; or a scenario file
+    r = slung.simulate({})                    # the paper's first scenario (no obstacle); or a file
+    sc = slung.scenario("sweeps/scenarios/paper_obstacle.json", overrides={"plant.load.mass": 0.3})
     r.status, r.metrics["tracking_settled_max"], r.trajectory["p_load"].shape
     path = slung.run("sweeps/ci_smoke.json", output="ci.h5", threads=2)
     runs = slung.load(path)                   # pandas: one row per run
@@ -52,10 +53,37 @@ def _to_json(obj, what):
         raise InputError("%s is not JSON: %s" % (what, e)) from None
 
 
+def scenario(scenario, overrides=None):
+    """The resolved scenario, every default filled in, as a dict: of a
+    scenario file (a path) or dict, with `overrides` {"dotted.path": value}
+    set as a sweep spec's `grid` sets them ("plant.load.mass",
+    "obstacles.0.center", "plant.air.wind.0"). It is the dict `slung run`
+    runs for that spec (a one-run file stores it as /params@scenario), and
+    simulate() takes it. Bad input (unknown key, wrong type, a file that is
+    not there) raises InputError with the CLI's message; an override's is
+    named `overrides.<path>`."""
+    overrides = {} if overrides is None else overrides
+    if not isinstance(overrides, dict):
+        raise TypeError("overrides: a dict {\"dotted.path\": value}, not %s" % type(overrides).__name__)
+    text = _to_json(overrides, "overrides")
+    if isinstance(scenario, (str, os.PathLike)):
+        path = os.fspath(scenario)
+        if not os.path.isfile(path):
+            raise InputError("no such scenario file: %s" % path)
+        out = _slung.resolve_scenario(path, True, text, os.getcwd())
+    elif isinstance(scenario, dict):
+        out = _slung.resolve_scenario(_to_json(scenario, "the scenario"), False, text, os.getcwd())
+    else:
+        raise TypeError("scenario: a dict or the path of a scenario file, not %s" % type(scenario).__name__)
+    return json.loads(out)
+
+
 def simulate(scenario, trajectory=True, every=1):
     """Run one scenario: a dict (any subset of keys; {} is the paper's
-    scenario) or the path of a scenario file. Keeps every `every`-th sample
-    of the trajectory unless trajectory=False."""
+    first scenario, Figs. 5-9, without the obstacle: MODEL.md §10) or the
+    path of a scenario file (sweeps/scenarios/paper_obstacle.json is the
+    second, Figs. 10-14). scenario() adds overrides. Keeps every `every`-th
+    sample of the trajectory unless trajectory=False."""
     if isinstance(scenario, (str, os.PathLike)):
         fields = _slung.simulate_file(os.fspath(scenario), trajectory, every)
     elif isinstance(scenario, dict):

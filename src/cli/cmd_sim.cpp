@@ -94,7 +94,7 @@ void register_sim(CLI::App& app, Action& action) {
   CLI::App* cmd = app.add_subcommand(
       "sim", "Run one scenario: print status, key metrics and the UUB bound, and write an HDF5 file\n"
              "(the sweep layout with n_runs = 1; the trajectory under /trajectories/0).");
-  cmd->add_option("SCENARIO", o->scenario, "scenario JSON file; {} is the paper's scenario (MODEL.md §10)")
+  cmd->add_option("SCENARIO", o->scenario, "scenario JSON file; {} is the paper's first scenario, without the obstacle (MODEL.md §10)")
       ->required();
   cmd->add_option("-o,--output", o->output, "output HDF5 file")->capture_default_str();
   cmd->add_flag("--overwrite", o->overwrite, "replace an existing output file");

@@ -244,3 +244,58 @@ def test_other_bad_input_raises_value_error(tmp_path):
     with pytest.raises(ValueError, match="threads"):
         slung.run({"name": "x", "base": SHORT}, output=tmp_path / "x.h5", threads=0)
     assert not (tmp_path / "x.h5").exists()
+
+
+PAPER_OBSTACLE = os.path.join(os.environ.get("SLUNG_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", "..")),
+                              "sweeps", "scenarios", "paper_obstacle.json")
+OVERRIDES = {"plant.load.mass": 0.3, "obstacles.0.center": [8.0, 7.0, 9.5], "plant.air.wind.1": 0.4,
+             "control.nngdac.k": 10, "integration.t_end": 1}
+
+
+def test_scenario_with_overrides_equals_the_clis_resolved_scenario(tmp_path):
+    """slung.scenario(file, overrides) is the scenario `slung run` resolves for the spec that sets the
+    same dotted paths on that file (its one-run file stores it as /params@scenario)."""
+    spec = {"name": "one", "base_file": os.path.abspath(PAPER_OBSTACLE),
+            "grid": {path: [value] for path, value in OVERRIDES.items()}}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    p = cli("run", tmp_path / "spec.json", "-o", tmp_path / "one.h5", "--quiet")
+    assert p.returncode == 0, p.stdout + p.stderr
+    with h5py.File(tmp_path / "one.h5", "r") as f:
+        from_cli = json.loads(f["params"].attrs["scenario"])
+    sc = slung.scenario(PAPER_OBSTACLE, overrides=OVERRIDES)
+    assert sc == from_cli
+    assert sc["plant"]["load"]["mass"] == 0.3 and sc["obstacles"][0]["center"] == [8.0, 7.0, 9.5]
+    assert sc["plant"]["air"]["wind"][1] == 0.4 and sc["n_uav"] == 2 and "formation" in sc
+    with open(PAPER_OBSTACLE) as fh:  # a dict gives the same; a resolved scenario resolves to itself
+        assert slung.scenario(json.load(fh), OVERRIDES) == sc
+    assert slung.scenario(sc) == sc
+    assert slung.scenario(PAPER_OBSTACLE) == slung.scenario(PAPER_OBSTACLE, {}) != sc
+    # and it runs as the CLI ran it
+    r = slung.simulate(sc, trajectory=False)
+    with h5py.File(tmp_path / "one.h5", "r") as f:
+        assert same_bits(r.metrics["tracking_rms"], f["metrics/tracking_rms"][0])
+
+
+def test_scenario_errors_are_the_clis(tmp_path):
+    spec = {"name": "bad", "base_file": os.path.abspath(PAPER_OBSTACLE), "grid": {"plant.load.mas": [0.3]}}
+    (tmp_path / "spec.json").write_text(json.dumps(spec))
+    message = cli_error("run", tmp_path / "spec.json", "-o", tmp_path / "bad.h5")
+    assert "`grid.plant.load.mas`" in message and "did you mean `plant.load.mass`" in message
+    with pytest.raises(ValueError) as e:
+        slung.scenario(PAPER_OBSTACLE, overrides={"plant.load.mas": 0.3})
+    assert "`overrides.plant.load.mas`" in str(e.value)
+    assert str(e.value).replace("`overrides.", "`grid.").split(": ", 1)[1] == message.split(": ", 1)[1]
+    # a value out of range: the words `slung sim` uses for that scenario file
+    bad = tmp_path / "heavy.json"
+    bad.write_text(json.dumps({"plant": {"load": {"mass": -1}}}))
+    message = cli_error("sim", bad, "-o", tmp_path / "heavy.h5")
+    with pytest.raises(ValueError) as e:
+        slung.scenario(str(bad))
+    assert str(e.value) == message
+    with pytest.raises(ValueError) as e:
+        slung.scenario({}, overrides={"plant.load.mass": -1})
+    assert "`plant.load.mass`: must be > 0 (got -1)" in str(e.value)
+    with pytest.raises(ValueError, match="no such scenario file"):
+        slung.scenario(tmp_path / "missing.json")
+    with pytest.raises(TypeError):
+        slung.scenario({}, overrides=[("plant.load.mass", 1)])
