@@ -3,11 +3,19 @@
 
     plot_run.py FILE.h5 -o DIR [--run I]
 
+Each figure's title names the paper's figure it reproduces (PAPER_FIGURES:
+the first number without obstacles, the second with); clearance.png
+(clearance of UAVs, load and cables to each obstacle against time, with the
+contact line and the APF influence radius, and |a_obs| below) and
+tension.png have no counterpart in the paper. Fonts are 8 pt or more at the
+figure's own size (STYLE).
+
 FILE is a `slung sim` or `slung replay` file (one run: no --run needed) or a
 sweep file; --run I picks run I as the sweep numbers it (the /run column; a
-replay of run 72 holds run 72), which must have kept its trajectory. Writes DIR/path_3d.png (Figs. 9, 13), positions.png
-(Figs. 5, 10), attitude.png (Figs. 6, 12), distance.png (Figs. 7, 11),
-load_angles.png (Figs. 8, 14) and tension.png. Angles in degrees; the load
+replay of run 72 holds run 72), which must have kept its trajectory.
+Writes DIR/path_3d.png (Figs. 9, 13), positions.png (Figs. 5, 10),
+attitude.png (Figs. 6, 12), distance.png (Figs. 7, 11), load_angles.png
+(Figs. 8, 14), tension.png and clearance.png. Angles in degrees; the load
 angles are computed here from p_uav and p_load as MODEL.md §8 defines them.
 Exit 2 on bad input (no such file, run without trajectory).
 """
@@ -30,7 +38,28 @@ from slung_analysis import geometry  # noqa: E402
 from slung_analysis.results import InputFileError, Results  # noqa: E402
 
 FIGURES = ["path_3d.png", "positions.png", "attitude.png", "distance.png",
-           "load_angles.png", "tension.png"]
+           "load_angles.png", "tension.png", "clearance.png"]
+
+# The paper's figure each PNG reproduces: (without obstacles, with obstacles); None: none does.
+PAPER_FIGURES = {"path_3d.png": (9, 13), "positions.png": (5, 10), "attitude.png": (6, 12),
+                 "distance.png": (7, 11), "load_angles.png": (8, 14), "tension.png": None,
+                 "clearance.png": None}
+
+# Sizes in points at the figure's own size (figsize, in inches; the PNG's dpi is only the
+# pixel density): nothing below 8 pt, so a figure printed at its size stays readable.
+STYLE = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "xtick.labelsize": 8,
+         "ytick.labelsize": 8, "legend.fontsize": 8, "figure.titlesize": 10,
+         "legend.title_fontsize": 8}
+DPI = 130
+
+
+def figure_title(name, what, run_title, with_obstacles):
+    """`what`, and the paper's figure it reproduces, over the run's own line."""
+    figs = PAPER_FIGURES.get(name)
+    if figs is None:
+        return "%s\n%s" % (what, run_title)
+    return "%s (as the paper's Fig. %d, %s obstacle)\n%s" % (
+        what, figs[1] if with_obstacles else figs[0], "with" if with_obstacles else "no", run_title)
 
 
 def uav_name(i, n):
@@ -60,7 +89,10 @@ def obstacles(res, row):
         if c is None:
             break
         r = res.param_raw("obstacles.%d.radius" % k)
-        out.append((np.asarray(c[row], float), float(r[row]) if r is not None else 0.0))
+        c = np.asarray(c[row], float)
+        if np.all(np.isfinite(c)):  # a run without obstacle k has NaN in a sweep's union column
+            rr = float(r[row]) if r is not None else 0.0
+            out.append((c, rr if np.isfinite(rr) else 0.0))
         k += 1
     return out
 
@@ -90,33 +122,150 @@ def _min_span(ax, data, span):
         ax.set_ylim(mid - span / 2, mid + span / 2)
 
 
+def _sphere(ax, c, r, **kw):
+    u, v = np.mgrid[0:2 * np.pi:40j, 0:np.pi:20j]
+    ax.plot_surface(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v),
+                    c[2] + r * np.cos(v), linewidth=0, antialiased=True, shade=True, **kw)
+
+
+def formation_instants(tr, obs, k=5):
+    """Sample indices at which the formation is drawn: the closest approach of a UAV to
+    each obstacle, then k instants evenly spread along the path the team flew (not in
+    time: a hover would stack them), leaving out any within 8% of the path of another."""
+    p = tr["p_uav"].mean(axis=1)
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
+    picks = [int(np.argmin(np.linalg.norm(tr["p_uav"] - c, axis=-1).min(axis=1))) for c, _ in obs]
+    for f in np.linspace(0.0, 1.0, k):
+        picks.append(int(np.searchsorted(s, f * s[-1]).clip(0, len(s) - 1)))
+    chosen = []
+    for j in picks:
+        if all(abs(s[j] - s[i]) > 0.08 * s[-1] for i in chosen):
+            chosen.append(j)
+    return sorted(chosen)
+
+
 def plot_path(tr, obs, title, out, rho_obs=None):
-    fig = plt.figure(figsize=(8, 7))
+    """3-D paths: reference, UAVs, load; each obstacle a sphere of its radius (solid; a
+    point obstacle a marker) inside its APF influence sphere, radius + rho_obs (translucent,
+    MODEL.md §5); the formation (UAVs joined, cables solid when taut, dotted when slack) at
+    a few instants."""
+    fig = plt.figure(figsize=(7, 6.5))
     ax = fig.add_subplot(projection="3d")
     p, pl, pr = tr["p_uav"], tr["p_load"], tr["p_ref"]
     n = p.shape[1]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ax.plot(pr[:, 0], pr[:, 1], pr[:, 2], ls="--", lw=1, color="0.45", label="reference p_r (leader)")
     for i in range(n):
-        ax.plot(p[:, i, 0], p[:, i, 1], p[:, i, 2], lw=1.5, label=uav_name(i, n))
-    ax.plot(pl[:, 0], pl[:, 1], pl[:, 2], lw=1.5, color="k", label="load")
-    ax.plot(pr[:, 0], pr[:, 1], pr[:, 2], ls="--", lw=1, color="0.5", label="reference (leader)")
-    ax.scatter(*p[0].T, marker="o", color="g", s=20, label="start")
-    ax.scatter(*p[-1].T, marker="s", color="b", s=20, label="end")
+        ax.plot(p[:, i, 0], p[:, i, 1], p[:, i, 2], lw=1.4, color=colors[i % len(colors)],
+                label=uav_name(i, n))
+    ax.plot(pl[:, 0], pl[:, 1], pl[:, 2], lw=1.4, color="k", label="load")
     for k, (c, r) in enumerate(obs):
-        lab = "obstacle" if k == 0 else None
+        first = k == 0
+        if rho_obs:
+            _sphere(ax, c, r + rho_obs, color="tab:red", alpha=0.12)
         if r > 0:
-            u, v = np.mgrid[0:2 * np.pi:24j, 0:np.pi:12j]
-            ax.plot_wireframe(c[0] + r * np.cos(u) * np.sin(v), c[1] + r * np.sin(u) * np.sin(v),
-                              c[2] + r * np.cos(v), color="r", lw=0.5, alpha=0.6)
-            ax.scatter(*c, color="r", marker="x", s=40, label=lab)
-        else:
-            ax.scatter(*c, color="r", marker="*", s=120, label=(lab and "obstacle (point)"))
+            _sphere(ax, c, r, color="tab:red", alpha=0.85)
+        ax.scatter(*c, color="darkred", marker="x" if r > 0 else "*", s=30 if r > 0 else 90, depthshade=False,
+                   label=(("obstacle, radius %.2f m" % r if r > 0 else "point obstacle") if first else None))
+        if first and rho_obs:  # a proxy: surfaces have no legend entry of their own
+            ax.plot([], [], color="tab:red", alpha=0.3, lw=6, label="influence radius ρ_obs = %.2f m" % rho_obs)
+    taut = tr["tension"] > 0 if "tension" in tr else np.ones(p.shape[:2], bool)
+    for m, j in enumerate(formation_instants(tr, obs)):
+        ax.plot(*p[j].T, color="0.2", lw=0.8, marker="o", ms=3,
+                label="formation at the marked instants" if m == 0 else None)
+        for i in range(n):
+            seg = np.array([p[j, i], pl[j]])
+            ax.plot(*seg.T, color="0.2", lw=0.8, ls="-" if taut[j, i] else ":")
+        ax.scatter(*pl[j], color="k", s=10, depthshade=False)
+        ax.text(*(p[j].mean(axis=0) + [0, 0, 0.6]), "%.0f s" % tr["t"][j], fontsize=8, ha="center")
+    ax.plot([], [], color="0.2", lw=0.8, ls=":", label="cable slack (solid: taut)")
+    # equal scales, so spheres are round
+    pts = np.vstack([p.reshape(-1, 3), pl, pr] + [np.array([c - r - (rho_obs or 0), c + r + (rho_obs or 0)])
+                                                  for c, r in obs])
+    lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
+    span = np.maximum(hi - lo, 1e-3)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(span / span.max())
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     ax.set_title(title)
     ax.legend(loc="upper left", fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=DPI)
+    plt.close(fig)
+
+
+def clearances(tr, obs, radii):
+    """{label: (kind, obstacle k, clearance (T))}: the distance from each UAV (a sphere of
+    uav_radius), the load (load_radius) and each cable (the segment UAV-load, cable_radius)
+    to each obstacle's surface: MODEL.md §5, the metrics' clearance_min_* at every sample."""
+    p, pl = tr["p_uav"], tr["p_load"]
+    n = p.shape[1]
+    out = {}
+    for k, (c, r) in enumerate(obs):
+        tag = " to obstacle %d" % (k + 1) if len(obs) > 1 else ""
+        for i in range(n):
+            out["UAV %d%s" % (i + 1, tag)] = ("uav", k, np.linalg.norm(p[:, i] - c, axis=-1) - r - radii["uav"])
+        out["load%s" % tag] = ("load", k, np.linalg.norm(pl - c, axis=-1) - r - radii["load"])
+        for i in range(n):
+            d = geometry.segment_distance(np.broadcast_to(c, pl.shape), p[:, i], pl)
+            out["cable %d%s" % (i + 1, tag)] = ("cable", k, d - r - radii["cable"])
+    return out
+
+
+def plot_clearance(tr, obs, title, out, radii, rho_obs=None):
+    """Clearance to each obstacle against time (UAVs, load, cables), with the contact line
+    (clearance 0: the bodies' radii are the safety margin) and the APF's influence radius;
+    below it the avoidance acceleration |a_obs| the controller added, where the file has it."""
+    t = tr["t"]
+    has_a = "a_obs" in tr
+    fig, axes = plt.subplots(2 if has_a else 1, 1, figsize=(7, 6 if has_a else 3.8), sharex=True, squeeze=False)
+    ax = axes[0, 0]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    styles = {"uav": "-", "load": "-", "cable": "--"}
+    if not obs:
+        ax.text(0.5, 0.5, "no obstacle in this run", transform=ax.transAxes, ha="center")
+    cl = clearances(tr, obs, radii)
+    n_obs = max(len(obs), 1)
+    for label, (kind, k, d) in cl.items():
+        i = int(label.split()[1]) - 1 if kind != "load" else None  # a cable has its UAV's colour
+        ax.plot(t, d, ls=styles[kind], lw=1.6 if kind == "load" else 1.2,
+                color="k" if kind == "load" else colors[(i + k * 3) % len(colors)],
+                alpha=1.0 if k == 0 or n_obs == 1 else 0.8, label=label)
+    if obs:
+        ax.axhline(0.0, color="darkred", lw=1.6, label="contact (clearance 0)")
+        if rho_obs:
+            ax.axhline(rho_obs - radii["uav"], color="0.35", ls=":", lw=1.2,
+                       label="a UAV inside the APF influence\nradius (ρ_obs − uav_radius = %.2f m)"
+                       % (rho_obs - radii["uav"]))
+        label, (kind, k, d) = min(cl.items(), key=lambda kv: np.nanmin(kv[1][2]))
+        j = int(np.nanargmin(d))
+        ax.plot(t[j], d[j], "v", color="darkred", ms=6)
+        ax.annotate("least: %s, %.2f m at %.1f s" % (label, d[j], t[j]), (t[j], d[j]), xytext=(-10, -4),
+                    textcoords="offset points", fontsize=8, color="darkred", ha="right", va="top")
+        lows = [float(np.nanmin(v)) for _, _, v in cl.values()]
+        ax.set_ylim(min(-0.3, min(lows) - 0.3), max(rho_obs or 0, 1.0) * 2.5)
+    ax.set_ylabel("clearance to obstacle (m)")
+    ax.grid(alpha=0.3)
+    if obs:
+        ax.legend(fontsize=8, loc="center right", framealpha=0.9,
+                  title="distance to the obstacle's surface − body radius\n(UAV %.2f m, load %.2f m, cable %.2f m;"
+                        " MODEL.md §5)" % (radii["uav"], radii["load"], radii["cable"]))
+    ax.set_title(title)
+    if has_a:
+        a = np.linalg.norm(tr["a_obs"], axis=-1)
+        for i in range(a.shape[1]):
+            axes[1, 0].plot(t, a[:, i], lw=1.2, color=colors[i % len(colors)], label="|a_obs| of UAV %d" % (i + 1))
+        axes[1, 0].set_ylabel("APF acceleration |a_obs| (m/s²)")
+        axes[1, 0].grid(alpha=0.3)
+        axes[1, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    axes[-1, 0].set_xlim(t[0], t[-1])
+    fig.tight_layout()
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
 
 
@@ -147,7 +296,7 @@ def plot_positions(tr, delta, title, out):
     axes[-1].set_xlabel("time (s)")
     axes[0].set_title(title)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
 
 
@@ -170,7 +319,7 @@ def plot_attitude(tr, title, out):
         axes[-1, i].set_xlabel("time (s)")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
 
 
@@ -196,7 +345,7 @@ def plot_distance(tr, delta, title, out, uav_radius=None):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
 
 
@@ -221,7 +370,7 @@ def plot_load_angles(tr, title, out, t_lift):
     axes[-1].set_xlabel("time (s)")
     axes[0].set_title(title)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
 
 
@@ -239,7 +388,7 @@ def plot_tension(tr, title, out, t_lift):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=DPI)
     plt.close(fig)
 
 
@@ -285,19 +434,32 @@ def plot_run(path, outdir, run=None):
             raise InputFileError("trajectory of run %d lacks %s" % (run, ", ".join(missing)))
         delta = offsets(res, row, tr)
         obs = obstacles(res, row)
-        ur = res.param_raw("metrics.uav_radius")
-        ur = float(ur[row]) if ur is not None else None
+        def scalar(path, default=None):
+            v = res.param_raw(path)
+            return float(v[row]) if v is not None and np.isfinite(v[row]) else default
+
+        ur = scalar("metrics.uav_radius")
+        radii = {"uav": scalar("metrics.uav_radius", 0.0), "load": scalar("metrics.load_radius", 0.0),
+                 "cable": scalar("metrics.cable_radius", 0.0)}
+        rho_obs = scalar("control.apf.rho_obs")
         name = res.spec_name or os.path.basename(path)
-        title = "%s, run %d (%s)" % (name, run, res.status[row])
+        run_title = "%s, run %d (%s)" % (name, run, res.status[row])
+        if res.replay_of:
+            run_title += ", replayed from %s" % os.path.basename(res.replay_of)
+        title = {f: (lambda what, f=f: figure_title(f, what, run_title, bool(obs))) for f in FIGURES}
+        out = {f: os.path.join(outdir, f) for f in FIGURES}
         os.makedirs(outdir, exist_ok=True)
         t_lift = lift_off(tr)
-        plot_path(tr, obs, title, os.path.join(outdir, FIGURES[0]))
-        plot_positions(tr, delta, title, os.path.join(outdir, FIGURES[1]))
-        plot_attitude(tr, title, os.path.join(outdir, FIGURES[2]))
-        plot_distance(tr, delta, title, os.path.join(outdir, FIGURES[3]), ur)
-        plot_load_angles(tr, title, os.path.join(outdir, FIGURES[4]), t_lift)
-        plot_tension(tr, title, os.path.join(outdir, FIGURES[5]), t_lift)
-        return [os.path.join(outdir, f) for f in FIGURES]
+        with plt.rc_context(STYLE):
+            plot_path(tr, obs, title["path_3d.png"]("3-D path"), out["path_3d.png"], rho_obs)
+            plot_positions(tr, delta, title["positions.png"]("Positions and reference"), out["positions.png"])
+            plot_attitude(tr, title["attitude.png"]("Attitude and its command"), out["attitude.png"])
+            plot_distance(tr, delta, title["distance.png"]("Inter-agent distance"), out["distance.png"], ur)
+            plot_load_angles(tr, title["load_angles.png"]("Load angles"), out["load_angles.png"], t_lift)
+            plot_tension(tr, title["tension.png"]("Cable tensions"), out["tension.png"], t_lift)
+            plot_clearance(tr, obs, title["clearance.png"]("Clearance to the obstacles"), out["clearance.png"],
+                           radii, rho_obs)
+        return [out[f] for f in FIGURES]
     finally:
         res.close()
 

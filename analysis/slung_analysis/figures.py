@@ -2,6 +2,8 @@
 
 Each function returns a matplotlib figure; save() writes and closes it.
 """
+import textwrap
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -59,7 +61,7 @@ def tune_progress(t):
         axs[1].plot(idx, (v - lo) / (hi - lo) if hi > lo else 0 * v, lw=1, label="%s [%s, %s]" % (name, fmt(lo), fmt(hi)))
     axs[1].set_xlabel("candidate")
     axs[1].set_ylabel("decision variable, scaled to its explored range")
-    axs[1].legend(fontsize=7)
+    axs[1].legend(fontsize=8)
     fig.tight_layout()
     return fig
 
@@ -113,7 +115,7 @@ def tune_candidates(t):
     fig, axs = plt.subplots(rows, cols, figsize=(4.5 * cols, 4 * rows), squeeze=False)
     for k, (x_name, y_name) in enumerate(pairs):
         _tune_pair(fig, axs[k // cols][k % cols], t, x_name, y_name, colorbar=k == len(pairs) - 1)
-    axs[0][0].legend(fontsize=7)
+    axs[0][0].legend(fontsize=8)
     _hide_unused(axs, len(pairs))
     fig.tight_layout()
     return fig
@@ -155,9 +157,9 @@ def failure_rate(fr, plabel):
         ax.grid(alpha=0.3, axis="y")
         for b, row in enumerate(rows):
             ax.text(b, bottom[b] + 0.02, "%d/%d" % (row["n_failed"], row["n"]), ha="center",
-                    va="bottom", fontsize=7)
+                    va="bottom", fontsize=8)
         if k == 0:
-            ax.legend(fontsize=7, title="failure kind", title_fontsize=7, loc="upper left")
+            ax.legend(fontsize=8, title="failure kind", title_fontsize=8, loc="upper left")
     _hide_unused(axes, len(params))
     # one 5-inch panel cannot hold the title on one line
     fig.suptitle("Failure rate by swept parameter" + ("\n" if ncol == 1 else " ") +
@@ -182,7 +184,7 @@ def distribution(ds, roles, plabel):
             top = mtransforms.blended_transform_factory(ax.transData, ax.transAxes)
             for b in pos:  # a box of 3 survivors must not look like one of 30
                 ax.text(b, 0.98, "n=%d" % data[b].size, transform=top, ha="center", va="top",
-                        fontsize=6, color="0.35")
+                        fontsize=8, color="0.35")
             allv = np.concatenate([data[b] for b in pos])
             if allv.size and allv.min() > 0 and allv.max() / allv.min() > 100:
                 ax.set_yscale("log")
@@ -236,7 +238,7 @@ def gain_map(cells, names, metric_label, better="low"):
                     ax.add_patch(Rectangle((a - 0.5, b - 0.5), 1, 1, fill=False,
                                            hatch="xx" if allf else "///", edgecolor="red", lw=1.5))
                     txt += "\n%d/%d failed" % (nf[b, a], n[b, a])
-                ax.text(a, b, txt, ha="center", va="center", fontsize=7 if zl is not None else 8,
+                ax.text(a, b, txt, ha="center", va="center", fontsize=8,
                         color="k", bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.7, lw=0))
         ax.set_xticks(range(nx))
         ax.set_xticklabels(xl, rotation=30 if sum(len(l) for l in xl) > 40 else 0)
@@ -254,6 +256,8 @@ def gain_map(cells, names, metric_label, better="low"):
         title += "; red hatching: cells with failed runs"
     if cells.uub_cells:
         title += "; green frame: UUB conditions hold"
+    # wrapped to the figure's width (at 10 pt about 14 characters an inch), not cut off at its edges
+    title = "\n".join(textwrap.wrap(title, max(30, int(size[0] * 14))))
     if cells.flat:
         title += "\n(all medians within 2 %: colour scale widened to ±5 %)"
     fig.suptitle(title, fontsize=10)
@@ -295,7 +299,7 @@ def uub(u):
                       else "bound B_s / σ_min(L̃) (m)")
         ax.set_ylabel(UUB_YLABELS[mk])
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=8, loc="upper left")
     fig.suptitle("UUB: bound vs measured settled maxima (above the dashed line the "
                  "measurement exceeds the bound)")
     fig.tight_layout()
@@ -395,7 +399,7 @@ def sobol(sb, roles):
         lo = min(-0.1, np.nanmin(np.r_[res["S1_ci"][:, 0], res["ST_ci"][:, 0]]))
         hi = max(1.1, np.nanmax(np.r_[res["S1_ci"][:, 1], res["ST_ci"][:, 1]]))
         if lo < -0.5 or hi > 1.6:
-            ax.text(0.02, 0.96, "view clipped to [−0.5, 1.6]: N too small", fontsize=7,
+            ax.text(0.02, 0.96, "view clipped to [−0.5, 1.6]: N too small", fontsize=8,
                     transform=ax.transAxes, va="top", color="tab:red")
         ax.set_ylim(max(lo, -0.5), min(hi, 1.6))
         ax.axhline(0, color="k", lw=0.5)
@@ -403,6 +407,6 @@ def sobol(sb, roles):
         ax.set_ylabel("Sobol index")
     _hide_unused(axes, nm)
     fig.suptitle("Sobol indices per metric (bars: estimate; whiskers: 95 % bootstrap CI)")
-    axes[0, 0].legend(fontsize=7)
+    axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     return fig

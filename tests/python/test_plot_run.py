@@ -14,7 +14,7 @@ BIN = os.environ.get("SLUNG_BINARY")
 sys.path.insert(0, ANALYSIS)
 
 FIGURES = ["path_3d.png", "positions.png", "attitude.png", "distance.png", "load_angles.png",
-           "tension.png"]
+           "tension.png", "clearance.png"]
 
 
 def test_load_angles_of_known_configurations():
@@ -62,6 +62,78 @@ def test_synthetic_sim_file_all_figures(tmp_path):
     p = plot(h5, tmp_path / "figs")
     assert p.returncode == 0, p.stderr
     check_figures(tmp_path / "figs")
+
+
+def drawn_figures(monkeypatch, h5, out, run=None):
+    """Runs plot_run in this process and records, for every figure as it is saved: its file
+    name, title texts, the smallest visible font (pt, at the figure's own size) and the axes
+    whose tick labels show but whose label names no unit "(...)"."""
+    import re
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.figure
+    import matplotlib.text
+    import plot_run
+    seen = {}
+    save = matplotlib.figure.Figure.savefig
+
+    def spy(fig, path, *a, **kw):
+        fig.canvas.draw()
+        texts = [t for t in fig.findobj(matplotlib.text.Text) if t.get_visible() and t.get_text().strip()]
+        no_unit = []
+        for ax in fig.axes:
+            for name in ("xaxis", "yaxis", "zaxis"):
+                axis = getattr(ax, name, None)
+                if axis is None:
+                    continue
+                shown = [t for t in axis.get_ticklabels() if t.get_visible() and t.get_text().strip()]
+                if shown and not re.search(r"\([^()]*[A-Za-z°][^()]*\)\s*$", axis.get_label_text()):
+                    no_unit.append((ax.get_title(), name, axis.get_label_text()))
+        titles = [ax.get_title() for ax in fig.axes] + ([fig._suptitle.get_text()] if fig._suptitle else [])
+        seen[os.path.basename(str(path))] = {"min_pt": min(t.get_fontsize() for t in texts), "no_unit": no_unit,
+                                             "titles": " | ".join(titles)}
+        return save(fig, path, *a, **kw)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", spy)
+    plot_run.plot_run(str(h5), str(out), run)
+    return seen
+
+
+def test_every_figure_readable_with_units_and_the_papers_number(tmp_path, monkeypatch):
+    from slung_analysis import synthetic
+    h5 = tmp_path / "sim.h5"
+    synthetic.write_results(str(h5), "sim")
+    seen = drawn_figures(monkeypatch, h5, tmp_path / "figs")
+    assert sorted(seen) == sorted(FIGURES)
+    for name, f in seen.items():
+        assert f["min_pt"] >= 8, (name, f["min_pt"])
+        assert f["no_unit"] == [], (name, f["no_unit"])
+    # the synthetic run has an obstacle: the figures of the paper's obstacle scenario
+    for name, number in (("path_3d.png", 13), ("positions.png", 10), ("attitude.png", 12),
+                         ("distance.png", 11), ("load_angles.png", 14)):
+        assert "Fig. %d," % number in seen[name]["titles"], (name, seen[name]["titles"])
+    assert "Fig." not in seen["clearance.png"]["titles"] and "Fig." not in seen["tension.png"]["titles"]
+
+
+def test_clearance_figure_draws_the_metrics_clearance(tmp_path):
+    """clearances() is MODEL.md §5's clearance: on a real run its minima are the file's metrics."""
+    if not BIN:
+        pytest.skip("SLUNG_BINARY is not set (ctest sets it)")
+    import h5py
+    import plot_run
+    sc = tmp_path / "near.json"
+    sc.write_text('{"obstacles": [{"center": [8.2, 7.4, 9.0], "radius": 0.3}], "integration": {"t_end": 14}}')
+    p = subprocess.run([BIN, "sim", str(sc), "-o", str(tmp_path / "run.h5")], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    with h5py.File(tmp_path / "run.h5", "r") as f:
+        tr = {k: v[()] for k, v in f["trajectories/0"].items()}
+        m = {k: float(f["metrics"][k][0]) for k in ("clearance_min_uav", "clearance_min_load", "clearance_min_cable")}
+        radii = {k: float(f["params/metrics.%s_radius" % k][0]) for k in ("uav", "load", "cable")}
+    cl = plot_run.clearances(tr, [(np.array([8.2, 7.4, 9.0]), 0.3)], radii)
+    for kind in ("uav", "load", "cable"):
+        got = min(np.min(d) for k, _, d in cl.values() if k == kind)
+        assert got == pytest.approx(m["clearance_min_" + kind], abs=1e-9), kind
 
 
 def test_sweep_run_without_trajectory_lists_the_ones_with(tmp_path):

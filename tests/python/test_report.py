@@ -319,7 +319,7 @@ def test_real_plot_and_cli_errors(real, tmp_path):
     p = subprocess.run([BIN, "plot", str(real["grid"]), "-o", str(tmp_path / "p"), "--run", "1"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr
-    assert len(list((tmp_path / "p").glob("*.png"))) == 6
+    assert len(list((tmp_path / "p").glob("*.png"))) == 7  # plot_run.FIGURES
     p = subprocess.run([BIN, "plot", str(real["grid"]), "-o", str(tmp_path / "q"), "--run", "5"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "runs with trajectories: 0, 1" in p.stderr, p.stderr
