@@ -158,8 +158,10 @@ void register_report(CLI::App& app, Action& action) {
   auto p = std::make_shared<PlotOpts>();
   auto* plot = app.add_subcommand(
       "plot",
-      "The paper's figures of one run as PNGs (3-D path with obstacles, positions vs reference, "
-      "attitude vs command, inter-agent distance, load angles, tensions). Runs analysis/plot_run.py.");
+      "The paper's figures of one run as PNGs, each title naming the paper's figure (3-D path with the "
+      "obstacles, their influence radius and the formation, positions vs reference, attitude vs command, "
+      "inter-agent distance, load angles), tensions, and clearance to the obstacles against time. Runs "
+      "analysis/plot_run.py.");
   plot->add_option("FILE", p->file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
   plot->add_option("-o,--out", p->out, "output directory")->required();
   plot->add_option("--run", p->run,
@@ -172,6 +174,41 @@ void register_report(CLI::App& app, Action& action) {
       std::vector<std::string> args{p->file, "-o", p->out};
       if (p->run) args.insert(args.end(), {"--run", std::to_string(*p->run)});
       return run_script("plot_run.py", args);
+    };
+  });
+
+  struct AnimateOpts {
+    std::string file, out;
+    std::optional<int> run;
+    double fps = 20, speed = 4;
+    bool quiet = false;
+  };
+  auto a = std::make_shared<AnimateOpts>();
+  auto* animate = app.add_subcommand(
+      "animate",
+      "An animation of one run (a kept trajectory) as MP4 (ffmpeg) or GIF (Pillow): the whole flight and a\n"
+      "close-up that follows the team, the UAVs with their attitude, the cables solid while taut and dotted\n"
+      "while slack, the load, the obstacles and their influence radius, a time stamp; progress on stderr.\n"
+      "Runs analysis/animate_run.py.");
+  animate->add_option("FILE", a->file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
+  animate->add_option("-o,--out", a->out, "output file, .mp4 or .gif")->required();
+  animate->add_option("--run", a->run, "run index, as for `slung plot`")->check(CLI::NonNegativeNumber);
+  animate->add_option("--fps", a->fps, "frames per second of the video")->check(CLI::PositiveNumber)->capture_default_str();
+  animate->add_option("--speed", a->speed, "seconds of the run per second of video (a frame every speed/fps s)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  animate->add_flag("-q,--quiet", a->quiet, "no progress bar");
+  animate->callback([a, &action] {
+    action = [a] {
+      require_file(a->file);
+      const std::string ext = fs::path(a->out).extension().string();
+      if (ext != ".mp4" && ext != ".gif")
+        throw InputError("--out", a->out + ": the animation is written as .mp4 (ffmpeg) or .gif (Pillow)");
+      std::vector<std::string> args{a->file, "-o", a->out, "--fps", std::to_string(a->fps), "--speed",
+                                    std::to_string(a->speed)};
+      if (a->run) args.insert(args.end(), {"--run", std::to_string(*a->run)});
+      if (a->quiet) args.push_back("--quiet");
+      return run_script("animate_run.py", args);
     };
   });
 }
