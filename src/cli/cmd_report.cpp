@@ -111,6 +111,23 @@ void require_file(const std::string& file) {
   if (!fs::is_regular_file(file, ec)) throw InputError("", "no such results file: " + file);
 }
 
+// FILE and --run of a command on one run of a results file (plot, animate).
+void add_one_run_options(CLI::App* c, std::string& file, std::optional<int>& run) {
+  c->add_option("FILE", file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
+  c->add_option("--run", run,
+                "run index as the sweep numbers it (a replay of run I holds run I; default: the one run of a "
+                "sim or replay file, else 0); in a sweep file it must have kept its trajectory")
+      ->check(CLI::NonNegativeNumber);
+}
+
+// The script's arguments FILE -o OUT [--run I], once FILE is known to be there.
+std::vector<std::string> one_run_args(const std::string& file, const std::string& out, const std::optional<int>& run) {
+  require_file(file);
+  std::vector<std::string> args{file, "-o", out};
+  if (run) args.insert(args.end(), {"--run", std::to_string(*run)});
+  return args;
+}
+
 }  // namespace
 
 std::string find_python(const std::vector<std::string>& modules) {
@@ -162,19 +179,10 @@ void register_report(CLI::App& app, Action& action) {
       "obstacles, their influence radius and the formation, positions vs reference, attitude vs command, "
       "inter-agent distance, load angles), tensions, and clearance to the obstacles against time. Runs "
       "analysis/plot_run.py.");
-  plot->add_option("FILE", p->file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
+  add_one_run_options(plot, p->file, p->run);
   plot->add_option("-o,--out", p->out, "output directory")->required();
-  plot->add_option("--run", p->run,
-                   "run index as the sweep numbers it (a replay of run I holds run I; default: the one run of a "
-                   "sim or replay file, else 0); in a sweep file it must have kept its trajectory")
-      ->check(CLI::NonNegativeNumber);
   plot->callback([p, &action] {
-    action = [p] {
-      require_file(p->file);
-      std::vector<std::string> args{p->file, "-o", p->out};
-      if (p->run) args.insert(args.end(), {"--run", std::to_string(*p->run)});
-      return run_script("plot_run.py", args);
-    };
+    action = [p] { return run_script("plot_run.py", one_run_args(p->file, p->out, p->run)); };
   });
 
   struct AnimateOpts {
@@ -190,9 +198,8 @@ void register_report(CLI::App& app, Action& action) {
       "close-up that follows the team, the UAVs with their attitude, the cables solid while taut and dotted\n"
       "while slack, the load, the obstacles and their influence radius, a time stamp; progress on stderr.\n"
       "Runs analysis/animate_run.py.");
-  animate->add_option("FILE", a->file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
+  add_one_run_options(animate, a->file, a->run);
   animate->add_option("-o,--out", a->out, "output file, .mp4 or .gif")->required();
-  animate->add_option("--run", a->run, "run index, as for `slung plot`")->check(CLI::NonNegativeNumber);
   animate->add_option("--fps", a->fps, "frames per second of the video")->check(CLI::PositiveNumber)->capture_default_str();
   animate->add_option("--speed", a->speed, "seconds of the run per second of video (a frame every speed/fps s)")
       ->check(CLI::PositiveNumber)
@@ -200,13 +207,11 @@ void register_report(CLI::App& app, Action& action) {
   animate->add_flag("-q,--quiet", a->quiet, "no progress bar");
   animate->callback([a, &action] {
     action = [a] {
-      require_file(a->file);
+      std::vector<std::string> args = one_run_args(a->file, a->out, a->run);
       const std::string ext = fs::path(a->out).extension().string();
       if (ext != ".mp4" && ext != ".gif")
         throw InputError("--out", a->out + ": the animation is written as .mp4 (ffmpeg) or .gif (Pillow)");
-      std::vector<std::string> args{a->file, "-o", a->out, "--fps", std::to_string(a->fps), "--speed",
-                                    std::to_string(a->speed)};
-      if (a->run) args.insert(args.end(), {"--run", std::to_string(*a->run)});
+      args.insert(args.end(), {"--fps", std::to_string(a->fps), "--speed", std::to_string(a->speed)});
       if (a->quiet) args.push_back("--quiet");
       return run_script("animate_run.py", args);
     };
