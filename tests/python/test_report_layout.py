@@ -54,6 +54,11 @@ window.addEventListener('load', function () {
     if (th.scrollWidth > th.clientWidth + 1) out.headers.push([name(th), th.scrollWidth, th.clientWidth]);
   });
   out.n_tables = document.querySelectorAll('table').length;
+  out.boxes = [];  // each table's scroll box: its width, and how far its table reaches
+  document.querySelectorAll('.scroll').forEach(function (b) {
+    out.boxes.push({client: b.clientWidth, scroll: b.scrollWidth, right: b.getBoundingClientRect().right,
+                    overflow: getComputedStyle(b).overflowX});
+  });
   var pre = document.createElement('pre');
   pre.id = 'layout-probe';
   pre.textContent = JSON.stringify(out);
@@ -119,6 +124,22 @@ def test_report_fits_the_window(report, width, tmp_path):
     assert max(f["natural"] for f in m["figures"]) > 1200
     found = problems(m)
     assert not found, "\n".join(found)
+
+
+@pytest.mark.parametrize("width", WIDTHS)
+def test_a_table_wider_than_the_column_scrolls_in_its_own_box(width, tmp_path):
+    """40 columns of numbers cannot fit 1200 px: the table scrolls inside its box, the page does not,
+    and a 60-character column name wraps after its underscores."""
+    from slung_analysis import text
+    s = text.Section("wide", "A wide table")
+    s.p("Forty columns.")
+    header = ["run"] + ["metric_%02d" % k for k in range(38)] + ["_".join(["a_very_long_column_name"] * 3)]
+    s.table(header, [[r] + ["%.6f" % (1234.5 + r + k) for k in range(39)] for r in range(5)])
+    m = measure(text.html_page("wide", [s], str(tmp_path)), width, tmp_path, "wide")
+    found = problems(m)
+    assert not found, "\n".join(found)
+    (box,) = m["boxes"]
+    assert box["overflow"] == "auto" and box["scroll"] > box["client"] + 1000 and box["right"] <= m["column_right"]
 
 
 def test_the_probe_sees_a_page_that_does_not_fit(report, tmp_path):
