@@ -46,7 +46,9 @@ PAPER_FIGURES = {"path_3d.png": (9, 13), "positions.png": (5, 10), "attitude.png
                  "clearance.png": None}
 
 # Sizes in points at the figure's own size (figsize, in inches; the PNG's dpi is only the
-# pixel density): nothing below 8 pt, so a figure printed at its size stays readable.
+# pixel density): nothing below 8 pt, and every figure WIDTH inches wide, a paper's text
+# width, so a figure printed across the page (or pasted at that width) keeps them >= 8 pt.
+WIDTH = 7.0
 STYLE = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "xtick.labelsize": 8,
          "ytick.labelsize": 8, "legend.fontsize": 8, "figure.titlesize": 10,
          "legend.title_fontsize": 8}
@@ -149,7 +151,7 @@ def plot_path(tr, obs, title, out, rho_obs=None):
     point obstacle a marker) inside its APF influence sphere, radius + rho_obs (translucent,
     MODEL.md §5); the formation (UAVs joined, cables solid when taut, dotted when slack) at
     a few instants."""
-    fig = plt.figure(figsize=(7, 6.5))
+    fig = plt.figure(figsize=(WIDTH, 6.5))
     ax = fig.add_subplot(projection="3d")
     p, pl, pr = tr["p_uav"], tr["p_load"], tr["p_ref"]
     n = p.shape[1]
@@ -222,7 +224,8 @@ def plot_clearance(tr, obs, title, out, radii, rho_obs=None):
     below it the avoidance acceleration |a_obs| the controller added, where the file has it."""
     t = tr["t"]
     has_a = "a_obs" in tr
-    fig, axes = plt.subplots(2 if has_a else 1, 1, figsize=(7, 6 if has_a else 3.8), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(2 if has_a else 1, 1, figsize=(WIDTH, 6 if has_a else 3.8), sharex=True,
+                             squeeze=False)
     ax = axes[0, 0]
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     styles = {"uav": "-", "load": "-", "cable": "--"}
@@ -272,7 +275,7 @@ def plot_clearance(tr, obs, title, out, radii, rho_obs=None):
 def plot_positions(tr, delta, title, out):
     t, p, pr = tr["t"], tr["p_uav"], tr["p_ref"]
     n = p.shape[1]
-    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True,
+    fig, axes = plt.subplots(4, 1, figsize=(WIDTH, 9), sharex=True,
                              gridspec_kw={"height_ratios": [1, 1, 1, 0.8]})
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for a, ax in enumerate(axes[:3]):
@@ -304,19 +307,26 @@ def plot_attitude(tr, title, out):
     t = tr["t"]
     e, ec = np.degrees(tr["euler"]), np.degrees(tr["euler_cmd"])
     n = e.shape[1]
-    fig, axes = plt.subplots(3, n, figsize=(5 * n, 8), sharex=True, squeeze=False)
+    # a column per UAV up to two (the paper's layout); more UAVs share one column, by colour
+    cols = n if n <= 2 else 1
+    fig, axes = plt.subplots(3, cols, figsize=(WIDTH, 7.5), sharex=True, squeeze=False)
     names = ["roll φ", "pitch θ", "yaw ψ"]
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i in range(n):
+        col = i if cols > 1 else 0
+        c = colors[0] if cols > 1 else colors[i % len(colors)]
+        who = "" if cols > 1 else "UAV %d " % (i + 1)
         for a in range(3):
-            ax = axes[a, i]
-            ax.plot(t, e[:, i, a], lw=1.2, label="actual")
-            ax.plot(t, ec[:, i, a], lw=1, ls="--", label="command")
+            ax = axes[a, col]
+            ax.plot(t, e[:, i, a], lw=1.2, color=c, label=who + "actual")
+            ax.plot(t, ec[:, i, a], lw=1, ls="--", color=colors[1] if cols > 1 else c, label=who + "command")
             _min_span(ax, np.r_[e[:, i, a], ec[:, i, a]], 1.0)
             ax.set_ylabel("%s (deg)" % names[a])
             ax.grid(alpha=0.3)
-        axes[0, i].set_title(uav_name(i, n))
-        axes[0, i].legend(fontsize=8)
-        axes[-1, i].set_xlabel("time (s)")
+    for col in range(cols):
+        axes[0, col].set_title(uav_name(col, n) if cols > 1 else "all UAVs (dashed: command)")
+        axes[0, col].legend(fontsize=8, ncol=1 if cols > 1 else 2)
+        axes[-1, col].set_xlabel("time (s)")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(out, dpi=DPI)
@@ -325,7 +335,7 @@ def plot_attitude(tr, title, out):
 
 def plot_distance(tr, delta, title, out, uav_radius=None):
     t, p = tr["t"], tr["p_uav"]
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+    fig, ax = plt.subplots(figsize=(WIDTH, 4))
     dist = geometry.pair_distances(p)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, ((i, j), d) in enumerate(dist.items()):
@@ -354,7 +364,7 @@ def plot_load_angles(tr, title, out, t_lift):
     n = p.shape[1]
     beta = np.degrees(geometry.cable_angles(p, pl))
     sigma = np.degrees(geometry.swing_angle(p, pl))
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(WIDTH, 6), sharex=True)
     for i in range(n):
         axes[0].plot(t, beta[:, i], lw=1.3, label="β_%d (cable %d to the vertical)" % (i + 1, i + 1))
     axes[0].set_ylabel("cable angle β (deg)")
@@ -375,7 +385,7 @@ def plot_load_angles(tr, title, out, t_lift):
 
 
 def plot_tension(tr, title, out, t_lift):
-    fig, ax = plt.subplots(figsize=(9, 4))
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.6))
     t = tr["t"]
     if "tension" in tr:
         T = tr["tension"]

@@ -91,7 +91,7 @@ def drawn_figures(monkeypatch, h5, out, run=None):
                     no_unit.append((ax.get_title(), name, axis.get_label_text()))
         titles = [ax.get_title() for ax in fig.axes] + ([fig._suptitle.get_text()] if fig._suptitle else [])
         seen[os.path.basename(str(path))] = {"min_pt": min(t.get_fontsize() for t in texts), "no_unit": no_unit,
-                                             "titles": " | ".join(titles)}
+                                             "titles": " | ".join(titles), "width_in": fig.get_size_inches()[0]}
         return save(fig, path, *a, **kw)
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", spy)
@@ -106,7 +106,8 @@ def test_every_figure_readable_with_units_and_the_papers_number(tmp_path, monkey
     seen = drawn_figures(monkeypatch, h5, tmp_path / "figs")
     assert sorted(seen) == sorted(FIGURES)
     for name, f in seen.items():
-        assert f["min_pt"] >= 8, (name, f["min_pt"])
+        # >= 8 pt at a paper's text width: the figure is no wider than that, its fonts no smaller
+        assert f["min_pt"] >= 8 and f["width_in"] <= 7.0, (name, f["min_pt"], f["width_in"])
         assert f["no_unit"] == [], (name, f["no_unit"])
     # the synthetic run has an obstacle: the figures of the paper's obstacle scenario
     for name, number in (("path_3d.png", 13), ("positions.png", 10), ("attitude.png", 12),
