@@ -111,6 +111,23 @@ void require_file(const std::string& file) {
   if (!fs::is_regular_file(file, ec)) throw InputError("", "no such results file: " + file);
 }
 
+// FILE and --run of a command on one run of a results file (plot, animate).
+void add_one_run_options(CLI::App* c, std::string& file, std::optional<int>& run) {
+  c->add_option("FILE", file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
+  c->add_option("--run", run,
+                "run index as the sweep numbers it (a replay of run I holds run I; default: the one run of a "
+                "sim or replay file, else 0); in a sweep file it must have kept its trajectory")
+      ->check(CLI::NonNegativeNumber);
+}
+
+// The script's arguments FILE -o OUT [--run I], once FILE is known to be there.
+std::vector<std::string> one_run_args(const std::string& file, const std::string& out, const std::optional<int>& run) {
+  require_file(file);
+  std::vector<std::string> args{file, "-o", out};
+  if (run) args.insert(args.end(), {"--run", std::to_string(*run)});
+  return args;
+}
+
 }  // namespace
 
 std::string find_python(const std::vector<std::string>& modules) {
@@ -158,18 +175,45 @@ void register_report(CLI::App& app, Action& action) {
   auto p = std::make_shared<PlotOpts>();
   auto* plot = app.add_subcommand(
       "plot",
-      "The paper's figures of one run as PNGs (3-D path with obstacles, positions vs reference, "
-      "attitude vs command, inter-agent distance, load angles, tensions). Runs analysis/plot_run.py.");
-  plot->add_option("FILE", p->file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
+      "The paper's figures of one run as PNGs, each title naming the paper's figure (3-D path with the "
+      "obstacles, their influence radius and the formation, positions vs reference, attitude vs command, "
+      "inter-agent distance, load angles), tensions, and clearance to the obstacles against time. Runs "
+      "analysis/plot_run.py.");
+  add_one_run_options(plot, p->file, p->run);
   plot->add_option("-o,--out", p->out, "output directory")->required();
-  plot->add_option("--run", p->run, "run index (default 0); in a sweep file it must have kept its trajectory")
-      ->check(CLI::NonNegativeNumber);
   plot->callback([p, &action] {
-    action = [p] {
-      require_file(p->file);
-      std::vector<std::string> args{p->file, "-o", p->out};
-      if (p->run) args.insert(args.end(), {"--run", std::to_string(*p->run)});
-      return run_script("plot_run.py", args);
+    action = [p] { return run_script("plot_run.py", one_run_args(p->file, p->out, p->run)); };
+  });
+
+  struct AnimateOpts {
+    std::string file, out;
+    std::optional<int> run;
+    double fps = 20, speed = 4;
+    bool quiet = false;
+  };
+  auto a = std::make_shared<AnimateOpts>();
+  auto* animate = app.add_subcommand(
+      "animate",
+      "An animation of one run (a kept trajectory) as MP4 (ffmpeg) or GIF (Pillow): the whole flight and a\n"
+      "close-up that follows the team, the UAVs with their attitude, the cables solid while taut and dotted\n"
+      "while slack, the load, the obstacles and their influence radius, a time stamp; progress on stderr.\n"
+      "Runs analysis/animate_run.py.");
+  add_one_run_options(animate, a->file, a->run);
+  animate->add_option("-o,--out", a->out, "output file, .mp4 or .gif")->required();
+  animate->add_option("--fps", a->fps, "frames per second of the video")->check(CLI::PositiveNumber)->capture_default_str();
+  animate->add_option("--speed", a->speed, "seconds of the run per second of video (a frame every speed/fps s)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  animate->add_flag("-q,--quiet", a->quiet, "no progress bar");
+  animate->callback([a, &action] {
+    action = [a] {
+      std::vector<std::string> args = one_run_args(a->file, a->out, a->run);
+      const std::string ext = fs::path(a->out).extension().string();
+      if (ext != ".mp4" && ext != ".gif")
+        throw InputError("--out", a->out + ": the animation is written as .mp4 (ffmpeg) or .gif (Pillow)");
+      args.insert(args.end(), {"--fps", std::to_string(a->fps), "--speed", std::to_string(a->speed)});
+      if (a->quiet) args.push_back("--quiet");
+      return run_script("animate_run.py", args);
     };
   });
 }
