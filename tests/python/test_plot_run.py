@@ -117,7 +117,8 @@ def test_every_figure_readable_with_units_and_the_papers_number(tmp_path, monkey
 
 
 def test_clearance_figure_draws_the_metrics_clearance(tmp_path):
-    """clearances() is MODEL.md §5's clearance: on a real run its minima are the file's metrics."""
+    """clearances() is MODEL.md §5's clearance: on a real run its minima over the samples are the file's
+    metrics to a millimetre (the metrics' minima lie between samples, never above them)."""
     if not BIN:
         pytest.skip("SLUNG_BINARY is not set (ctest sets it)")
     import h5py
@@ -134,7 +135,10 @@ def test_clearance_figure_draws_the_metrics_clearance(tmp_path):
     cl = plot_run.clearances(tr, [(np.array([8.2, 7.4, 9.0]), 0.3)], radii)
     for kind in ("uav", "load", "cable"):
         got = min(np.min(d) for k, _, d in cl.values() if k == kind)
-        assert got == pytest.approx(m["clearance_min_" + kind], abs=1e-9), kind
+        # The metric is the minimum over the whole flight (MODEL.md §8), the figure's over the 10 ms
+        # samples: never below the metric (to 1e-6 m), and within a millimetre of it.
+        assert m["clearance_min_" + kind] <= got + 1e-6, kind
+        assert got - m["clearance_min_" + kind] < 1e-3, kind
 
 
 def test_sweep_run_without_trajectory_lists_the_ones_with(tmp_path):
