@@ -180,6 +180,50 @@ TEST(TuneOptimizer, BudgetStopAndErrors) {
   EXPECT_THROW(minimize({var("x", 0, 1, 0.5)}, 1, wrong, opts(Algorithm::cobyla, 10)), std::logic_error);
 }
 
+// NLopt's own limits (sweep::nlopt_limit_broken) refuse before any point, at
+// the edge where NLopt itself starts refusing: bobyqa's first step 0.5 runs,
+// just above it is refused; crs2 with n + 1 points runs, with n is refused.
+TEST(TuneOptimizer, NLoptLimitsRefuseBeforeAnyPointAndOnlyBeyondTheEdge) {
+  const std::vector<Variable> two{var("x", -1, 1, -0.9), var("y", 0, 2, 1.5)};
+  std::size_t calls = 0;
+  const auto counted = [&](const std::vector<double>& x) {
+    ++calls;
+    return quadratic(x);
+  };
+  const auto runs = [&](const Options& o) {
+    const Result r = minimize(two, 0, counted, o);
+    EXPECT_GT(r.points.size(), 1u);
+    EXPECT_EQ(r.stop_reason.find("invalid"), std::string::npos) << r.stop_reason;
+  };
+  const auto refused = [&](const Options& o, const std::string& key, const std::string& limit) {
+    calls = 0;
+    try {
+      (void)minimize(two, 0, counted, o);
+      ADD_FAILURE() << key << " was not refused";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(limit), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(calls, 0u);
+  };
+  Options b = opts(Algorithm::bobyqa, 12);
+  b.initial_step = 0.5;
+  runs(b);
+  for (const double step : {0.5000001, 1.0}) {
+    b.initial_step = step;
+    refused(b, "initial_step", "0.5");
+  }
+  Options c = opts(Algorithm::crs2, 12);
+  c.population = 3;
+  runs(c);
+  for (const std::size_t pop : {1u, 2u}) {
+    c.population = pop;
+    refused(c, "population", "= 3");
+  }
+  c.population = 0;  // NLopt's default, 10 (n + 1)
+  runs(c);
+}
+
 // ---- the figures of a candidate (tune.hpp), on rows made by hand
 
 namespace {

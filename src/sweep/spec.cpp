@@ -427,6 +427,28 @@ const std::vector<std::string>& tune_algorithm_names() {
   return names;
 }
 
+std::optional<TuneLimit> nlopt_limit_broken(const std::string& algorithm, std::size_t n_variables,
+                                            const TuneSettings& s) {
+  const auto number = [](double x) {
+    std::ostringstream o;
+    o << x;
+    return o.str();
+  };
+  if (algorithm == "bobyqa" && n_variables < 2)
+    return TuneLimit{"algorithm", "bobyqa needs at least 2 decision variables; use cobyla or sbplx for one"};
+  // NLopt's BOBYQA: "insufficient space between the bounds" when a range is below twice the first step.
+  if (algorithm == "bobyqa" && s.initial_step > 0.5)
+    return TuneLimit{"initial_step", "bobyqa takes a first step of at most 0.5 (half of each variable's range, "
+                                     "so a step each way fits inside the bounds; NLopt refuses more), got " +
+                                         number(s.initial_step)};
+  // NLopt's CRS2 starts from a simplex of the population: at least n + 1 points.
+  if (algorithm == "crs2" && s.population > 0 && s.population < n_variables + 1)
+    return TuneLimit{"population", "crs2 needs a population of at least the number of decision variables + 1 = " +
+                                       std::to_string(n_variables + 1) + " (NLopt refuses fewer), got " +
+                                       std::to_string(s.population)};
+  return std::nullopt;
+}
+
 void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
   if (!t.is_object()) fail("tune", std::string("expected an object {vary, objective, ...}, got ") + t.type_name());
   check_keys(t, "tune", "tune", source);
@@ -545,8 +567,6 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
     }
     ts.algorithm = a.get<std::string>();
   }
-  if (ts.algorithm == "bobyqa" && ts.vary.size() < 2)
-    fail("tune.algorithm", "bobyqa needs at least 2 decision variables; use cobyla or sbplx for one");
   if (t.contains("max_evaluations")) {
     ts.settings.max_evaluations = get_uint(t["max_evaluations"], "tune.max_evaluations", source, 1, 1000000);
   }
@@ -577,6 +597,8 @@ void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
   // NLopt keeps population × variables doubles; far above its default (20 (n + 1)) nothing is gained.
   if (t.contains("population"))
     ts.settings.population = get_uint(t["population"], "tune.population", source, 1, 100000);
+  if (const std::optional<TuneLimit> l = nlopt_limit_broken(ts.algorithm, ts.vary.size(), ts.settings))
+    fail("tune." + l->key, l->message);
   if (t.contains("out_of_sample")) {
     const auto& s = t["out_of_sample"];
     if (!s.is_object()) fail("tune.out_of_sample", "expected an object {samples, seed}, got " + json_short(s));

@@ -246,11 +246,13 @@ void add_tune(Table& t) {
                           {"description", "wall-time budget (the result then depends on the machine's speed)"}}},
          {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}, {"description", "the optimiser's seed"}}},
          {"xtol", {{"type", "number"}, {"exclusiveMinimum", 0}}},
-         {"initial_step", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.2}}},
+         {"initial_step", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.2},
+                           {"description", "local methods' first step in unit coordinates; bobyqa: at most 0.5"}}},
          {"penalty", {{"type", "number"}, {"minimum", 0}, {"default", 1000}}},
          {"refine", {{"type", "boolean"}, {"default", true}}},
          {"global_share", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.6}}},
-         {"population", {{"type", "integer"}, {"minimum", 1}, {"maximum", 100000}}},
+         {"population", {{"type", "integer"}, {"minimum", 1}, {"maximum", 100000},
+                         {"description", "global methods (default NLopt's); crs2: at least the variables + 1"}}},
          {"out_of_sample", t.block("tune.out_of_sample").object_schema()}});
 }
 

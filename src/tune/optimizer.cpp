@@ -8,6 +8,7 @@
 #include <cmath>
 #include <exception>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 namespace slung::tune {
@@ -166,6 +167,9 @@ struct Search {
     } catch (const nlopt::roundoff_limited&) {
       why = "roundoff";  // NLopt: the result is still useful
     } catch (const std::invalid_argument& e) {
+      // Refused before a single point: the search cannot start (the caller says so, exit 2).
+      if (result.values.empty() && !error)
+        throw std::invalid_argument(std::string("NLopt refused to start ") + to_string(algorithm) + ": " + e.what());
       why = std::string("invalid arguments (NLopt: ") + e.what() + ")";
     } catch (const std::bad_alloc&) {
       throw;
@@ -187,8 +191,8 @@ void check(const std::vector<Variable>& vars, const Options& o) {
     if (!(v.start >= v.lower && v.start <= v.upper)) throw std::invalid_argument(v.path + ": start outside the bounds");
   }
   if (o.max_evaluations < 1) throw std::invalid_argument("max_evaluations must be at least 1");
-  if (o.algorithm == Algorithm::bobyqa && vars.size() < 2)
-    throw std::invalid_argument("bobyqa needs at least 2 decision variables");
+  if (const std::optional<sweep::TuneLimit> l = sweep::nlopt_limit_broken(to_string(o.algorithm), vars.size(), o))
+    throw std::invalid_argument("tune." + l->key + ": " + l->message);
   if (!(o.xtol > 0) || !(o.initial_step > 0) || !(o.penalty >= 0) || !(o.global_share > 0 && o.global_share <= 1))
     throw std::invalid_argument("bad optimiser options");
 }

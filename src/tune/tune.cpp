@@ -394,10 +394,25 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
                       [] { return sweep::InterruptGuard::requested(); });
   } catch (const Interrupted&) {
     result.stop_reason = "stopped";
+  } catch (const std::invalid_argument& e) {
+    // NLopt refused the arguments before the first candidate: nothing ran, so
+    // bad input (exit 2), and a journal this call made goes again.
+    if (!xs.empty()) throw;
+    journal->close();
+    if (!(opt.resume && ck_exists)) fs::remove(ckpt, ec);
+    throw InputError("tune", plan.source() + ": the search cannot start: " + e.what() + "; nothing ran",
+                     InputError::Verbatim{});
   }
   sum.candidates = xs.size();
   sum.calls = result.calls;
   sum.stop_reason = result.stop_reason;
+  // "Interrupted" only after a signal; a search that ends short otherwise is an error, not a pause.
+  if (!sweep::InterruptGuard::requested() && (figures.size() < xs.size() || xs.empty())) {
+    journal->close();
+    throw std::runtime_error("the search ended after " + std::to_string(figures.size()) +
+                             " candidates with no signal received (NLopt: " + result.stop_reason +
+                             "); the finished inner runs are kept in " + ckpt);
+  }
   if (sweep::InterruptGuard::requested() || figures.size() < xs.size() || xs.empty()) {
     journal->close();
     sum.interrupted = true;

@@ -210,6 +210,50 @@ def test_bad_tune_blocks_exit_2_naming_the_path(tmp_path, patch, path, hint):
     assert p.returncode == 2 and f"`{path}`" in p.stderr
 
 
+# The reproduction: settings `validate` took, NLopt refuses, and the
+# tool said "interrupted after 0 candidates" (exit 130, again on --resume).
+NLOPT_REFUSES = {"name": "is", "base": {"integration": {"t_end": 2}}, "grid": {"plant.inertia_scale": [0.9, 1.1]},
+                 "tune": {"vary": {"control.nngdac.k": {"bounds": [2, 32]}, "control.nngdac.rho": {"bounds": [0.25, 4]}},
+                          "objective": {"metric": "tracking_rms", "statistic": "mean"},
+                          "algorithm": "bobyqa", "max_evaluations": 2, "initial_step": 1}}
+
+
+@pytest.mark.parametrize("patch, path, limit", [
+    ({}, "tune.initial_step", "at most 0.5"),
+    ({"algorithm": "bobyqa", "initial_step": 0.51}, "tune.initial_step", "at most 0.5"),
+    ({"algorithm": "crs2", "population": 1}, "tune.population", "at least the number of decision variables + 1 = 3"),
+    ({"algorithm": "crs2", "population": 2}, "tune.population", "at least the number of decision variables + 1 = 3"),
+])
+def test_settings_nlopt_refuses_exit_2_at_validate_and_never_say_interrupted(tmp_path, patch, path, limit):
+    spec = copy.deepcopy(NLOPT_REFUSES)
+    spec["tune"].update(patch)
+    f = write(tmp_path, spec)
+    p = slung("validate", f)
+    assert p.returncode == 2, p.stderr
+    assert str(f) in p.stderr and f"`{path}`" in p.stderr and limit in p.stderr, p.stderr
+    out = tmp_path / "is.h5"
+    for extra in ([], ["--resume"], ["--overwrite"]):
+        p = slung("tune", f, "-o", out, "-j", 1, *extra)
+        assert p.returncode == 2, (extra, p.returncode, p.stderr)
+        assert "interrupted" not in p.stderr and f"`{path}`" in p.stderr, p.stderr
+        assert not out.exists() and not os.path.exists(str(out) + ".ckpt")
+
+
+@pytest.mark.parametrize("patch", [{"initial_step": 0.5}, {"algorithm": "crs2", "population": 3, "initial_step": 0.2}])
+def test_settings_at_nlopts_edge_run_to_the_end(tmp_path, patch):
+    # The limits are NLopt's, not stricter: at the edge the search runs and ends normally.
+    spec = copy.deepcopy(NLOPT_REFUSES)
+    spec["tune"].update(patch)
+    f = write(tmp_path, spec)
+    assert slung("validate", f).returncode == 0
+    p = slung("tune", f, "-o", tmp_path / "is.h5", "-j", 2)
+    assert p.returncode in (0, 3) and "interrupted" not in p.stderr, p.stderr
+    with h5py.File(tmp_path / "is.h5", "r") as h:
+        assert int(h["tune"].attrs["n_candidates"]) >= 1
+        reason = h["tune"].attrs["stop_reason"]
+        assert "invalid" not in (reason.decode() if isinstance(reason, bytes) else reason)
+
+
 def test_too_many_threads_exit_2_and_an_undefined_objective_exits_3(tmp_path):
     p = slung("tune", write(tmp_path, SPEC), "-o", tmp_path / "o.h5", "-j", 100000)
     assert p.returncode == 2 and "`-j`" in p.stderr and "1024" in p.stderr, p.stderr

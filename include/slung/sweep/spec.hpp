@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -109,6 +110,23 @@ struct TuneSpec {
 
 /// The names `tune.algorithm` takes.
 const std::vector<std::string>& tune_algorithm_names();
+
+/// A limit of NLopt's on a tuning's settings (NLopt would refuse to start):
+/// `key` is the setting's key under `tune` ("algorithm", "initial_step",
+/// "population"), `message` what the limit is and what was given.
+struct TuneLimit {
+  std::string key, message;
+};
+/// The first of NLopt's limits that `algorithm` (a name of
+/// tune_algorithm_names()) with `n_variables` decision variables and
+/// `settings` breaks, or nothing. Checked when a spec is read (`slung
+/// validate`) and again before the search starts (tune/optimizer.hpp):
+/// - bobyqa needs at least 2 variables, and its first step (the trust
+///   region's radius, in unit coordinates) at most 0.5: a step each way
+///   must fit between the bounds;
+/// - crs2's `population` is at least n_variables + 1 (a simplex).
+std::optional<TuneLimit> nlopt_limit_broken(const std::string& algorithm, std::size_t n_variables,
+                                            const TuneSettings& settings);
 
 /// One planned run: the user-level scenario JSON (base with this run's
 /// overrides applied; not yet resolved) and the values of the varied paths.

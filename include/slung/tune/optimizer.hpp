@@ -81,7 +81,9 @@ using Problem = std::function<Evaluation(const std::vector<double>& x)>;
 /// empty) is polled before each new point: true ends the search with
 /// stop_reason "stopped". An exception from `problem` ends the search and
 /// is rethrown after NLopt has returned. Throws std::invalid_argument for
-/// bad variables or options (checked before NLopt is called).
+/// bad variables or options (checked before NLopt is called, NLopt's own
+/// limits with sweep::nlopt_limit_broken), and when NLopt refuses its
+/// arguments before the first point (a limit that check does not know).
 Result minimize(const std::vector<Variable>& variables, std::size_t n_constraints, const Problem& problem,
                 const Options& options, const std::function<bool()>& stop = {});
 
