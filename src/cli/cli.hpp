@@ -12,6 +12,10 @@
 #include <string>
 #include <vector>
 
+namespace slung::io {
+class ResultsReader;
+}
+
 namespace slung::sweep {
 class Executor;
 namespace mpi {
@@ -50,9 +54,13 @@ int run_over_mpi(const std::function<bool(bool root)>& prepare, const std::funct
 /// all of `modules` (e.g. {"numpy", "h5py"}), or "" (cmd_report.cpp).
 std::string find_python(const std::vector<std::string>& modules);
 
-/// Evaluates `expectations` on the finished `file`, prints their table and
-/// writes `junit` (when not empty). Returns 0 when all are met, else 3.
-int gate_expectations(const std::vector<sweep::Expectation>& expectations, const std::string& file,
-                      const std::string& spec_name, const std::string& junit);
+/// The one verdict on a finished `file` under `plan`, the same from `run`
+/// (fresh, resumed, or `--resume` on the finished file) and `check`: the
+/// expectations' table (when `expectations`, and the plan has some or
+/// `junit` is given; `junit` written then), then `fail_on_failed_runs`
+/// against the file's count of failed runs. Returns 1 when that fails (it
+/// wins over 3), 3 when an expectation is not met, else 0.
+int file_verdict(const sweep::SweepPlan& plan, const io::ResultsReader& file, const std::string& junit,
+                 bool expectations);
 
 }  // namespace slung::cli

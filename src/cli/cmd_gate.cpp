@@ -122,9 +122,10 @@ int cmd_check(const CheckOpts& o) {
   }
   const sweep::SweepPlan plan =
       o.spec.empty() ? sweep::SweepPlan::from_json(stored, o.file + " (stored spec)") : sweep::SweepPlan::from_file(o.spec);
-  if (plan.expectations().empty())
+  if (plan.expectations().empty() && !plan.fail_on_failed_runs())
     throw InputError("expect", (o.spec.empty() ? o.file + ": the stored spec" : o.spec) +
-                                   " has no `expect` list: nothing to check (give --spec SPEC with one)",
+                                   " has no `expect` list and no fail_on_failed_runs: nothing to check (give --spec "
+                                   "SPEC with one)",
                      InputError::Verbatim{});
   if (!o.spec.empty() && plan.hash() != rd.info().spec_hash)
     std::fprintf(stderr, "slung: note: %s was made from another spec (hash %s; %s has %s)\n", o.file.c_str(),
@@ -132,7 +133,7 @@ int cmd_check(const CheckOpts& o) {
   if (rd.info().shard != "1/1")
     std::fprintf(stderr, "slung: note: %s is shard %s: the expectations see only its runs\n", o.file.c_str(),
                  rd.info().shard.c_str());
-  return report_expectations(sweep::evaluate_expectations(rd, plan.expectations()), o.file, plan.name(), o.junit);
+  return file_verdict(plan, rd, o.junit, true);
 }
 
 // -------------------------------------------------------------- compare
@@ -218,10 +219,19 @@ int cmd_compare(const CompareOpts& o) {
 
 }  // namespace
 
-int gate_expectations(const std::vector<sweep::Expectation>& expectations, const std::string& file,
-                      const std::string& spec_name, const std::string& junit) {
-  return report_expectations(sweep::evaluate_expectations(io::ResultsReader(file), expectations), file, spec_name,
-                             junit);
+int file_verdict(const sweep::SweepPlan& plan, const io::ResultsReader& file, const std::string& junit,
+                 bool expectations) {
+  int verdict = 0;
+  if (expectations && (!plan.expectations().empty() || !junit.empty()))
+    verdict = report_expectations(sweep::evaluate_expectations(file, plan.expectations()), file.path(), plan.name(),
+                                  junit);
+  // From the file's own count (n_failed: every status but ok and not_run), whoever wrote it.
+  if (plan.fail_on_failed_runs() && file.info().n_failed > 0) {
+    std::fprintf(stderr, "slung: %llu runs of %s failed and the spec sets fail_on_failed_runs: exit 1\n",
+                 static_cast<unsigned long long>(file.info().n_failed), file.path().c_str());
+    return 1;
+  }
+  return verdict;
 }
 
 void register_gate(CLI::App& app, Action& action) {
@@ -229,7 +239,8 @@ void register_gate(CLI::App& app, Action& action) {
     auto o = std::make_shared<CheckOpts>();
     CLI::App* c = app.add_subcommand(
         "check", "Evaluate a spec's `expect` list on a finished results file, running nothing: the table and\n"
-                 "exit code of `slung run` (0 all met, 2 bad input, 3 an expectation not met).");
+                 "exit code of `slung run` (0 all met, 1 a failed run with fail_on_failed_runs, 2 bad input, 3 an\n"
+                 "expectation not met).");
     c->add_option("FILE", o->file, "results file (.h5)")->required()->check(CLI::ExistingFile);
     c->add_option("--spec", o->spec, "take the expectations from this spec (default: the file's stored spec)")
         ->check(CLI::ExistingFile);

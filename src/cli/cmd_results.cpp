@@ -132,22 +132,13 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
 int report_run(const RunOpts& o, const PreparedRun& p, const sweep::SweepSummary& s) {
   if (s.interrupted) return 130;
   if (!s.already_complete && !o.quiet) sweep::print_summary(std::cerr, s, find_python({"h5py", "pandas"}));
-  // From the finished file, as `slung check` does; a shard holds only some runs.
-  int verdict = 0;
-  if (p.ro.shard.count > 1 && !p.plan.expectations().empty())
+  // From the finished file, as `slung check` does, also on a finished file
+  // (--resume); a shard holds only some runs: no expectations there.
+  const bool shard = p.ro.shard.count > 1;
+  if (shard && !p.plan.expectations().empty())
     std::fprintf(stderr, "slung: expectations are not checked on a shard: `slung check` the merged file\n");
-  else if (!p.plan.expectations().empty() || !o.junit.empty())
-    verdict = gate_expectations(p.plan.expectations(), p.ro.output, p.plan.name(), o.junit);
-  if (s.already_complete) return verdict;
-  std::size_t failed = 0;
-  for (std::size_t k = 0; k < s.by_status.size(); ++k)
-    if (k != static_cast<std::size_t>(RunStatus::ok) && k != static_cast<std::size_t>(RunStatus::not_run))
-      failed += s.by_status[k];
-  if (failed > 0 && p.plan.fail_on_failed_runs()) {
-    std::cerr << "slung: " << failed << " runs failed and the spec sets fail_on_failed_runs: exit 1\n";
-    return 1;
-  }
-  return verdict;
+  if (p.plan.expectations().empty() && o.junit.empty() && !p.plan.fail_on_failed_runs()) return 0;
+  return file_verdict(p.plan, io::ResultsReader(p.ro.output), o.junit, !shard || p.plan.expectations().empty());
 }
 
 }  // namespace

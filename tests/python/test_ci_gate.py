@@ -277,8 +277,20 @@ def test_check_without_expectations_is_bad_input(baseline):
     assert p.returncode == 2 and "no `expect` list" in p.stderr, p.stderr
 
 
-def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
+def killed_mid_sweep(spec, out, runs):
+    """`slung run SPEC -o OUT` SIGKILLed once its checkpoint holds 6 of its `runs` runs."""
     from test_resume_kill import freeze, journal_rows, signal_frozen, wait_rows
+    proc = subprocess.Popen([SLUNG, "run", str(spec), "-o", str(out), "-j", "2", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_rows(str(out) + ".ckpt", proc, 6)
+    running = freeze(proc)
+    signal_frozen(proc, signal.SIGKILL)
+    proc.wait()
+    assert running, "the sweep ended before it could be killed: the test proved nothing"
+    assert 6 <= journal_rows(str(out) + ".ckpt") < runs
+
+
+def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
     s = copy.deepcopy(BASE_SPEC)
     s["base"]["integration"]["t_end"] = 8
     s["random"]["samples"] = 40  # 240 runs: rows reach the checkpoint in batches, the kill must land mid-sweep
@@ -291,14 +303,7 @@ def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
     assert ref.returncode == 3, ref.stdout + ref.stderr  # runs collide past the cliff
 
     out = tmp_path / "out.h5"
-    proc = subprocess.Popen([SLUNG, "run", str(spec), "-o", str(out), "-j", "2", "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_rows(str(out) + ".ckpt", proc, 6)
-    running = freeze(proc)
-    signal_frozen(proc, signal.SIGKILL)
-    proc.wait()
-    assert running, "the sweep ended before it could be killed: the test proved nothing"
-    assert 6 <= journal_rows(str(out) + ".ckpt") < 240
+    killed_mid_sweep(spec, out, 240)
     resumed = slung("run", spec, "-o", out, "--resume", "--quiet")
     assert resumed.returncode == 3, resumed.stdout + resumed.stderr
     assert table(resumed.stdout) == table(ref.stdout) and len(table(ref.stdout)) == 3
@@ -306,6 +311,39 @@ def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
     assert values(resumed.stdout) == values(ref.stdout)
     again = slung("run", spec, "-o", out, "--resume", "--quiet")  # already complete: the verdict again
     assert again.returncode == 3 and table(again.stdout) == table(ref.stdout)
+
+
+def test_fail_on_failed_runs_gives_one_verdict_from_run_resume_and_check(tmp_path):
+    # The issue's four commands on one file and spec: a fresh run, a killed
+    # then resumed run, --resume on the finished file and check all exit 1
+    # (runs collide past the cliff; the one expectation is met).
+    s = copy.deepcopy(BASE_SPEC)
+    s["random"]["samples"] = 20  # 120 runs: the kill lands mid-sweep
+    s["fail_on_failed_runs"] = True
+    s["expect"] = [{"metric": "failure_rate", "max": 1}]
+    spec = tmp_path / "spec.json"
+    spec.write_text(json.dumps(s))
+    fresh = slung("run", spec, "-o", tmp_path / "fresh.h5", "-j", 2, "--quiet")
+    assert fresh.returncode == 1 and "fail_on_failed_runs" in fresh.stderr, fresh.stdout + fresh.stderr
+    with h5py.File(tmp_path / "fresh.h5", "r") as f:
+        assert int(f.attrs["n_failed"]) > 0
+
+    out = tmp_path / "out.h5"
+    killed_mid_sweep(spec, out, 120)
+    resumed = slung("run", spec, "-o", out, "--resume", "--quiet")
+    finished = slung("run", spec, "-o", out, "--resume", "--quiet")  # already complete
+    assert "already complete" in finished.stderr, finished.stderr
+    checked = slung("check", out)
+    checked_fresh = slung("check", tmp_path / "fresh.h5", "--spec", spec)
+    for p in (resumed, finished, checked, checked_fresh):
+        assert p.returncode == fresh.returncode, p.stdout + p.stderr
+        assert "fail_on_failed_runs" in p.stderr and table(p.stdout) == table(fresh.stdout), p.stdout + p.stderr
+    # Without an `expect` list the verdict is still there: fail_on_failed_runs alone is something to check.
+    del s["expect"]
+    bare = tmp_path / "bare.json"
+    bare.write_text(json.dumps(s))
+    p = slung("check", out, "--spec", bare)
+    assert p.returncode == 1 and "fail_on_failed_runs" in p.stderr, p.stdout + p.stderr
 
 
 def test_shipped_ci_smoke_meets_its_expectations(tmp_path):
