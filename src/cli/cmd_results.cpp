@@ -228,7 +228,7 @@ int cmd_replay(const ReplayOpts& opts) {
   o.output = sweep::output_file(o.output, fs::path(o.file).stem().string() + ".run-" + std::to_string(o.run) + ".h5");
   std::error_code ec;
   if (fs::equivalent(o.file, o.output, ec)) throw InputError("--output", "the output is the input file");
-  sweep::prepare_output(o.output, o.overwrite);
+  const sweep::OutputLock lock = sweep::lock_and_prepare_output(o.output, o.overwrite);  // until the file is written
   const sweep::ReplayResult r = sweep::replay_run(o.file, o.run, o.every);
   sweep::write_single_run(o.output, r.source, r.run);
   std::printf("run %zu of %s: status %s", o.run, o.file.c_str(), to_string(r.run.row.status));
@@ -384,7 +384,7 @@ int cmd_merge(const MergeOpts& opts) {
   if (!o.shards.empty())  // in a directory: the first shard's name without .shard-K-of-N
     o.output = sweep::output_file(
         o.output, std::regex_replace(fs::path(o.shards.front()).filename().string(), std::regex("\\.shard-[0-9]+-of-[0-9]+"), ""));
-  sweep::prepare_output(o.output, o.overwrite);
+  const sweep::OutputLock lock = sweep::lock_and_prepare_output(o.output, o.overwrite);  // until the file is written
   const sweep::MergeSummary m = sweep::merge_files(o.shards, o.output, o.overwrite);
   std::printf("merged %zu shard file(s): %zu runs, %zu trajectories -> %s\n", o.shards.size(), m.runs,
               m.trajectories, o.output.c_str());

@@ -2,6 +2,7 @@
 #include "cli.hpp"
 #include <slung/scenario.hpp>
 #include <slung/sim/run.hpp>
+#include <slung/sweep/checkpoint.hpp>
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
 
@@ -45,7 +46,7 @@ int run_sim(const SimOptions& opts) {
   if (o.every < 1) throw InputError("--every", "must be >= 1");
   const Scenario sc = load_scenario_file(o.scenario);
   o.output = sweep::output_file(o.output, std::filesystem::path(o.scenario).stem().string() + ".h5");
-  sweep::prepare_output(o.output, o.overwrite);
+  const sweep::OutputLock lock = sweep::lock_and_prepare_output(o.output, o.overwrite);  // until the file is written
   nlohmann::json spec = {{"name", std::filesystem::path(o.scenario).stem().string()},
                          {"base", scenario_to_json(sc)},
                          {"output",

@@ -251,17 +251,35 @@ long lock_pid(int fd) {
   return -1;
 }
 
+// The output whose journal or lock file `path` is (checkpoint_path's inverse).
+std::string output_of(const std::string& path) {
+  const std::string suffix = checkpoint_path("");
+  return path.size() > suffix.size() && path.compare(path.size() - suffix.size(), suffix.size(), suffix) == 0
+             ? path.substr(0, path.size() - suffix.size())
+             : path;
+}
+
 int open_locked(const std::string& path, int flags) {
-  const int fd = ::open(path.c_str(), flags, 0644);
-  if (fd < 0) throw InputError("--output", "cannot write checkpoint " + path + ": " + std::strerror(errno));
-  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-    const long pid = errno == EWOULDBLOCK ? lock_pid(fd) : -1;
+  // A writer that ends removes its journal (or lock file) while it holds the
+  // lock: a lock won on a file that no longer has this name is on nothing,
+  // so open the name again.
+  for (int attempt = 0;; ++attempt) {
+    const int fd = ::open(path.c_str(), flags, 0644);
+    if (fd < 0) throw InputError("--output", "cannot write checkpoint " + path + ": " + std::strerror(errno));
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const long pid = errno == EWOULDBLOCK ? lock_pid(fd) : -1;
+      ::close(fd);
+      throw second_writer(output_of(path), pid);
+    }
+    struct stat held {}, named {};
+    if (::fstat(fd, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
+        held.st_dev == named.st_dev)
+      return fd;
     ::close(fd);
-    throw InputError("--output", "another slung" + (pid > 0 ? " (pid " + std::to_string(pid) + ")" : std::string()) +
-                                     " is writing this sweep: " + path +
-                                     " is locked; wait for it to finish or stop it first");
+    if (attempt >= 100 || !(flags & O_CREAT))
+      throw InputError("--output", "cannot lock checkpoint " + path + ": it is removed and made again meanwhile "
+                                   "(another slung is writing the same output?)");
   }
-  return fd;
 }
 
 }  // namespace
@@ -435,6 +453,29 @@ void CheckpointWriter::close() {
 void CheckpointWriter::release() {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
+}
+
+bool checkpoint_exists(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && st.st_size > 0;
+}
+
+InputError second_writer(const std::string& output, long pid) {
+  return InputError("--output", "another slung" + (pid > 0 ? " (pid " + std::to_string(pid) + ")" : std::string()) +
+                                    " is writing " + output + " (it holds the lock " + checkpoint_path(output) +
+                                    "); wait for it to finish or stop it first");
+}
+
+OutputLock::OutputLock(const std::string& output)
+    : fd_(open_locked(checkpoint_path(output), O_WRONLY | O_CREAT | O_CLOEXEC)), path_(checkpoint_path(output)) {}
+
+OutputLock::OutputLock(OutputLock&& o) noexcept : fd_(o.fd_), path_(std::move(o.path_)) { o.fd_ = -1; }
+
+OutputLock::~OutputLock() {
+  if (fd_ < 0) return;
+  struct stat st {};
+  if (::fstat(fd_, &st) == 0 && st.st_size == 0) ::unlink(path_.c_str());  // still locked: nobody took it meanwhile
+  ::close(fd_);
 }
 
 std::optional<long> checkpoint_lock_holder(const std::string& path) {

@@ -314,18 +314,15 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
   // ---- preflight: every refusal happens before any run
   if (out.empty()) throw InputError("--output", "no output file given");
   std::error_code ec;
-  if (fs::is_directory(out, ec)) throw InputError("--output", "cannot write output " + out + ": it is a directory");
+  check_output_kind(out);
   const fs::path parent = fs::path(out).parent_path();
   if (!parent.empty() && !fs::exists(parent, ec)) {
     fs::create_directories(parent, ec);
     if (ec) throw InputError("--output", "cannot write output " + out + ": cannot create " + parent.string() + ": " + ec.message());
   }
-  if (const std::optional<long> pid = checkpoint_lock_holder(ckpt))
-    throw InputError("--output", "another slung" + (*pid > 0 ? " (pid " + std::to_string(*pid) + ")" : std::string()) +
-                                     " is writing " + out + " (its checkpoint " + ckpt +
-                                     " is locked); wait for it to finish or stop it first");
+  if (const std::optional<long> pid = checkpoint_lock_holder(ckpt)) throw second_writer(out, *pid);
   const bool out_exists = fs::exists(out, ec);
-  const bool ck_exists = fs::exists(ckpt, ec);
+  const bool ck_exists = checkpoint_exists(ckpt);
 
   CheckpointHeader hdr;
   hdr.spec_hash = src.spec_hash;

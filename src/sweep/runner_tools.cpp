@@ -4,6 +4,11 @@
 
 #include <slung/json_input.hpp>
 #include <slung/scenario_schema.hpp>
+#include <slung/sweep/checkpoint.hpp>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <optional>
@@ -228,18 +233,71 @@ std::string output_file(const std::string& given, const std::string& default_nam
   return given;
 }
 
-void prepare_output(const std::string& path, bool overwrite) {
+namespace {
+
+// What `path` is when it exists and is not a regular file ("" otherwise; lstat: a link is not followed),
+// and what to do instead.
+struct NotRegular {
+  std::string kind, advice;
+};
+NotRegular not_regular(const std::string& path) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0 || S_ISREG(st.st_mode)) return {};
+  const std::string only = "slung writes only regular files, with any flags";
+  if (S_ISDIR(st.st_mode)) return {"a directory", ""};
+  if (S_ISCHR(st.st_mode)) return {"a character device", only};
+  if (S_ISBLK(st.st_mode)) return {"a block device", only};
+  if (S_ISFIFO(st.st_mode)) return {"a FIFO (named pipe)", only};
+  if (S_ISSOCK(st.st_mode)) return {"a socket", only};
+  if (S_ISLNK(st.st_mode)) {
+    std::error_code ec;
+    const std::filesystem::path to = std::filesystem::read_symlink(path, ec);
+    return {"a symbolic link" + (ec ? std::string() : " (to " + shorten(to.string(), 160) + ")"),
+            "slung does not follow it: the new file is renamed over this path, which would replace the link, not "
+            "write where it points; give the path it points to"};
+  }
+  return {"not a regular file", only};
+}
+
+void create_parent(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (path.empty()) throw InputError("--output", "no output file given");
-  if (fs::is_directory(path, ec) || path.back() == '/')
-    throw InputError("--output", "cannot write output " + path + ": it is a directory");
-  if (!overwrite && fs::exists(path, ec)) throw InputError("--output", path + " exists; use --overwrite to replace it");
   const fs::path parent = fs::path(path).parent_path();
   if (!parent.empty() && !fs::exists(parent, ec)) {
     fs::create_directories(parent, ec);
     if (ec) throw InputError("--output", "cannot write output " + path + ": cannot create " + parent.string() + ": " + ec.message());
   }
+}
+
+}  // namespace
+
+void check_output_kind(const std::string& path) {
+  if (path.empty()) throw InputError("--output", "no output file given");
+  if (const NotRegular n = not_regular(path); !n.kind.empty())
+    throw InputError("--output", "cannot write output " + path + ": it is " + n.kind +
+                                     (n.advice.empty() ? "" : "; " + n.advice));
+  for (const std::string& beside : {checkpoint_path(path), path + ".tmp"})
+    if (const NotRegular n = not_regular(beside); !n.kind.empty())
+      throw InputError("--output", "cannot write output " + path + ": " + beside + ", which slung writes beside it, is " +
+                                       n.kind + "; remove it first");
+}
+
+OutputLock lock_and_prepare_output(const std::string& path, bool overwrite) {
+  check_output_kind(path);
+  if (path.back() == '/') throw InputError("--output", "cannot write output " + path + ": it is a directory");
+  create_parent(path);
+  OutputLock lock(path);
+  prepare_output(path, overwrite);
+  return lock;
+}
+
+void prepare_output(const std::string& path, bool overwrite) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  check_output_kind(path);
+  if (path.back() == '/') throw InputError("--output", "cannot write output " + path + ": it is a directory");
+  if (!overwrite && fs::exists(path, ec)) throw InputError("--output", path + " exists; use --overwrite to replace it");
+  create_parent(path);
   const std::string probe = path + ".tmp";
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw InputError("--output", "cannot write output " + path + ": " + std::strerror(errno));

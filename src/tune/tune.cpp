@@ -290,11 +290,9 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   sweep::check_threads(opt.threads);
   std::error_code ec;
   if (out.empty()) throw InputError("--output", "no output file given");
-  if (fs::is_directory(out, ec)) throw InputError("--output", "cannot write output " + out + ": it is a directory");
-  if (const std::optional<long> pid = sweep::checkpoint_lock_holder(ckpt))
-    throw InputError("--output", "another slung" + (*pid > 0 ? " (pid " + std::to_string(*pid) + ")" : std::string()) +
-                                     " is writing " + out + "; wait for it to finish or stop it first");
-  const bool out_exists = fs::exists(out, ec), ck_exists = fs::exists(ckpt, ec);
+  sweep::check_output_kind(out);
+  if (const std::optional<long> pid = sweep::checkpoint_lock_holder(ckpt)) throw sweep::second_writer(out, *pid);
+  const bool out_exists = fs::exists(out, ec), ck_exists = sweep::checkpoint_exists(ckpt);
   sweep::CheckpointHeader hdr;
   hdr.spec_hash = hash;
   hdr.n_runs_total = n_inner;

@@ -80,7 +80,30 @@ def test_killed_at_several_moments_resumes_identically(tmp_path):
     assert contents(out) == contents(ref)
 
 
+def other_writers(tmp_path):
+    """What `sim`, `merge`, `replay` and `tune` need to write a file: a
+    scenario, two shards, a file with a run, a spec with a tune block."""
+    scenario = tmp_path / "scenario.json"
+    scenario.write_text(json.dumps({"integration": {"t_end": 0.05}}))
+    one = tmp_path / "one.h5"
+    assert run("sim", scenario, "-o", one).returncode == 0
+    tiny = write_spec(tmp_path, {"name": "tiny", "base": {"integration": {"t_end": 0.05}},
+                                 "grid": {"plant.load.mass": [0.1, 0.2]}}, "tiny.json")
+    shards = [tmp_path / f"t{k}.h5" for k in (1, 2)]
+    for k, s in enumerate(shards, 1):
+        assert run("run", tiny, "-o", s, "--shard", f"{k}/2", "--quiet").returncode == 0
+    tune = dict(json.loads(tiny.read_text()), name="tiny_tune",
+                tune={"vary": {"control.nngdac.k": {"bounds": [4, 16]}},
+                      "objective": {"metric": "tracking_rms", "statistic": "mean"}, "max_evaluations": 2})
+    tune_spec = write_spec(tmp_path, tune, "tune.json")
+    return {"sim": ["sim", scenario], "merge": ["merge", *shards], "replay": ["replay", one, "--run", 0],
+            "tune": ["tune", tune_spec]}
+
+
 def test_a_second_writer_is_refused_with_the_first_ones_pid(tmp_path):
+    # Every command that writes a results file takes the sweep's lock: run,
+    # tune, and sim, merge and replay, with and without --overwrite.
+    writers = other_writers(tmp_path)
     spec = write_spec(tmp_path, short_spec(400, t_end=1.0))
     out = tmp_path / "out.h5"
     ckpt = str(out) + ".ckpt"
@@ -97,6 +120,12 @@ def test_a_second_writer_is_refused_with_the_first_ones_pid(tmp_path):
             if flags:
                 assert f"pid {proc.pid}" in p.stderr, p.stderr
             assert "is writing" in p.stderr, p.stderr
+        for name, args in writers.items():
+            for flags in (["--overwrite"], []):
+                p = run(*args, "-o", out, *flags)
+                assert p.returncode == 2, (name, flags, p.returncode, p.stdout, p.stderr)
+                assert f"another slung (pid {proc.pid}) is writing {out}" in p.stderr, (name, flags, p.stderr)
+                assert not out.exists() and journal_rows(ckpt) >= 2, (name, flags)
     finally:
         signal_frozen(proc, signal.SIGINT)
         proc.wait(timeout=60)
@@ -104,6 +133,79 @@ def test_a_second_writer_is_refused_with_the_first_ones_pid(tmp_path):
     # The refused writers touched nothing: the first one's sweep resumes and completes.
     p = run("run", spec, "-o", out, "--resume", "-j", 2, "--quiet")
     assert p.returncode == 0, p.stderr
+
+
+def test_the_lock_file_of_sim_merge_replay_is_gone_after_and_an_empty_one_is_no_journal(tmp_path):
+    writers = other_writers(tmp_path)
+    for name in ("sim", "merge", "replay"):
+        out = tmp_path / f"{name}.h5"
+        p = run(*writers[name], "-o", out)
+        assert p.returncode == 0, (name, p.stderr)
+        assert out.exists() and not os.path.exists(str(out) + ".ckpt"), name
+    # An empty journal (a writer killed before its header, or a lock file of
+    # a killed sim) holds nothing to resume: run starts afresh beside it.
+    spec = write_spec(tmp_path, short_spec(2))
+    out = tmp_path / "run.h5"
+    open(str(out) + ".ckpt", "wb").close()
+    for flags in ([], ["--resume"]):
+        p = run("run", spec, "-o", out, "--quiet", *flags)
+        assert p.returncode == 0, (flags, p.stderr)
+        assert not os.path.exists(str(out) + ".ckpt")
+        out.unlink()
+        open(str(out) + ".ckpt", "wb").close()
+
+
+def non_regular_files(d):
+    """A FIFO, a socket, a directory and symbolic links (to a FIFO, to a
+    regular file) in d: never a real device."""
+    import socket
+    made = {}
+    os.mkfifo(d / "fifo.h5")
+    made["fifo"] = (d / "fifo.h5", "FIFO")
+    sock = socket.socket(socket.AF_UNIX)
+    sock.bind(str(d / "sock.h5"))
+    made["socket"] = (d / "sock.h5", "socket")
+    (d / "dir.h5").mkdir()
+    made["directory"] = (d / "dir.h5", "directory")
+    target = d / "target.h5"
+    target.write_bytes(b"not touched")
+    os.symlink(target, d / "link.h5")
+    made["link"] = (d / "link.h5", "symbolic link")
+    os.symlink(d / "fifo.h5", d / "link_fifo.h5")
+    made["link to a FIFO"] = (d / "link_fifo.h5", "symbolic link")
+    return made, sock
+
+
+def test_an_output_that_is_not_a_regular_file_is_refused_whatever_the_flags(tmp_path):
+    import stat
+    writers = other_writers(tmp_path)
+    spec = write_spec(tmp_path, short_spec(2))
+    made, sock = non_regular_files(tmp_path)
+    commands = dict(writers, run=["run", spec, "--quiet"])
+    flags_of = {"run": ([], ["--overwrite"], ["--resume"]), "tune": ([], ["--overwrite"], ["--resume"])}
+    try:
+        before = {k: os.lstat(p).st_mode for k, (p, _) in made.items()}
+        for kind, (path, word) in made.items():
+            for name, args in commands.items():
+                for flags in flags_of.get(name, ([], ["--overwrite"])):
+                    p = subprocess.run([SLUNG, *map(str, args), "-o", str(path), *flags],
+                                       capture_output=True, text=True, timeout=120)
+                    assert p.returncode == 2, (kind, name, flags, p.returncode, p.stderr)
+                    assert word in p.stderr and str(path) in p.stderr, (kind, name, flags, p.stderr)
+        after = {k: os.lstat(p).st_mode for k, (p, _) in made.items()}
+        assert after == before and stat.S_ISFIFO(os.stat(tmp_path / "fifo.h5").st_mode)
+        assert (tmp_path / "target.h5").read_bytes() == b"not touched"
+        # The journal and the temporary beside an output are opened and truncated: a FIFO there too.
+        for beside in (".ckpt", ".tmp"):
+            out = tmp_path / f"beside{beside}.h5"
+            os.mkfifo(str(out) + beside)
+            for name, args in commands.items():
+                p = subprocess.run([SLUNG, *map(str, args), "-o", str(out), "--overwrite"],
+                                   capture_output=True, text=True, timeout=120)
+                assert p.returncode == 2 and "FIFO" in p.stderr and beside in p.stderr, (beside, name, p.stderr)
+            assert stat.S_ISFIFO(os.lstat(str(out) + beside).st_mode) and not out.exists()
+    finally:
+        sock.close()
 
 
 needs_tmpfs = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("mount") is None,

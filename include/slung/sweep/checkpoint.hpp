@@ -7,6 +7,7 @@
 /// being written), fdatasync'ed every few seconds (power loss). A torn or
 /// corrupt tail is detected by length/CRC and dropped on resume. Doubles are
 /// stored as their bits, so resumed rows are bit-identical.
+#include <slung/input_error.hpp>
 #include <slung/io/results.hpp>
 
 #include <cstdint>
@@ -76,6 +77,35 @@ class CheckpointReader {
 /// The pid of the process holding the journal's lock (-1 if it cannot be
 /// told), or nothing when it is not locked or does not exist.
 std::optional<long> checkpoint_lock_holder(const std::string& path);
+
+/// A journal that holds a record: an empty one (left by a writer killed
+/// before its header, or an OutputLock's lock file) is no journal.
+bool checkpoint_exists(const std::string& path);
+
+/// The refusal of a second writer of `output` while `pid` (-1: unknown)
+/// holds its lock: the same words from every command (exit 2).
+InputError second_writer(const std::string& output, long pid);
+
+/// The one-writer lock of an output file for the commands that write it
+/// without a journal (`sim`, `replay`, `merge`): the same exclusive flock on
+/// checkpoint_path(output) that a sweep's or a tuning's journal holds, so a
+/// second writer of the same output is refused whichever command each is.
+/// The lock file is created empty when there is none and removed again by
+/// the destructor while it is still empty (a journal found there is kept).
+class OutputLock {
+ public:
+  /// Throws second_writer() when another process holds the lock.
+  explicit OutputLock(const std::string& output);
+  OutputLock(OutputLock&&) noexcept;
+  OutputLock& operator=(OutputLock&&) = delete;
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+  ~OutputLock();
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+};
 
 /// Appends records. Not thread-safe: one writer thread owns it. Holds an
 /// exclusive flock on the journal from open to close: a second writer of

@@ -215,10 +215,26 @@ void write_single_run(const std::string& output, const SweepSource& source, cons
 }  // namespace slung::sweep
 
 namespace slung::sweep {
-/// Before any run: refuses an existing `path` without `overwrite`, a
-/// directory, or a place that cannot be written (InputError → exit 2);
-/// creates missing parent directories.
+class OutputLock;  // checkpoint.hpp
+
+/// Refuses (InputError → exit 2, whatever the flags) an output `path` that
+/// exists as anything but a regular file: a directory, a device, a FIFO, a
+/// socket, or a symbolic link (the file is renamed over its path, which
+/// would replace the link, not write where it points; docs/DECISIONS.md);
+/// the same for the journal and the temporary beside it (path + ".ckpt",
+/// path + ".tmp"), which slung opens and truncates.
+void check_output_kind(const std::string& path);
+
+/// Before any run: check_output_kind, then refuses an existing `path`
+/// without `overwrite` or a place that cannot be written (InputError → exit
+/// 2); creates missing parent directories.
 void prepare_output(const std::string& path, bool overwrite);
+
+/// prepare_output under the one-writer lock of `path` (checkpoint.hpp
+/// OutputLock), taken first: for the commands that write a results file
+/// without a journal (`sim`, `replay`, `merge`). Keep the lock until the
+/// file is written.
+[[nodiscard]] OutputLock lock_and_prepare_output(const std::string& path, bool overwrite);
 
 /// The output file that `-o given` names: `given` ending in '/' is a
 /// directory (made if missing) to write `default_name` in; any other
