@@ -506,6 +506,21 @@ TEST(JsonInput, ShortenCutsAtACharacterBoundary) {
   EXPECT_LT(std::string(error_of(json{{"plant", {{std::string(1 << 20, 'k'), 1}}}}).what()).size(), 1000u);
 }
 
+TEST(JsonInput, ShortenLongWordsKeepsShortTextAndCutsLongRunsAtBothEnds) {
+  EXPECT_EQ(shorten_long_words("cannot open a.json: no such file\n  hint"), "cannot open a.json: no such file\n  hint");
+  const std::string path = "/" + std::string(2500, 'd') + "/" + std::string(2498, 'f') + ".json";
+  ASSERT_EQ(path.size(), 5005u);
+  const std::string m = shorten_long_words("cannot read " + path + ": No such file", 240);
+  EXPECT_LT(m.size(), 400u);
+  EXPECT_EQ(m.rfind("cannot read /ddd", 0), 0u) << m;
+  EXPECT_CONTAINS(m, "…(5006 characters)…");  // the path and its colon
+  EXPECT_CONTAINS(m, std::string(40, 'f') + ".json: No such file");
+  std::string wide;  // 300 é, 2 bytes each: the cuts (11 and 5 bytes) fall inside one and go back to its start
+  for (int k = 0; k < 300; ++k) wide += "é";
+  EXPECT_EQ(shorten_long_words(wide, 22), "ééééé…(300 characters)…ééé");
+  EXPECT_EQ(shorten_long_words(std::string(240, 'x'), 240), std::string(240, 'x'));  // at the limit: whole
+}
+
 TEST(ScenarioJson, SamplesAndStepsPerRunAreBounded) {
   EXPECT_MSG(json({{"integration", {{"dt_out", 1e-9}}}}), "`integration.dt_out`",
              "t_end / dt_out = 40000000000 observer samples, more than the limit of 1e7 per run");

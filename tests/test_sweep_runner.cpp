@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <thread>
 #include <unistd.h>
 
@@ -72,6 +73,14 @@ sweep::RunnerOptions options(const fs::path& out, int threads) {
   static std::ostringstream sink;
   o.log = &sink;
   return o;
+}
+
+// fake_run that raises `sig` on its n-th call, as a signal mid-sweep would.
+sweep::RunFunction signal_at(int n, int sig, std::shared_ptr<std::atomic<int>> calls = std::make_shared<std::atomic<int>>(0)) {
+  return [n, sig, calls](const Scenario& s, const RunOptions& ro) {
+    if (++*calls == n) std::raise(sig);
+    return fake_run(s, ro);
+  };
 }
 
 sweep::SweepSource source(double k_high = 10.0) {
@@ -297,6 +306,61 @@ TEST(SweepRunner, JournalDropsATornTailAndAppendsAfterIt) {
     f.put('\x7f');
   }
   EXPECT_EQ(sweep::read_checkpoint(p).rows.size(), 1u);
+}
+
+// A flipped bit in the middle of a journal: reading stops at that record, so
+// every later one is dropped too; the resume says so (not "a torn record at
+// the end"), reruns them, and the file is the uninterrupted one.
+TEST(SweepRunner, ResumeAfterAFlippedBitMidJournalSaysEveryLaterRecordIsDropped) {
+  const fs::path d = tmpdir("midflip");
+  const auto src = source();
+  sweep::run_sweep(src, options(d / "ref.h5", 1));
+  auto o = options(d / "out.h5", 1);
+  o.run = signal_at(12, SIGINT);
+  ASSERT_TRUE(sweep::run_sweep(src, o).interrupted);
+  const std::string ckpt = (d / "out.h5.ckpt").string();
+  const sweep::CheckpointIndex before = sweep::scan_checkpoint(ckpt);
+  ASSERT_GE(before.runs.size(), 6u);
+  const std::uint64_t size = fs::file_size(ckpt);
+  const std::uint64_t third = before.runs[2].row_offset;  // the third run's row record
+  {
+    std::fstream f(ckpt, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(static_cast<std::streamoff>(third + 12));
+    const char c = static_cast<char>(f.get());
+    f.seekp(static_cast<std::streamoff>(third + 12));
+    f.put(static_cast<char>(c ^ 0x10));
+  }
+  const sweep::CheckpointIndex after = sweep::scan_checkpoint(ckpt);
+  EXPECT_TRUE(after.torn_tail);
+  EXPECT_EQ(after.valid_end, third);
+  EXPECT_EQ(after.runs.size(), 2u);
+  auto r = options(d / "out.h5", 1);
+  r.resume = true;
+  std::ostringstream log;
+  r.log = &log;
+  const auto s = sweep::run_sweep(src, r);
+  EXPECT_EQ(s.resumed, 2u);
+  EXPECT_EQ(s.done, 15u);
+  EXPECT_EQ(log.str().find("at the end"), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("at byte " + std::to_string(third) + " of " + std::to_string(size)), std::string::npos)
+      << log.str();
+  EXPECT_NE(log.str().find("kept the 2 runs"), std::string::npos) << log.str();
+  EXPECT_NE(log.str().find("every record after it"), std::string::npos) << log.str();
+  EXPECT_EQ(io::dataset_contents((d / "ref.h5").string()), io::dataset_contents((d / "out.h5").string()));
+}
+
+// SIGHUP (a closed terminal or ssh session) stops a sweep as SIGINT and SIGTERM do.
+TEST(SweepRunner, SighupStopsLikeSigtermAndResumes) {
+  const fs::path d = tmpdir("sighup");
+  const auto src = source();
+  auto o = options(d / "out.h5", 2);
+  o.run = signal_at(6, SIGHUP);
+  const auto s = sweep::run_sweep(src, o);
+  EXPECT_TRUE(s.interrupted);
+  EXPECT_LT(s.done, 15u);
+  auto r = options(d / "out.h5", 2);
+  r.resume = true;
+  EXPECT_EQ(sweep::run_sweep(src, r).done, 15u);
 }
 
 TEST(SweepRunner, ParseShard) {

@@ -30,4 +30,10 @@ nlohmann::json read_json_file(const std::string& path, const std::string& what);
 /// echoing user text in messages.
 std::string shorten(std::string_view s, std::size_t max = 80);
 
+/// `message` with each run of more than `max_word` bytes without white
+/// space (a 5,000-character path, a long value) cut to its first and last
+/// bytes around "…(N characters)…", at UTF-8 boundaries: what every error
+/// message of the tool goes through before it is printed.
+std::string shorten_long_words(const std::string& message, std::size_t max_word = 240);
+
 }  // namespace slung

@@ -282,13 +282,13 @@ int info_checkpoint(const std::string& path) {
                 c.header.spec_hash.c_str() + sizeof tune::kJournalHashPrefix - 1);
     std::printf("inner runs done: %zu (%zu candidates of %zu runs; %zu out-of-sample runs)%s\n", c.rows.size(),
                 search_runs / inner, inner, c.rows.size() - search_runs,
-                c.torn_tail ? " (a torn last record will be dropped)" : "");
+                c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
   } else {
     std::size_t mine = 0;
     for (std::size_t i = 0; i < c.header.n_runs_total; ++i) mine += (i % c.header.shard_count == c.header.shard_index);
     std::printf("%s: checkpoint of an unfinished sweep (spec hash %s, shard %s)\n", path.c_str(),
                 c.header.spec_hash.c_str(), sweep::Shard{c.header.shard_index, c.header.shard_count}.text().c_str());
-    std::printf("runs done: %zu of %zu%s\n", c.rows.size(), mine, c.torn_tail ? " (a torn last record will be dropped)" : "");
+    std::printf("runs done: %zu of %zu%s\n", c.rows.size(), mine, c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
   }
   for (std::size_t k = 0; k < counts.size(); ++k)
     if (counts[k]) std::printf("  %-20s %zu\n", to_string(all_statuses()[k]), counts[k]);

@@ -2,11 +2,13 @@
 #include "cli.hpp"
 #include <slung/dynamics/vmath.hpp>
 #include <slung/io/results.hpp>
+#include <slung/json_input.hpp>
 #include <slung/scenario.hpp>
 #include <slung/version.hpp>
 
 #include <cstdlib>
 #include <iostream>
+#include <sstream>
 #include <string>
 
 int main(int argc, char** argv) {
@@ -36,17 +38,19 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     // Usage errors are bad input too: exit 2 (CLI11's --help/--version exit 0).
-    const int rc = app.exit(e);
+    std::ostringstream err;
+    const int rc = app.exit(e, std::cout, err);
+    std::cerr << slung::shorten_long_words(err.str());  // a 5,000-character path is not echoed whole
     return rc == 0 ? 0 : 2;
   }
   int rc = 0;
   try {
     rc = action ? action() : 0;
   } catch (const slung::InputError& e) {
-    std::cerr << "slung: error: " << e.what() << '\n';
+    std::cerr << "slung: error: " << slung::shorten_long_words(e.what()) << '\n';
     rc = 2;
   } catch (const std::exception& e) {
-    std::cerr << "slung: error: " << e.what() << '\n';
+    std::cerr << "slung: error: " << slung::shorten_long_words(e.what()) << '\n';
     rc = 1;
   }
   if (slung::io::hdf5_file_abandoned()) {

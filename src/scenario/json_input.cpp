@@ -118,6 +118,34 @@ struct Locator : json::json_sax_t {
 
 }  // namespace
 
+std::string shorten_long_words(const std::string& message, std::size_t max_word) {
+  const auto space = [](char c) { return c == ' ' || c == '\n' || c == '\t' || c == '\r'; };
+  const auto boundary = [&](std::size_t k) {  // back to the start of a UTF-8 sequence
+    while (k > 0 && (static_cast<unsigned char>(message[k]) & 0xC0) == 0x80) --k;
+    return k;
+  };
+  const std::size_t keep_head = max_word / 2, keep_tail = max_word / 4;
+  std::string out;
+  std::size_t i = 0;
+  while (i < message.size()) {
+    std::size_t j = i;
+    while (j < message.size() && !space(message[j])) ++j;
+    if (j - i > max_word) {
+      const std::size_t head_end = boundary(i + keep_head), tail_start = boundary(j - keep_tail);
+      out.append(message, i, head_end - i);
+      std::size_t chars = 0;  // UTF-8 characters, not bytes
+      for (std::size_t k = i; k < j; ++k) chars += (static_cast<unsigned char>(message[k]) & 0xC0) != 0x80;
+      out += "…(" + std::to_string(chars) + " characters)…";
+      out.append(message, tail_start, j - tail_start);
+    } else {
+      out.append(message, i, j - i);
+    }
+    while (j < message.size() && space(message[j])) out += message[j++];
+    i = j;
+  }
+  return out;
+}
+
 std::string shorten(std::string_view s, std::size_t max) {
   if (s.size() <= max) return std::string(s);
   std::size_t k = max;

@@ -188,10 +188,10 @@ namespace {
 // on_row(row, row offset, its trajectory's offset or kNone) per row record.
 template <class OnRow>
 void walk_checkpoint(const std::string& path, CheckpointHeader& header, std::uint64_t& valid_end, bool& torn_tail,
-                     OnRow&& on_row) {
+                     std::uint64_t& size, OnRow&& on_row) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw InputError("", "cannot read checkpoint " + path);
-  const std::uint64_t size = file_size_of(path);
+  size = file_size_of(path);
   char magic[8] = {};
   f.read(magic, 8);
   if (!f || std::memcmp(magic, kMagic, 8) != 0) throw InputError("", path + ": not a slung checkpoint");
@@ -286,7 +286,7 @@ int open_locked(const std::string& path, int flags) {
 
 CheckpointContents read_checkpoint(const std::string& path) {
   CheckpointContents c;
-  walk_checkpoint(path, c.header, c.valid_end, c.torn_tail,
+  walk_checkpoint(path, c.header, c.valid_end, c.torn_tail, c.file_size,
                   [&](io::ResultRow&& r, std::uint64_t, std::uint64_t traj) {
                     if (traj != kNone) c.trajectory_offsets[r.run] = traj;
                     c.rows.push_back(std::move(r));
@@ -296,7 +296,7 @@ CheckpointContents read_checkpoint(const std::string& path) {
 
 CheckpointIndex scan_checkpoint(const std::string& path) {
   CheckpointIndex c;
-  walk_checkpoint(path, c.header, c.valid_end, c.torn_tail,
+  walk_checkpoint(path, c.header, c.valid_end, c.torn_tail, c.file_size,
                   [&](io::ResultRow&& r, std::uint64_t row, std::uint64_t traj) {
                     c.runs.push_back({r.run, row, traj});
                   });
@@ -453,6 +453,14 @@ void CheckpointWriter::close() {
 void CheckpointWriter::release() {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
+}
+
+std::string dropped_records_note(const std::string& path, std::uint64_t valid_end, std::uint64_t file_size,
+                                 std::size_t kept_runs) {
+  return "slung: " + path + " is torn or damaged at byte " + std::to_string(valid_end) + " of " +
+         std::to_string(file_size) + " (a write cut short, or a flipped bit): kept the " + std::to_string(kept_runs) +
+         " runs recorded before it; dropped the " + std::to_string(file_size - valid_end) +
+         " bytes from there to the end, every record after it with them (those runs run again)";
 }
 
 bool checkpoint_exists(const std::string& path) {

@@ -37,8 +37,8 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// SIGINT/SIGTERM: stop launching runs; a second signal kills at once (the
-// journal survives that too).
+// SIGINT/SIGTERM/SIGHUP: stop launching runs; a second signal kills at once
+// (the journal survives that too).
 std::atomic<int> g_signal{0};
 
 extern "C" void on_signal(int sig) {
@@ -143,11 +143,13 @@ InterruptGuard::InterruptGuard() {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, &old_int_);
   sigaction(SIGTERM, &sa, &old_term_);
+  sigaction(SIGHUP, &sa, &old_hup_);  // a closed terminal or ssh session: as SIGTERM
 }
 
 InterruptGuard::~InterruptGuard() {
   sigaction(SIGINT, &old_int_, nullptr);
   sigaction(SIGTERM, &old_term_, nullptr);
+  sigaction(SIGHUP, &old_hup_, nullptr);
 }
 
 bool InterruptGuard::requested() { return g_signal.load() != 0; }
@@ -351,7 +353,7 @@ SweepSummary run_sweep(const SweepSource& src, const RunnerOptions& opt) {
                                          " has other columns or run count (made by another slung version?)");
       for (const CheckpointIndex::Entry& e : c.runs)
         if (shard.contains(e.run) && e.run < src.size) resumed.push_back(e);
-      if (c.torn_tail) log << "slung: dropped a torn record at the end of " << ckpt << '\n';
+      if (c.torn_tail) log << dropped_records_note(ckpt, c.valid_end, c.file_size, c.runs.size()) << '\n';
       return CheckpointWriter::append(ckpt, c.valid_end);
     }
     if (opt.resume && out_exists) {

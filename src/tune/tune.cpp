@@ -308,7 +308,7 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
       throw InputError("--resume", "refusing to resume: " + ckpt + " was not made by `slung tune` of this spec (" +
                                        c.header.spec_hash + ", this one " + hash + "); use --overwrite to start again");
     for (io::ResultRow& r : c.rows) rows.emplace(r.run, std::move(r));
-    if (c.torn_tail) log << "slung: dropped a torn record at the end of " << ckpt << '\n';
+    if (c.torn_tail) log << sweep::dropped_records_note(ckpt, c.valid_end, c.file_size, c.rows.size()) << '\n';
     journal.emplace(sweep::CheckpointWriter::append(ckpt, c.valid_end));
   } else if (opt.resume && out_exists) {
     io::ResultsReader r(out);

@@ -114,3 +114,18 @@ def test_embedded_default_sweep_is_sweeps_default_json(tmp_path):
     hash_shipped = re.search(r"spec hash:\s+([0-9a-f]+)", shipped.stdout).group(1)
     assert hash_embedded == hash_shipped
     assert "results/default.h5" in dry.stdout
+
+
+@pytest.mark.parametrize("args", [
+    lambda long: ["sim", long],                       # CLI11's own check (the file does not exist)
+    lambda long: ["run", long],                       # the spec cannot be read
+    lambda long: ["sim", "{SCENARIO}", "-o", long],   # the output's parent cannot be made
+])
+def test_a_5000_character_path_is_shortened_in_the_message(tmp_path, args):
+    (tmp_path / "empty.json").write_text("{}")
+    long = str(tmp_path / ("d" * 200)) + "/" + "/".join(["x" * 240] * 20) + "/f.json"
+    assert len(long) > 5000
+    argv = [str(tmp_path / "empty.json") if a == "{SCENARIO}" else a for a in args(long)]
+    p = slung(*argv)
+    assert p.returncode == 2, p.stderr
+    assert len(p.stderr) < 1500 and "characters)" in p.stderr and long not in p.stderr, p.stderr[:2000]

@@ -11,6 +11,7 @@ import time
 
 import h5py
 import numpy as np
+import pytest
 
 SLUNG = os.environ.get("SLUNG_BINARY")
 
@@ -181,7 +182,9 @@ def test_kill9_then_resume_is_identical(tmp_path):
     assert p.returncode == 2 and str(out) in p.stderr and "--overwrite" in p.stderr
 
 
-def test_sigint_stops_cleanly_and_resumes(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_sigint_stops_cleanly_and_resumes(tmp_path, sig):
+    # SIGHUP (a closed terminal or ssh session) as SIGTERM and SIGINT: exit 130, resumable.
     spec = tmp_path / "spec.json"
     spec.write_text(json.dumps(spec_json(100)))  # 400 runs of a few ms: the signal lands mid-sweep
     out = tmp_path / "out.h5"
@@ -189,10 +192,10 @@ def test_sigint_stops_cleanly_and_resumes(tmp_path):
     proc = start(spec, out, "-j", 2)
     wait_rows(ckpt, proc, 3)
     was_running = freeze(proc)
-    signal_frozen(proc, signal.SIGINT)
+    signal_frozen(proc, sig)
     _, err = proc.communicate(timeout=120)
     assert was_running
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (sig, proc.returncode, err)
     assert "--resume" in err and "interrupted" in err
     assert journal_rows(ckpt) >= 3
     p = run("run", spec, "-o", out, "--resume", "--quiet")

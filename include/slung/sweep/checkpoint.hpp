@@ -39,6 +39,7 @@ struct CheckpointContents {
   std::map<std::uint64_t, std::uint64_t> trajectory_offsets;
   std::uint64_t valid_end = 0;
   bool torn_tail = false;  ///< bytes after valid_end were dropped
+  std::uint64_t file_size = 0;
 };
 
 /// Reads a journal. Throws InputError if it is not a slung checkpoint.
@@ -56,7 +57,15 @@ struct CheckpointIndex {
   std::vector<Entry> runs;  ///< sorted by run, one per run (its first row record)
   std::uint64_t valid_end = 0;
   bool torn_tail = false;
+  std::uint64_t file_size = 0;
 };
+
+/// What a resume says when a journal's records stop at `valid_end` before
+/// its end (torn_tail): reading stops at the first record that is cut short
+/// or fails its CRC, wherever it is, so every record after it is dropped
+/// too, and their runs run again. `kept_runs`: the runs read before it.
+std::string dropped_records_note(const std::string& path, std::uint64_t valid_end, std::uint64_t file_size,
+                                 std::size_t kept_runs);
 inline constexpr std::uint64_t kNoRecord = ~std::uint64_t{0};
 /// Reads a journal's index. Throws InputError if it is not a slung checkpoint.
 CheckpointIndex scan_checkpoint(const std::string& path);

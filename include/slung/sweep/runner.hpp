@@ -68,9 +68,11 @@ SweepSource source_from_plan(const SweepPlan& plan);
 
 enum class ProgressMode { automatic, bar, plain, none };
 
-/// While one lives, SIGINT/SIGTERM ask the work to stop (requested() turns
-/// true; runs in flight finish, the journal is kept); a second signal kills
-/// at once (the journal survives that too).
+/// While one lives, SIGINT, SIGTERM and SIGHUP (a closed terminal or ssh
+/// session) ask the work to stop (requested() turns true; runs in flight
+/// finish, the journal is kept, the command says how to resume and exits
+/// 130 whichever of the three it was); a second signal kills at once (the
+/// journal survives that too).
 class InterruptGuard {
  public:
   InterruptGuard();
@@ -80,7 +82,7 @@ class InterruptGuard {
   static bool requested();
 
  private:
-  struct sigaction old_int_ {}, old_term_ {};
+  struct sigaction old_int_ {}, old_term_ {}, old_hup_ {};
 };
 
 class Executor;  // executor.hpp
