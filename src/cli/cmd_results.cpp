@@ -132,22 +132,13 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
 int report_run(const RunOpts& o, const PreparedRun& p, const sweep::SweepSummary& s) {
   if (s.interrupted) return 130;
   if (!s.already_complete && !o.quiet) sweep::print_summary(std::cerr, s, find_python({"h5py", "pandas"}));
-  // From the finished file, as `slung check` does; a shard holds only some runs.
-  int verdict = 0;
-  if (p.ro.shard.count > 1 && !p.plan.expectations().empty())
+  // From the finished file, as `slung check` does, also on a finished file
+  // (--resume); a shard holds only some runs: no expectations there.
+  const bool shard = p.ro.shard.count > 1;
+  if (shard && !p.plan.expectations().empty())
     std::fprintf(stderr, "slung: expectations are not checked on a shard: `slung check` the merged file\n");
-  else if (!p.plan.expectations().empty() || !o.junit.empty())
-    verdict = gate_expectations(p.plan.expectations(), p.ro.output, p.plan.name(), o.junit);
-  if (s.already_complete) return verdict;
-  std::size_t failed = 0;
-  for (std::size_t k = 0; k < s.by_status.size(); ++k)
-    if (k != static_cast<std::size_t>(RunStatus::ok) && k != static_cast<std::size_t>(RunStatus::not_run))
-      failed += s.by_status[k];
-  if (failed > 0 && p.plan.fail_on_failed_runs()) {
-    std::cerr << "slung: " << failed << " runs failed and the spec sets fail_on_failed_runs: exit 1\n";
-    return 1;
-  }
-  return verdict;
+  if (p.plan.expectations().empty() && o.junit.empty() && !p.plan.fail_on_failed_runs()) return 0;
+  return file_verdict(p.plan, io::ResultsReader(p.ro.output), o.junit, !shard || p.plan.expectations().empty());
 }
 
 }  // namespace
@@ -237,7 +228,7 @@ int cmd_replay(const ReplayOpts& opts) {
   o.output = sweep::output_file(o.output, fs::path(o.file).stem().string() + ".run-" + std::to_string(o.run) + ".h5");
   std::error_code ec;
   if (fs::equivalent(o.file, o.output, ec)) throw InputError("--output", "the output is the input file");
-  sweep::prepare_output(o.output, o.overwrite);
+  const sweep::OutputLock lock = sweep::lock_and_prepare_output(o.output, o.overwrite);  // until the file is written
   const sweep::ReplayResult r = sweep::replay_run(o.file, o.run, o.every);
   sweep::write_single_run(o.output, r.source, r.run, o.file);
   std::printf("run %zu of %s: status %s", o.run, o.file.c_str(), to_string(r.run.row.status));
@@ -291,13 +282,13 @@ int info_checkpoint(const std::string& path) {
                 c.header.spec_hash.c_str() + sizeof tune::kJournalHashPrefix - 1);
     std::printf("inner runs done: %zu (%zu candidates of %zu runs; %zu out-of-sample runs)%s\n", c.rows.size(),
                 search_runs / inner, inner, c.rows.size() - search_runs,
-                c.torn_tail ? " (a torn last record will be dropped)" : "");
+                c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
   } else {
     std::size_t mine = 0;
     for (std::size_t i = 0; i < c.header.n_runs_total; ++i) mine += (i % c.header.shard_count == c.header.shard_index);
     std::printf("%s: checkpoint of an unfinished sweep (spec hash %s, shard %s)\n", path.c_str(),
                 c.header.spec_hash.c_str(), sweep::Shard{c.header.shard_index, c.header.shard_count}.text().c_str());
-    std::printf("runs done: %zu of %zu%s\n", c.rows.size(), mine, c.torn_tail ? " (a torn last record will be dropped)" : "");
+    std::printf("runs done: %zu of %zu%s\n", c.rows.size(), mine, c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
   }
   for (std::size_t k = 0; k < counts.size(); ++k)
     if (counts[k]) std::printf("  %-20s %zu\n", to_string(all_statuses()[k]), counts[k]);
@@ -397,7 +388,7 @@ int cmd_merge(const MergeOpts& opts) {
   if (!o.shards.empty())  // in a directory: the first shard's name without .shard-K-of-N
     o.output = sweep::output_file(
         o.output, std::regex_replace(fs::path(o.shards.front()).filename().string(), std::regex("\\.shard-[0-9]+-of-[0-9]+"), ""));
-  sweep::prepare_output(o.output, o.overwrite);
+  const sweep::OutputLock lock = sweep::lock_and_prepare_output(o.output, o.overwrite);  // until the file is written
   const sweep::MergeSummary m = sweep::merge_files(o.shards, o.output, o.overwrite);
   std::printf("merged %zu shard file(s): %zu runs, %zu trajectories -> %s\n", o.shards.size(), m.runs,
               m.trajectories, o.output.c_str());

@@ -291,11 +291,9 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   sweep::check_threads(opt.threads);
   std::error_code ec;
   if (out.empty()) throw InputError("--output", "no output file given");
-  if (fs::is_directory(out, ec)) throw InputError("--output", "cannot write output " + out + ": it is a directory");
-  if (const std::optional<long> pid = sweep::checkpoint_lock_holder(ckpt))
-    throw InputError("--output", "another slung" + (*pid > 0 ? " (pid " + std::to_string(*pid) + ")" : std::string()) +
-                                     " is writing " + out + "; wait for it to finish or stop it first");
-  const bool out_exists = fs::exists(out, ec), ck_exists = fs::exists(ckpt, ec);
+  sweep::check_output_kind(out);
+  if (const std::optional<long> pid = sweep::checkpoint_lock_holder(ckpt)) throw sweep::second_writer(out, *pid);
+  const bool out_exists = fs::exists(out, ec), ck_exists = sweep::checkpoint_exists(ckpt);
   sweep::CheckpointHeader hdr;
   hdr.spec_hash = hash;
   hdr.n_runs_total = n_inner;
@@ -311,7 +309,7 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
       throw InputError("--resume", "refusing to resume: " + ckpt + " was not made by `slung tune` of this spec (" +
                                        c.header.spec_hash + ", this one " + hash + "); use --overwrite to start again");
     for (io::ResultRow& r : c.rows) rows.emplace(r.run, std::move(r));
-    if (c.torn_tail) log << "slung: dropped a torn record at the end of " << ckpt << '\n';
+    if (c.torn_tail) log << sweep::dropped_records_note(ckpt, c.valid_end, c.file_size, c.rows.size()) << '\n';
     journal.emplace(sweep::CheckpointWriter::append(ckpt, c.valid_end));
   } else if (opt.resume && out_exists) {
     io::ResultsReader r(out);
@@ -395,10 +393,25 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
                       [] { return sweep::InterruptGuard::requested(); });
   } catch (const Interrupted&) {
     result.stop_reason = "stopped";
+  } catch (const std::invalid_argument& e) {
+    // NLopt refused the arguments before the first candidate: nothing ran, so
+    // bad input (exit 2), and a journal this call made goes again.
+    if (!xs.empty()) throw;
+    journal->close();
+    if (!(opt.resume && ck_exists)) fs::remove(ckpt, ec);
+    throw InputError("tune", plan.source() + ": the search cannot start: " + e.what() + "; nothing ran",
+                     InputError::Verbatim{});
   }
   sum.candidates = xs.size();
   sum.calls = result.calls;
   sum.stop_reason = result.stop_reason;
+  // "Interrupted" only after a signal; a search that ends short otherwise is an error, not a pause.
+  if (!sweep::InterruptGuard::requested() && (figures.size() < xs.size() || xs.empty())) {
+    journal->close();
+    throw std::runtime_error("the search ended after " + std::to_string(figures.size()) +
+                             " candidates with no signal received (NLopt: " + result.stop_reason +
+                             "); the finished inner runs are kept in " + ckpt);
+  }
   if (sweep::InterruptGuard::requested() || figures.size() < xs.size() || xs.empty()) {
     journal->close();
     sum.interrupted = true;

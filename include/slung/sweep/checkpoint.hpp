@@ -7,6 +7,7 @@
 /// being written), fdatasync'ed every few seconds (power loss). A torn or
 /// corrupt tail is detected by length/CRC and dropped on resume. Doubles are
 /// stored as their bits, so resumed rows are bit-identical.
+#include <slung/input_error.hpp>
 #include <slung/io/results.hpp>
 
 #include <cstdint>
@@ -38,6 +39,7 @@ struct CheckpointContents {
   std::map<std::uint64_t, std::uint64_t> trajectory_offsets;
   std::uint64_t valid_end = 0;
   bool torn_tail = false;  ///< bytes after valid_end were dropped
+  std::uint64_t file_size = 0;
 };
 
 /// Reads a journal. Throws InputError if it is not a slung checkpoint.
@@ -55,7 +57,15 @@ struct CheckpointIndex {
   std::vector<Entry> runs;  ///< sorted by run, one per run (its first row record)
   std::uint64_t valid_end = 0;
   bool torn_tail = false;
+  std::uint64_t file_size = 0;
 };
+
+/// What a resume says when a journal's records stop at `valid_end` before
+/// its end (torn_tail): reading stops at the first record that is cut short
+/// or fails its CRC, wherever it is, so every record after it is dropped
+/// too, and their runs run again. `kept_runs`: the runs read before it.
+std::string dropped_records_note(const std::string& path, std::uint64_t valid_end, std::uint64_t file_size,
+                                 std::size_t kept_runs);
 inline constexpr std::uint64_t kNoRecord = ~std::uint64_t{0};
 /// Reads a journal's index. Throws InputError if it is not a slung checkpoint.
 CheckpointIndex scan_checkpoint(const std::string& path);
@@ -76,6 +86,35 @@ class CheckpointReader {
 /// The pid of the process holding the journal's lock (-1 if it cannot be
 /// told), or nothing when it is not locked or does not exist.
 std::optional<long> checkpoint_lock_holder(const std::string& path);
+
+/// A journal that holds a record: an empty one (left by a writer killed
+/// before its header, or an OutputLock's lock file) is no journal.
+bool checkpoint_exists(const std::string& path);
+
+/// The refusal of a second writer of `output` while `pid` (-1: unknown)
+/// holds its lock: the same words from every command (exit 2).
+InputError second_writer(const std::string& output, long pid);
+
+/// The one-writer lock of an output file for the commands that write it
+/// without a journal (`sim`, `replay`, `merge`): the same exclusive flock on
+/// checkpoint_path(output) that a sweep's or a tuning's journal holds, so a
+/// second writer of the same output is refused whichever command each is.
+/// The lock file is created empty when there is none and removed again by
+/// the destructor while it is still empty (a journal found there is kept).
+class OutputLock {
+ public:
+  /// Throws second_writer() when another process holds the lock.
+  explicit OutputLock(const std::string& output);
+  OutputLock(OutputLock&&) noexcept;
+  OutputLock& operator=(OutputLock&&) = delete;
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+  ~OutputLock();
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+};
 
 /// Appends records. Not thread-safe: one writer thread owns it. Holds an
 /// exclusive flock on the journal from open to close: a second writer of
