@@ -171,6 +171,17 @@ TEST(SimFailures, ImpossibleToleranceGivesStepFailed) {
   std::printf("step_failed at t = %.3g s: %s\n", r.t_fail, r.message.c_str());
 }
 
+// Too many steps between two samples: the message says it in slung's words (which stepper,
+// where, its step size, what to try), not odeint's "Max number of iterations exceeded".
+TEST(SimFailures, TooManyStepsSaysWhichStepperWhereAndWhatToTry) {
+  const Scenario s = slung::test::scenario(R"({"integration": {"t_end": 4, "abs_tol": 1e-12, "rel_tol": 1e-12}})");
+  const RunResult r = slung::simulate(s);
+  ASSERT_EQ(r.status, RunStatus::step_failed) << r.message;
+  EXPECT_EQ(r.message.rfind("bs3 could not advance at t = ", 0), 0u) << r.message;
+  for (const char* part : {"step size", "more than 500 steps between two samples", "try integration.stepper"})
+    EXPECT_NE(r.message.find(part), std::string::npos) << part << " in: " << r.message;
+}
+
 TEST(SimFailures, QuasiStaticCablesTooShortAreOverstretched) {
   Scenario s = paper();
   s.plant.load.model = slung::LoadModel::quasi_static;

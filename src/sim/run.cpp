@@ -116,6 +116,16 @@ struct HermiteDense final : DenseOutput {
   }
 };
 
+const char* stepper_name(StepperKind k) {
+  switch (k) {
+    case StepperKind::rk4: return "rk4";
+    case StepperKind::dopri5: return "dopri5";
+    case StepperKind::ark4: return "ark4";
+    case StepperKind::bs3: return "bs3";
+  }
+  return "stepper";
+}
+
 std::string fmt(double v) {
   std::ostringstream o;
   o.precision(4);
@@ -258,7 +268,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   const int max_steps = max_steps_per_sample(dt_out);
   const double t_horizon = static_cast<double>(n_out) * dt_out;  // the last sample's time
   const double t_settle = ip.t_end - s.metrics.settle_fraction * ip.t_end;
-  double t_stepper = 0.0;
+  double t_stepper = 0.0, dt_stepper = ip.dt;  // where the stepper is, and its next step (s)
   long k = 1;  // the next sample
   auto t_sample = [&](long j) { return static_cast<double>(j) * dt_out; };
   // A stop found at a point: the point at its time, the samples before it, a last sample at it.
@@ -376,6 +386,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           checker();
           if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
           const double next = stepper.current_time_step();
+          dt_stepper = next;
           if (k <= n_out && !(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
             throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
                                                       fmt(t_stepper) + " s"};
@@ -410,9 +421,17 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     res.t_fail = !std::isnan(stop.t) ? stop.t : t_stepper;
     if (stop.status == RunStatus::timeout) res.t_fail = std::max(t_stepper, obs.last_t());
   } catch (const odeint::odeint_error& e) {
-    // max_step_checker (no_progress_error) or failed_step_checker (step_adjustment_error).
+    // max_step_checker (no_progress_error) or the steppers' failed-step checks (step_adjustment_error),
+    // said in slung's words: which stepper, where, how small its steps were, what to try.
     res.status = RunStatus::step_failed;
-    res.message = std::string("integrator: ") + e.what() + " at t = " + fmt(t_stepper) + " s";
+    const bool stuck = dynamic_cast<const odeint::no_progress_error*>(&e) != nullptr;
+    res.message = std::string(stepper_name(ip.stepper)) + " could not advance at t = " + fmt(t_stepper) +
+                  " s (step size " + fmt(dt_stepper) + " s): " +
+                  (stuck ? "more than " + std::to_string(max_steps) + " steps between two samples"
+                         : "500 attempts in a row rejected by its error control") +
+                  "; the motion is too fast or too stiff for it here (a cable or ground contact much stiffer than the "
+                  "default, or a team far larger): try integration.stepper \"ark4\" for stiff cables, looser "
+                  "abs_tol/rel_tol, or a larger dt_out (Boost.Odeint: " + e.what() + ")";
     res.t_fail = t_stepper;
   }
 

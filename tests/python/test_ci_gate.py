@@ -380,7 +380,7 @@ def test_killed_and_resumed_sweep_gives_the_same_verdict(tmp_path):
 
 
 def test_fail_on_failed_runs_gives_one_verdict_from_run_resume_and_check(tmp_path):
-    # The four commands on one file and spec: a fresh run, a killed
+    # The four commands on one file and spec: a fresh run, a killed
     # then resumed run, --resume on the finished file and check all exit 1
     # (runs collide past the cliff; the one expectation is met).
     s = copy.deepcopy(BASE_SPEC)

@@ -210,7 +210,7 @@ def test_bad_tune_blocks_exit_2_naming_the_path(tmp_path, patch, path, hint):
     assert p.returncode == 2 and f"`{path}`" in p.stderr
 
 
-# The reproduction: settings `validate` took, NLopt refuses, and the
+# The reproduction: settings `validate` took, NLopt refuses, and the
 # tool said "interrupted after 0 candidates" (exit 130, again on --resume).
 NLOPT_REFUSES = {"name": "is", "base": {"integration": {"t_end": 2}}, "grid": {"plant.inertia_scale": [0.9, 1.1]},
                  "tune": {"vary": {"control.nngdac.k": {"bounds": [2, 32]}, "control.nngdac.rho": {"bounds": [0.25, 4]}},
