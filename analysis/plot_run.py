@@ -384,13 +384,18 @@ def plot_load_angles(tr, title, out, t_lift):
     plt.close(fig)
 
 
-def plot_tension(tr, title, out, t_lift):
+def plot_tension(tr, title, out, t_lift, peak=None):
+    """peak: (time, tension) of the file's tension_max, the maximum over the whole flight, which
+    the samples drawn can miss (a snatch lasts less than a sample; MODEL.md §8)."""
     fig, ax = plt.subplots(figsize=(WIDTH, 3.6))
     t = tr["t"]
     if "tension" in tr:
         T = tr["tension"]
         for i in range(T.shape[1]):
             ax.plot(tr["t"], T[:, i], lw=1.2, label="cable %d" % (i + 1))
+    if peak is not None and np.all(np.isfinite(peak)):
+        ax.plot([peak[0]], [peak[1]], marker="v", color="darkred", ls="none",
+                label="peak %.3g N at %.4g s (tension_max, between samples)" % (peak[1], peak[0]))
     _mark_liftoff(ax, t, t_lift)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("cable tension (N)")
@@ -466,7 +471,10 @@ def plot_run(path, outdir, run=None):
             plot_attitude(tr, title["attitude.png"]("Attitude and its command"), out["attitude.png"])
             plot_distance(tr, delta, title["distance.png"]("Inter-agent distance"), out["distance.png"], ur)
             plot_load_angles(tr, title["load_angles.png"]("Load angles"), out["load_angles.png"], t_lift)
-            plot_tension(tr, title["tension.png"]("Cable tensions"), out["tension.png"], t_lift)
+            peak = None
+            if "tension_max_time" in res.metric_names():
+                peak = (float(res.column("tension_max_time")[0][row]), float(res.column("tension_max")[0][row]))
+            plot_tension(tr, title["tension.png"]("Cable tensions"), out["tension.png"], t_lift, peak)
             plot_clearance(tr, obs, title["clearance.png"]("Clearance to the obstacles"), out["clearance.png"],
                            radii, rho_obs)
         return [out[f] for f in FIGURES]
