@@ -115,15 +115,21 @@ TEST(Extrema, NeverBelowAFineSampledScan) {
     const auto& thrust = series(fine, "thrust").data;
     const auto& euler = series(fine, "euler").data;
     const auto& p = series(fine, "p_uav").data;
-    double t_max[2] = {0, 0}, u1 = 0, min_cos = 1, d_min = 1e300, clear = 1e300;
+    const auto& swing = series(fine, "swing").data;
+    const auto& p_ref = series(fine, "p_ref").data;
+    const Scenario sc = obstacle_scenario(StepperKind::bs3, scale, 2e-5);
+    double t_max[2] = {0, 0}, u1 = 0, min_cos = 1, d_min = 1e300, clear = 1e300, swing_max = 0, track = 0;
     const Vec3 centre(8.2, 7.4, 9);
     for (std::size_t k = 0; k < t.size(); ++k) {
       for (int i = 0; i < 2; ++i) {
         t_max[i] = std::max(t_max[i], tension[2 * k + i]);
         u1 = std::max(u1, thrust[2 * k + i]);
         min_cos = std::min(min_cos, std::cos(euler[6 * k + 3 * i]) * std::cos(euler[6 * k + 3 * i + 1]));
-        clear = std::min(clear, (Vec3(p[6 * k + 3 * i], p[6 * k + 3 * i + 1], p[6 * k + 3 * i + 2]) - centre).norm() - 0.25);
+        const Vec3 pi(p[6 * k + 3 * i], p[6 * k + 3 * i + 1], p[6 * k + 3 * i + 2]);
+        clear = std::min(clear, (pi - centre).norm() - 0.25);
+        track = std::max(track, (pi - sc.formation.offsets[i] - Vec3(p_ref[3 * k], p_ref[3 * k + 1], p_ref[3 * k + 2])).norm());
       }
+      swing_max = std::max(swing_max, swing[k]);
       d_min = std::min(d_min, (Vec3(p[6 * k], p[6 * k + 1], p[6 * k + 2]) - Vec3(p[6 * k + 3], p[6 * k + 4], p[6 * k + 5])).norm());
     }
     auto check_max = [&](const char* name, double scan) {
@@ -135,6 +141,8 @@ TEST(Extrema, NeverBelowAFineSampledScan) {
     check_max("tension_max_uav2", t_max[1]);
     check_max("u1_max", u1);
     check_max("tilt_max", std::acos(min_cos));
+    check_max("swing_max", swing_max);
+    check_max("tracking_max", track);
     EXPECT_LE(metric(r, 2, "distance_min_12"), d_min + 1e-9);
     EXPECT_NEAR(metric(r, 2, "distance_min_12"), d_min, 1e-6);
     EXPECT_LE(metric(r, 2, "clearance_min_uav"), clear + 1e-9);
