@@ -1,6 +1,43 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Sanitized builds (the debug preset, ASan + UBSan; docs/DECISIONS.md
+# "Sanitizers") run several times slower, so every time limit is scaled by
+# SLUNG_TEST_TIME_SCALE; and ASan reserves terabytes of address space for its
+# shadow memory, so the hostile-input tests cap memory with ASan's own RSS
+# limit instead of an address-space limit (tests/expect.cmake). In the tests
+# run under mpirun LeakSanitizer ignores OpenMPI's own allocations
+# (tests/lsan_openmpi.supp), which needs the slow unwinder: OpenMPI has no
+# frame pointers, and the fast one stops at its first frame.
+if(SLUNG_SANITIZE)
+  set(SLUNG_TEST_TIME_SCALE 5)
+  # The slow unwinder costs the MPI tests most (mpi_executor_instant, 25 s
+  # in a release build: 13 min).
+  set(SLUNG_TEST_MPI_TIME_SCALE 40)
+  set(SLUNG_SANITIZER_MPI_ENV
+    "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan_openmpi.supp:print_suppressions=0"
+    "ASAN_OPTIONS=fast_unwind_on_malloc=0:malloc_context_size=16")
+else()
+  set(SLUNG_TEST_TIME_SCALE 1)
+  set(SLUNG_TEST_MPI_TIME_SCALE 1)
+  set(SLUNG_SANITIZER_MPI_ENV "")
+endif()
+# slung_seconds(VAR SECONDS [SCALE]): VAR = SECONDS x the scale (default SLUNG_TEST_TIME_SCALE).
+function(slung_seconds var seconds)
+  set(scale ${SLUNG_TEST_TIME_SCALE})
+  if(ARGC GREATER 2)
+    set(scale ${ARGV2})
+  endif()
+  math(EXPR s "${seconds} * ${scale}")
+  set(${var} ${s} PARENT_SCOPE)
+endfunction()
+slung_seconds(_gtest_timeout 600)
+slung_seconds(_py_timeout 900)
+slung_seconds(_py_mpi_timeout 900 ${SLUNG_TEST_MPI_TIME_SCALE})
+slung_seconds(_mpi_timeout 300 ${SLUNG_TEST_MPI_TIME_SCALE})
+slung_seconds(_mpi_instant_timeout 150 ${SLUNG_TEST_MPI_TIME_SCALE})
+slung_seconds(_simd_timeout 120)
+
 # Every tests/test_<module>_*.cpp is one GoogleTest executable linked to the
 # module it names (scenario, dynamics, sim, io, sweep).
 file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
@@ -11,7 +48,7 @@ foreach(src ${test_srcs})
   target_link_libraries(${name} PRIVATE slung_${module} GTest::gtest_main slung_warnings)
   target_compile_definitions(${name} PRIVATE
     SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SLUNG_BINARY="$<TARGET_FILE:slung>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${_gtest_timeout})
 endforeach()
 
 # The kernels' narrower paths on a CPU that has the wider ones: SLUNG_SIMD
@@ -20,7 +57,7 @@ endforeach()
 foreach(level avx2 portable)
   foreach(t test_dynamics_vmath test_dynamics_exp)
     add_test(NAME ${t}_simd_${level} COMMAND ${t})
-    set_tests_properties(${t}_simd_${level} PROPERTIES ENVIRONMENT "SLUNG_SIMD=${level}" TIMEOUT 120)
+    set_tests_properties(${t}_simd_${level} PROPERTIES ENVIRONMENT "SLUNG_SIMD=${level}" TIMEOUT ${_simd_timeout})
   endforeach()
 endforeach()
 
@@ -50,8 +87,8 @@ foreach(py ${py_tests})
   add_test(NAME py_${name}
     COMMAND ${SLUNG_PYTHON} -m pytest -q -p no:cacheprovider ${py}
     WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
-  set_tests_properties(py_${name} PROPERTIES TIMEOUT 900
-    ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_PYTHON=${SLUNG_PYTHON};${slung_module_env}")
+  set_tests_properties(py_${name} PROPERTIES TIMEOUT ${_py_timeout}
+    ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_PYTHON=${SLUNG_PYTHON};SLUNG_TEST_TIME_SCALE=${SLUNG_TEST_TIME_SCALE};${slung_module_env}")
 endforeach()
 # The reports and plots must not warn where no NaN is expected (the analysis
 # silences numpy only around all-NaN columns): there a warning fails the test.
@@ -73,8 +110,8 @@ if(SLUNG_HAVE_MPI)
   add_test(NAME mpi_executor_instant
     COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} 2 $<TARGET_FILE:test_mpi_executor>
             --instant --gtest_filter=MpiExecutorInstant.*)
-  set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES ENVIRONMENT
-    "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE};${SLUNG_MPI_TEST_ENV}")
+  set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES TIMEOUT ${_py_mpi_timeout} ENVIRONMENT
+    "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE};SLUNG_TEST_TIME_SCALE=${SLUNG_TEST_MPI_TIME_SCALE};${SLUNG_MPI_TEST_ENV};${SLUNG_SANITIZER_MPI_ENV}")
   # With MPI, several tasks of `slung tune` work: the refusal is tested only without it.
   set_property(TEST py_test_tune APPEND PROPERTY ENVIRONMENT "SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE}")
 else()
@@ -84,8 +121,8 @@ else()
   set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped in"
     ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endif()
-set_tests_properties(mpi_executor mpi_executor_instant PROPERTIES LABELS mpi TIMEOUT 300 SKIP_RETURN_CODE 77
-  ENVIRONMENT "${SLUNG_MPI_TEST_ENV}")
+set_tests_properties(mpi_executor mpi_executor_instant PROPERTIES LABELS mpi TIMEOUT ${_mpi_timeout} SKIP_RETURN_CODE 77
+  ENVIRONMENT "${SLUNG_MPI_TEST_ENV};${SLUNG_SANITIZER_MPI_ENV}")
 set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES LABELS mpi)
 
 # A one-node Slurm started by the test itself (root only; skipped otherwise).
@@ -94,4 +131,4 @@ add_test(NAME cluster_slurm_e2e
           $<IF:$<BOOL:${SLUNG_HAVE_MPI}>,mpi,nompi>)
 # Alone: its daemons and MPI job share the 2 cores with nothing else (it once failed beside the fuzzer).
 set_tests_properties(cluster_slurm_e2e PROPERTIES LABELS cluster TIMEOUT 900 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
-set_tests_properties(mpi_executor_instant PROPERTIES TIMEOUT 150)  # a deadlock fails in minutes, not 5
+set_tests_properties(mpi_executor_instant PROPERTIES TIMEOUT ${_mpi_instant_timeout})  # a deadlock fails in minutes, not 5

@@ -2,11 +2,21 @@
 # passes when it exits with EXIT, its output matches MATCH (and not NOMATCH),
 # is at most MAX_BYTES long, ABSENT does not exist and EXISTS does. CLEAN is
 # removed first. The limits turn a hang or a memory blow-up into a failure.
+# SANITIZED (an ASan build): ASan reserves terabytes of address space for its
+# shadow memory, which no address-space limit lets it map ("ReserveShadowMemory
+# Range failed"), so the cap is ASan's own instead: hard_rss_limit_mb, the
+# resident memory, at 3 x AS_MB (shadow memory and the allocator's quarantine
+# are resident too), with the allocator refusing any one request beyond AS_MB
+# (max_allocation_size_mb, failing as malloc does under the address-space
+# limit: allocator_may_return_null); a blow-up still ends the run.
 if(CLEAN)
   file(REMOVE_RECURSE ${CLEAN})
 endif()
 set(cmd ${CMD})
-if(AS_MB)
+if(AS_MB AND SANITIZED)
+  math(EXPR rss "${AS_MB} * 3")
+  set(ENV{ASAN_OPTIONS} "$ENV{ASAN_OPTIONS}:hard_rss_limit_mb=${rss}:max_allocation_size_mb=${AS_MB}:allocator_may_return_null=1")
+elseif(AS_MB)
   math(EXPR as "${AS_MB} * 1048576")
   set(cmd prlimit --as=${as} -- ${CMD})
 endif()

@@ -30,13 +30,15 @@ file(WRITE ${_h}/long_run.json "{\"integration\": {\"t_end\": 100000}}\n")
 file(WRITE ${_h}/short.json "{\"integration\": {\"t_end\": 0.5}}\n")
 file(WRITE ${_h}/tiny.json "{\"name\": \"tiny\", \"base\": {\"integration\": {\"t_end\": 0.5}}}\n")
 
+slung_seconds(_hostile_seconds 20)
 # slung_expect(NAME EXIT code MATCH regex [ABSENT path] [EXISTS path] [CLEAN path] ARGS slung arguments...)
 function(slung_expect name)
   cmake_parse_arguments(a "" "EXIT;MATCH;ABSENT;EXISTS;CLEAN" "ARGS" ${ARGN})
   string(REPLACE ";" "\\;" cmd "$<TARGET_FILE:slung>;${a_ARGS}")
   add_test(NAME cli_hostile_${name}
     COMMAND ${CMAKE_COMMAND} "-DCMD=${cmd}" -DEXIT=${a_EXIT} "-DMATCH=${a_MATCH}" -DABSENT=${a_ABSENT}
-            -DEXISTS_PATH=${a_EXISTS} -DCLEAN=${a_CLEAN} -DSECONDS=20 -DAS_MB=1024 -DMAX_BYTES=2000
+            -DEXISTS_PATH=${a_EXISTS} -DCLEAN=${a_CLEAN} -DSECONDS=${_hostile_seconds} -DAS_MB=1024 -DMAX_BYTES=2000
+            -DSANITIZED=${SLUNG_SANITIZE}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/expect.cmake)
 endfunction()
 

@@ -7,4 +7,5 @@ add_test(NAME install_embed
           -DCXX=${CMAKE_CXX_COMPILER}
           "-DPYTHON_PACKAGE_DIR=$<$<BOOL:${SLUNG_HAVE_PYTHON_MODULE}>:${SLUNG_PYTHON_INSTALL_DIR}>" -DPYTHON=${SLUNG_PYTHON}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install/install_embed.cmake)
-set_tests_properties(install_embed PROPERTIES LABELS install TIMEOUT 600)
+slung_seconds(_install_timeout 600)
+set_tests_properties(install_embed PROPERTIES LABELS install TIMEOUT ${_install_timeout})

@@ -6,4 +6,4 @@
 add_test(NAME cli_simd_same_run_at_every_width
   COMMAND ${CMAKE_COMMAND} -DSLUNG=$<TARGET_FILE:slung> -DSCENARIO=${CMAKE_SOURCE_DIR}/sweeps/scenarios/paper_obstacle.json
           -DDIR=${CMAKE_CURRENT_BINARY_DIR}/cli_simd -P ${CMAKE_CURRENT_SOURCE_DIR}/simd_same_run.cmake)
-set_tests_properties(cli_simd_same_run_at_every_width PROPERTIES TIMEOUT 120)
+set_tests_properties(cli_simd_same_run_at_every_width PROPERTIES TIMEOUT ${_simd_timeout})

@@ -20,7 +20,9 @@ SOURCE = os.environ.get("SLUNG_SOURCE_DIR", "")
 if not MPIEXEC:
     pytest.skip("slung was built without MPI (SLUNG_WITH_MPI=OFF or MPI not found)", allow_module_level=True)
 
-TIMEOUT = 300  # a hang fails the test instead of stalling the suite
+# A sanitized build runs several times slower: ctest passes the scale of its time limits.
+SCALE = int(os.environ.get("SLUNG_TEST_TIME_SCALE", "1"))
+TIMEOUT = 300 * SCALE  # a hang fails the test instead of stalling the suite
 
 
 def mpi_cmd(ranks, *args):
@@ -143,7 +145,7 @@ def every_rank_exit_code(tmp_path, *args):
     codes = tmp_path / "codes"
     codes.mkdir(exist_ok=True)
     wrapper = '"$0" "$@"; echo $? > "%s/rank.$OMPI_COMM_WORLD_RANK"' % codes
-    p = run(mpi_cmd(3, "sh", "-c", wrapper, SLUNG, *args), timeout=60)  # a worker left waiting: TimeoutExpired
+    p = run(mpi_cmd(3, "sh", "-c", wrapper, SLUNG, *args), timeout=60 * SCALE)  # a worker left waiting: TimeoutExpired
     got = {f: int((codes / f).read_text()) for f in sorted(os.listdir(codes))}
     for f in os.listdir(codes):
         os.remove(codes / f)
@@ -189,7 +191,7 @@ def test_sigterm_to_every_rank_stops_cleanly_and_resumes(tmp_path):
     assert proc.poll() is None, "the sweep ended before the signal: the test proved nothing"
     for pid in process_tree(proc.pid)[1:]:  # the ranks, not mpirun
         os.kill(pid, signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=120 * SCALE)
     assert proc.returncode == 130, err
     assert "interrupted" in err and "--resume" in err, err
     assert 4 <= journal_rows(ckpt) < 400

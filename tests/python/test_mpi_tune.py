@@ -11,7 +11,7 @@ import time
 import h5py
 import pytest
 
-from test_mpi import every_rank_exit_code, mpi_cmd, mpi_slung, slung
+from test_mpi import SCALE, every_rank_exit_code, mpi_cmd, mpi_slung, slung
 from test_resume_kill import contents, journal_rows
 from test_tune import SPEC, write
 
@@ -60,7 +60,7 @@ def test_sigterm_to_mpirun_then_resume_over_mpi(reference, tmp_path):
         time.sleep(0.01)
     still_running = proc.poll() is None
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=120 * SCALE)
     assert still_running, "the tuning ended before the signal: the test proved nothing"
     assert proc.returncode != 0 and not out.exists(), err
     assert journal_rows(ckpt) >= 9
