@@ -3,6 +3,7 @@
 // one-process file; a run that throws on a worker rank is recorded as
 // invalid; SIGINT on rank 0 stops the workers and the sweep resumes.
 #include <slung/io/results.hpp>
+#include <slung/sweep/checkpoint.hpp>
 #include <slung/sweep/mpi.hpp>
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
@@ -127,8 +128,20 @@ TEST(MpiExecutor, SigintOnRankZeroStopsTheWorkersAndResumeCompletes) {
   const fs::path d = tmpdir("sigint");
   const auto src = source();
   sweep::run_sweep(src, options(d / "ref.h5", 2, nullptr));
-  std::thread ctrl_c([] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  // Ctrl-C once a run is journaled: the sweep's handler is in place by then. A
+  // fixed 60 ms raced the preflight of a sanitized build (SIGINT before the
+  // handler: the process died).
+  const std::string ckpt = (d / "out.h5.ckpt").string();
+  std::thread ctrl_c([ckpt] {
+    const auto t0 = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(300)) {
+      try {
+        if (!sweep::scan_checkpoint(ckpt).runs.empty()) break;
+      } catch (const std::exception&) {
+        // not there yet, or its header not written yet
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
     ::kill(::getpid(), SIGINT);
   });
   const auto s = sweep::run_sweep(src, options(d / "out.h5", 1, g_executor));
