@@ -90,7 +90,7 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
     std::printf("%s\n", src.varied.empty() ? "(nothing: one run of the base scenario)" : "");
     std::printf("output: %s%s\n", output.c_str(),
                 fs::exists(output) ? " (exists: needs --overwrite or --resume)"
-                : fs::exists(sweep::checkpoint_path(output)) ? " (an unfinished checkpoint exists: --resume)"
+                : sweep::checkpoint_exists(sweep::checkpoint_path(output)) ? " (an unfinished checkpoint exists: --resume)"
                                                               : "");
     std::size_t ntraj = 0;
     for (std::size_t i = 0; i < src.size; ++i) ntraj += shard.contains(i) && src.trajectories.keeps(i, false);
@@ -299,7 +299,15 @@ int info_checkpoint(const std::string& path) {
 
 int cmd_info(const std::string& file) {
   if (file.size() > 5 && file.compare(file.size() - 5, 5, ".ckpt") == 0) return info_checkpoint(file);
-  if (!fs::exists(file) && fs::exists(sweep::checkpoint_path(file))) return info_checkpoint(sweep::checkpoint_path(file));
+  const std::string ckpt = sweep::checkpoint_path(file);
+  if (!fs::exists(file) && sweep::checkpoint_exists(ckpt)) return info_checkpoint(ckpt);
+  // An empty one is the lock file of a writer without a journal (sim, replay, merge), or nothing.
+  if (std::error_code ec; !fs::exists(file) && fs::is_regular_file(ckpt, ec))
+    if (const std::optional<long> pid = sweep::checkpoint_lock_holder(ckpt))
+      throw InputError("", file + " is being written: another slung" +
+                               (*pid > 0 ? " (pid " + std::to_string(*pid) + ")" : std::string()) +
+                               " holds its lock " + ckpt + "; wait for it to finish",
+                       InputError::Verbatim{});
   const io::ResultsReader rd(file);
   const io::FileInfo& fi = rd.info();
   std::printf("%s: spec `%s`, %llu runs", file.c_str(), fi.spec_name.c_str(), (unsigned long long)fi.n_runs);

@@ -147,6 +147,10 @@ def test_the_lock_file_of_sim_merge_replay_is_gone_after_and_an_empty_one_is_no_
     spec = write_spec(tmp_path, short_spec(2))
     out = tmp_path / "run.h5"
     open(str(out) + ".ckpt", "wb").close()
+    p = run("run", spec, "-o", out, "--dry-run")
+    assert p.returncode == 0 and "checkpoint" not in p.stdout, p.stdout
+    p = run("info", out)
+    assert p.returncode == 2 and "not a slung checkpoint" not in p.stderr, p.stderr
     for flags in ([], ["--resume"]):
         p = run("run", spec, "-o", out, "--quiet", *flags)
         assert p.returncode == 0, (flags, p.stderr)
