@@ -115,3 +115,76 @@ TEST(Statistics, BadStatisticsNameFileAndPath) {
   EXPECT_NE(parse_error({{"statistic", "mean"}, {"max", "1"}}).find("`expect.3.max`: expected a finite number"),
             std::string::npos);
 }
+
+namespace {
+
+// P(X ≤ k) for X ~ Binomial(n, p), summed term by term in logs: independent
+// of the beta-quantile route the code takes.
+double binomial_cdf(int k, int n, double p) {
+  double sum = 0.0;
+  for (int i = 0; i <= k; ++i)
+    sum += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) + i * std::log(p) +
+                    (n - i) * std::log1p(-p));
+  return sum;
+}
+
+// The p in (0, 1) where the decreasing function f crosses `target`, by bisection.
+template <class F>
+double bisect(F f, double target) {
+  double lo = 0.0, hi = 1.0;
+  for (int it = 0; it < 200; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (f(mid) > target ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+}  // namespace
+
+TEST(Statistics, ClopperPearsonLimitsMatchTheBinomialTail) {
+  // 0 of 300: the upper limit solves (1 − p)^300 = 1 − c.
+  EXPECT_NEAR(stats::upper_limit(0, 300, 0.95), 1.0 - std::pow(0.05, 1.0 / 300.0), 1e-14);
+  EXPECT_NEAR(stats::upper_limit(0, 300, 0.95), 0.009936, 1e-6);
+  EXPECT_EQ(stats::lower_limit(0, 300, 0.95), 0.0);
+  // Two-sided 95%: each side at 97.5%.
+  const stats::Interval none = stats::failure_interval(0, 300);
+  EXPECT_EQ(none.lower, 0.0);
+  EXPECT_NEAR(none.upper, 1.0 - std::pow(0.025, 1.0 / 300.0), 1e-14);  // 0.012222
+  // 300 of 300: the mirror image.
+  EXPECT_EQ(stats::upper_limit(300, 300, 0.95), 1.0);
+  EXPECT_NEAR(stats::lower_limit(300, 300, 0.95), std::pow(0.05, 1.0 / 300.0), 1e-14);
+  const stats::Interval all = stats::failure_interval(300, 300);
+  EXPECT_NEAR(all.lower, std::pow(0.025, 1.0 / 300.0), 1e-14);
+  EXPECT_EQ(all.upper, 1.0);
+  // 3 of 300: P(X ≤ 3 | p_U) = 1 − c and P(X ≥ 3 | p_L) = 1 − c, p by bisection on the sums.
+  for (double c : {0.9, 0.95, 0.99}) {
+    const double up = bisect([](double p) { return binomial_cdf(3, 300, p); }, 1.0 - c);
+    const double low = bisect([](double p) { return binomial_cdf(2, 300, p); }, c);  // P(X ≥ 3) = 1 − P(X ≤ 2)
+    EXPECT_NEAR(stats::upper_limit(3, 300, c), up, 1e-12) << c;
+    EXPECT_NEAR(stats::lower_limit(3, 300, c), low, 1e-12) << c;
+  }
+  const stats::Interval three = stats::failure_interval(3, 300);
+  EXPECT_NEAR(three.upper, bisect([](double p) { return binomial_cdf(3, 300, p); }, 0.025), 1e-12);
+  EXPECT_NEAR(three.lower, bisect([](double p) { return binomial_cdf(2, 300, p); }, 0.975), 1e-12);
+  EXPECT_LT(three.lower, 0.01);
+  EXPECT_GT(three.upper, 0.01);
+  EXPECT_TRUE(std::isnan(stats::upper_limit(0, 0, 0.95)));  // no runs: no limit
+  EXPECT_TRUE(std::isnan(stats::upper_limit(1, 10, 1.0)));
+  EXPECT_EQ(stats::rate_text(0, 300), "0 [0, 0.012221]");
+}
+
+TEST(Statistics, RunsNeededIsTheFewestThatPassAtTheObservedRate) {
+  // No failure: n ≥ ln(1 − c)/ln(1 − max) = 298.07 → 299.
+  EXPECT_EQ(stats::runs_needed(0, 100, 0.01, 0.95), 299.0);
+  EXPECT_LE(stats::upper_limit(0, 299, 0.95), 0.01);
+  EXPECT_GT(stats::upper_limit(0, 298, 0.95), 0.01);
+  EXPECT_EQ(stats::runs_needed(0, 4, 0.3, 0.95), 9.0);  // ln 0.05 / ln 0.7 = 8.4
+  // 1 failure in 100: the fewest N whose limit at N/100 failures is ≤ 0.03.
+  const double n = stats::runs_needed(1, 100, 0.03, 0.95);  // 1 of 100: the limit is 0.0466
+  EXPECT_EQ(n, 216.0);  // scipy: the least N with beta.ppf(0.95, N/100 + 1, N − N/100) ≤ 0.03
+  EXPECT_LE(stats::upper_limit(n / 100.0, n, 0.95), 0.03);
+  EXPECT_GT(stats::upper_limit((n - 1.0) / 100.0, n - 1.0, 0.95), 0.03);
+  EXPECT_EQ(stats::runs_needed(0, 300, 0.01, 0.95), 300.0);          // met already
+  EXPECT_TRUE(std::isinf(stats::runs_needed(5, 100, 0.05, 0.95)));   // the rate itself is at the bound
+  EXPECT_TRUE(std::isinf(stats::runs_needed(10, 100, 0.05, 0.95)));  // and above it
+}

@@ -3,6 +3,7 @@
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/statistics.hpp>
 
+#include <boost/math/special_functions/beta.hpp>
 #include <boost/math/statistics/univariate_statistics.hpp>
 
 #include <algorithm>
@@ -81,6 +82,59 @@ double failure_rate(const std::vector<RunStatus>& statuses) {
   if (statuses.empty()) return kNaN;
   const auto bad = std::count_if(statuses.begin(), statuses.end(), [](RunStatus s) { return s != RunStatus::ok; });
   return double(bad) / double(statuses.size());
+}
+
+std::size_t failures(const std::vector<RunStatus>& statuses) {
+  return static_cast<std::size_t>(
+      std::count_if(statuses.begin(), statuses.end(), [](RunStatus s) { return s != RunStatus::ok; }));
+}
+
+double upper_limit(double k, double n, double c) {
+  if (!(n > 0.0) || !(k >= 0.0) || k > n || !(c > 0.0 && c < 1.0)) return kNaN;
+  if (k >= n) return 1.0;
+  return boost::math::ibeta_inv(k + 1.0, n - k, c);
+}
+
+double lower_limit(double k, double n, double c) {
+  if (!(n > 0.0) || !(k >= 0.0) || k > n || !(c > 0.0 && c < 1.0)) return kNaN;
+  if (k <= 0.0) return 0.0;
+  return boost::math::ibeta_inv(k, n - k + 1.0, 1.0 - c);
+}
+
+Interval failure_interval(std::size_t k, std::size_t n, double confidence) {
+  const double each = 0.5 * (1.0 + confidence);
+  return {lower_limit(double(k), double(n), each), upper_limit(double(k), double(n), each)};
+}
+
+double runs_needed(std::size_t k, std::size_t n, double max, double c) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  if (n == 0 || k > n || !(c > 0.0 && c < 1.0)) return kNaN;
+  const double rate = double(k) / double(n);
+  if (upper_limit(double(k), double(n), c) <= max) return double(n);
+  if (rate >= max) return kInf;
+  // The limit at the observed rate falls as the runs grow: double, then bisect.
+  const auto above = [&](double m) { return upper_limit(rate * m, m, c) > max; };
+  double lo = double(n), hi = double(n);
+  if (k == 0) {
+    hi = std::max(lo + 1.0, std::ceil(std::log1p(-c) / std::log1p(-max)) + 1.0);  // the closed form, +1 for rounding
+  } else {
+    while (above(hi)) {
+      lo = hi;
+      hi *= 2.0;
+      if (hi > 1e15) return kInf;
+    }
+  }
+  while (hi - lo > 1.0) {  // above(lo), !above(hi)
+    const double mid = std::floor(0.5 * (lo + hi));
+    (above(mid) ? lo : hi) = mid;
+  }
+  return hi;
+}
+
+std::string rate_text(std::size_t k, std::size_t n, double confidence) {
+  if (n == 0) return "no runs";
+  const Interval ci = failure_interval(k, n, confidence);
+  return number_text(double(k) / double(n)) + " [" + number_text(ci.lower) + ", " + number_text(ci.upper) + "]";
 }
 
 std::string Statistic::text() const {

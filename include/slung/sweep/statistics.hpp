@@ -14,6 +14,13 @@
 ///   it tends to the max.
 /// - failure rate: the share of runs whose status is not ok (not_run counts
 ///   as not ok).
+/// - confidence limits of a failure rate, k failures in n runs:
+///   Clopper–Pearson (exact: the binomial tail, never below the nominal
+///   coverage), through the beta distribution's quantiles. One-sided upper
+///   limit at confidence c: the p with P(X ≤ k | n, p) = 1 − c, i.e.
+///   B⁻¹(c; k + 1, n − k), and 1 for k = n; one-sided lower: the p with
+///   P(X ≥ k | n, p) = 1 − c, B⁻¹(1 − c; k, n − k + 1), and 0 for k = 0. The
+///   two-sided c interval is [lower, upper] at (1 + c)/2 each.
 ///
 /// NaN: a NaN value (a failed run's metric, a metric undefined for that run)
 /// makes every statistic NaN, and so does an empty set of values; a NaN is
@@ -35,6 +42,31 @@ double min(const std::vector<double>& v);
 double quantile(std::vector<double> v, double q);
 double cvar(std::vector<double> v, double alpha);
 double failure_rate(const std::vector<RunStatus>& statuses);
+/// Runs whose status is not ok.
+std::size_t failures(const std::vector<RunStatus>& statuses);
+
+/// One-sided Clopper–Pearson limits for k failures in n runs, 0 < c < 1
+/// (NaN for n = 0 or k > n). `k` may be fractional (runs_needed
+/// extrapolates the observed rate); the formulas above hold unchanged.
+double upper_limit(double k, double n, double confidence);
+double lower_limit(double k, double n, double confidence);
+
+struct Interval {
+  double lower = 0.0, upper = 1.0;
+};
+/// The two-sided Clopper–Pearson interval at `confidence` (the one printed
+/// next to every failure rate, at 0.95).
+Interval failure_interval(std::size_t k, std::size_t n, double confidence = 0.95);
+
+/// The fewest runs N ≥ n at which the one-sided upper limit would be ≤ `max`
+/// if failures went on at the observed rate k/n (k·N/n of them, the limit
+/// taken at that fractional count); with k = 0 that is
+/// ⌈ln(1 − c)/ln(1 − max)⌉, the "rule of three" generalised. n when the
+/// limit is ≤ max already; +inf when no number of runs would do (k/n ≥ max).
+double runs_needed(std::size_t k, std::size_t n, double max, double confidence);
+
+/// "0.0033 [0.00008, 0.0184]": a rate and its interval, for messages.
+std::string rate_text(std::size_t k, std::size_t n, double confidence = 0.95);
 
 /// A statistic over runs and its parameter.
 struct Statistic {
