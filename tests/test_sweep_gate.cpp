@@ -181,3 +181,50 @@ TEST(Gate, CompareRefusesOtherRuns) {
   const slung::io::ResultsReader rs(write_file("short.h5", shorter));
   EXPECT_THROW(compare_files(rs, rb, {}), slung::InputError);
 }
+
+TEST(Gate, AConfidenceBoundsTheUpperLimitAndSaysHowManyRunsWouldDo) {
+  using K = slung::stats::Statistic::Kind;
+  auto runs = [](std::size_t n, std::size_t failed) {
+    FileSpec s;
+    for (std::size_t r = 0; r < n; ++r) {
+      s.masses.push_back(0.1 + 0.001 * double(r));
+      s.rms.push_back(1.0);
+      s.status.push_back(r < failed ? RunStatus::collided : RunStatus::ok);
+    }
+    return s;
+  };
+  auto x = expectation("failure_rate", K::mean);
+  x.bound.max = 0.01;
+  x.confidence = 0.95;
+  auto plain = expectation("failure_rate", K::mean);
+  plain.bound.max = 0.01;
+  // 300 ok runs: the upper 95% limit 1 − 0.05^(1/300) = 0.009936 ≤ 0.01.
+  {
+    const slung::io::ResultsReader rd(write_file("ci300.h5", runs(300, 0)));
+    const auto res = slung::sweep::evaluate_expectations(rd, {x});
+    EXPECT_TRUE(res[0].passed) << res[0].message;
+    EXPECT_NEAR(res[0].value, 0.009936, 1e-6);
+    EXPECT_EQ(res[0].rate, 0.0);
+  }
+  // 100 ok runs: the rate 0 meets the plain bound, not the limit 0.0295; 299 runs would.
+  {
+    const slung::io::ResultsReader rd(write_file("ci100.h5", runs(100, 0)));
+    const auto res = slung::sweep::evaluate_expectations(rd, {x, plain});
+    EXPECT_FALSE(res[0].passed);
+    EXPECT_NEAR(res[0].value, 1.0 - std::pow(0.05, 0.01), 1e-12);
+    EXPECT_NE(res[0].message.find("0 of 100 runs failed"), std::string::npos) << res[0].message;
+    EXPECT_NE(res[0].message.find("it needs at least 299 runs"), std::string::npos) << res[0].message;
+    EXPECT_TRUE(res[1].passed);
+  }
+  // 1 failure of 100 against 0.03: 216 runs at the observed rate; against 0.01 never.
+  {
+    const slung::io::ResultsReader rd(write_file("ci1.h5", runs(100, 1)));
+    auto loose = x;
+    loose.bound.max = 0.03;
+    const auto res = slung::sweep::evaluate_expectations(rd, {loose, x});
+    EXPECT_EQ(res[0].failures, 1u);
+    EXPECT_FALSE(res[0].passed);
+    EXPECT_NE(res[0].message.find("it needs at least 216 runs"), std::string::npos) << res[0].message;
+    EXPECT_NE(res[1].message.find("more runs would not make it pass"), std::string::npos) << res[1].message;
+  }
+}

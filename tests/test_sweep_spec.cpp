@@ -549,6 +549,23 @@ TEST(SpecExpect, BadExpectationsNameTheJsonPath) {
              "`expect.0.maxx`: unknown key");
   EXPECT_HAS(expect(R"({"statistic": "mean", "max": 1})"), "`expect.0.metric`: missing");
   EXPECT_HAS(spec_error(R"({"expect": {"metric": "failure_rate"}})"), "`expect`: expected a list");
+  for (const char* c : {"0", "1", "1.5", "-0.2", "\"high\""})
+    EXPECT_HAS(expect(std::string(R"({"metric": "failure_rate", "max": 0.01, "confidence": )") + c + "}"),
+               "test.json: `expect.0.confidence`");
+  EXPECT_HAS(expect(R"({"metric": "failure_rate", "max": 0.01, "confidence": 1})"), "must be in (0, 1)");
+  EXPECT_HAS(expect(R"({"metric": "tracking_rms", "statistic": "mean", "max": 1, "confidence": 0.95})"),
+             "`expect.0.confidence`: only `failure_rate` takes a confidence");
+  EXPECT_HAS(expect(R"({"metric": "failure_rate", "min": 0.1, "max": 0.5, "confidence": 0.95})"),
+             "`expect.0.min`: a confidence bounds the upper confidence limit");
+}
+
+TEST(SpecExpect, AFailureRateWithConfidenceIsNamedByItsLimit) {
+  const auto plan = plan_of(R"({"grid": {"plant.load.mass": [0.1]},
+      "expect": [{"metric": "failure_rate", "max": 0.01, "confidence": 0.95}]})");
+  ASSERT_EQ(plan.expectations().size(), 1u);
+  EXPECT_EQ(plan.expectations()[0].confidence, 0.95);
+  EXPECT_EQ(plan.expectations()[0].name, "failure_rate (upper 95% limit)");
+  EXPECT_EQ(SweepPlan::from_json(json::parse(plan.canonical_text()), "stored").expectations()[0].confidence, 0.95);
 }
 
 TEST(SpecBadInput, EmptyGridAndUnequalZip) {

@@ -92,10 +92,16 @@ int report_expectations(const std::vector<sweep::ExpectationResult>& results, co
     failed += !r.passed;
     std::printf("  %-6s %12s  %-20s %6zu  %s\n", r.passed ? "pass" : "FAIL", num(r.value).c_str(),
                 x.bound.text().c_str(), r.runs, x.name.c_str());
+    // Every failure rate with its interval (two-sided 95% Clopper–Pearson).
+    const std::string rate = x.is_failure_rate() && r.runs > 0
+                                 ? std::to_string(r.failures) + " of " + std::to_string(r.runs) +
+                                       " runs failed: rate, 95% interval " + stats::rate_text(r.failures, r.runs)
+                                 : "";
+    if (!rate.empty() && r.message.empty()) std::printf("  %-6s %s\n", "", rate.c_str());
     if (!r.message.empty()) std::printf("  %-6s %s\n", "", r.message.c_str());
     const std::string details = x.spec_path + ": " + x.name + " = " + num(r.value) + " over " +
                                 std::to_string(r.runs) + " runs; bound " + x.bound.text() +
-                                (x.note.empty() ? "" : "\n" + x.note);
+                                (rate.empty() ? "" : "; " + rate) + (x.note.empty() ? "" : "\n" + x.note);
     cases.push_back({x.name, r.passed ? "" : x.name + ": " + r.message, details});
   }
   if (failed == 0)

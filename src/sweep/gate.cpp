@@ -1,6 +1,7 @@
 // Expectations on a finished file, and two files compared (include/slung/sweep/gate.hpp).
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/gate.hpp>
+#include <slung/sweep/statistics.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -59,6 +60,22 @@ std::vector<double> finite(std::vector<double> v) {
   return v;
 }
 
+// Why a bound on the upper confidence limit failed, and how many runs would
+// pass it if failures went on at the observed rate.
+std::string confidence_message(const ExpectationResult& res, const Expectation& x) {
+  const std::string pct = number(100.0 * x.confidence) + "%";
+  std::string m = std::to_string(res.failures) + " of " + std::to_string(res.runs) + " runs failed (rate " +
+                  number(res.rate) + "): the upper " + pct + " confidence limit " + number(res.value) + " is not " +
+                  x.bound.text();
+  const double need = stats::runs_needed(res.failures, res.runs, x.bound.max, x.confidence);
+  if (std::isinf(need))
+    return m + "; the observed rate is not below " + number(x.bound.max) + ": more runs would not make it pass";
+  char n[32];
+  std::snprintf(n, sizeof n, "%.0f", need);
+  return m + "; at the observed rate " + (res.failures == 0 ? "(no failure) " : "") + "it needs at least " + n +
+         " runs" + (res.failures == 0 ? " (n >= ln(1 - confidence) / ln(1 - max))" : "");
+}
+
 }  // namespace
 
 std::vector<double> param_values(const io::ResultsReader& file, const std::string& path, const std::string& what) {
@@ -97,7 +114,8 @@ std::vector<ExpectationResult> evaluate_expectations(const io::ResultsReader& fi
   const std::vector<RunStatus> status = statuses(file);
   std::vector<ExpectationResult> out;
   for (const Expectation& x : expectations) {
-    ExpectationResult res{x, 0.0, 0, 0, false, ""};
+    ExpectationResult res;
+    res.expectation = x;
     std::vector<bool> selected(status.size(), true);
     for (std::size_t r = 0; r < status.size(); ++r)
       if (x.ok_runs_only && status[r] != RunStatus::ok) selected[r] = false;
@@ -123,13 +141,22 @@ std::vector<ExpectationResult> evaluate_expectations(const io::ResultsReader& fi
         res.nan_runs += std::isnan(column[r]);
       }
     }
-    res.value = x.is_failure_rate() ? stats::failure_rate(picked) : x.statistic(values);
+    if (x.is_failure_rate()) {
+      res.failures = stats::failures(picked);
+      res.rate = stats::failure_rate(picked);
+      res.value = x.confidence > 0.0 ? stats::upper_limit(double(res.failures), double(res.runs), x.confidence)
+                                     : res.rate;
+    } else {
+      res.value = x.statistic(values);
+    }
     res.passed = x.bound.holds(res.value);
     if (res.runs == 0)
       res.message = "no run is selected (where/runs): nothing to check, which is not a pass";
     else if (res.nan_runs > 0)
       res.message = std::to_string(res.nan_runs) + " of " + std::to_string(res.runs) +
                     " runs have no value (NaN: failed runs?); give \"runs\": \"ok\" to take only ok runs";
+    else if (!res.passed && x.confidence > 0.0)
+      res.message = confidence_message(res, x);
     else if (!res.passed)
       res.message = "value " + number(res.value) + " is not " + x.bound.text();
     out.push_back(std::move(res));

@@ -304,6 +304,16 @@ std::string label(const X& x) {
   return (x.is_failure_rate() ? x.metric : x.statistic.text() + " of " + x.metric) + (x.ok_runs_only ? " (ok runs)" : "");
 }
 
+std::string label(const Expectation& x) {
+  std::string s = label<Expectation>(x);
+  if (x.confidence > 0.0) {
+    std::ostringstream o;
+    o << " (upper " << 100.0 * x.confidence << "% limit)";
+    s += o.str();
+  }
+  return s;
+}
+
 }  // namespace
 
 Param SweepPlan::Impl::lookup(const std::string& path, const std::string& spec_path) const {
@@ -387,6 +397,17 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
   x.metric = parse_metric(e, sp);
   x.statistic = parse_statistic(e, sp, x.is_failure_rate());
   x.bound = stats::parse_bound(e, sp, source);
+  if (e.contains("confidence")) {
+    const std::string cp = sp + ".confidence";
+    if (!x.is_failure_rate())
+      fail(cp, "only `failure_rate` takes a confidence (a bound on its upper confidence limit); the metric is " +
+                   quote(x.metric));
+    x.confidence = stats::number_at(e, "confidence", sp, source);
+    if (!(x.confidence > 0.0 && x.confidence < 1.0))
+      fail(cp, "must be in (0, 1), e.g. 0.95, got " + json_short(e["confidence"]));
+    if (e.contains("min"))
+      fail(sp + ".min", "a confidence bounds the upper confidence limit of the failure rate: give `max` only");
+  }
   for (const char* k : {"name", "note"}) {
     if (!e.contains(k)) continue;
     if (!e[k].is_string()) fail(sp + "." + k, "expected a string, got " + json_short(e[k]));

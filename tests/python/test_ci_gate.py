@@ -130,6 +130,40 @@ def test_a_nan_metric_does_not_pass(baseline, tmp_path):
     assert p.returncode == 3 and "no run is selected" in p.stdout, p.stdout
 
 
+def test_a_confidence_passes_on_enough_runs_and_says_how_many_on_too_few(baseline, tmp_path):
+    """`confidence` bounds the one-sided Clopper-Pearson upper limit: 0 failures pass max 0.3 at 95% from
+    ln(0.05)/ln(0.7) = 8.4 runs on, so the light runs (too few) fail saying 9 are needed, and the whole
+    sweep's k failures fail with the count scipy gives at the observed rate."""
+    from scipy.stats import beta
+    with h5py.File(baseline, "r") as f:
+        failed = f["status"][:] != 0
+        mass = f["params"]["plant.load.mass"][:]
+    light = mass <= 0.35
+    k, n = int(failed.sum()), len(failed)
+    assert light.sum() == 4 and not failed[light].any(), "the light runs are not 4 ok runs"
+    assert 0 < k and k / n < 0.6, "no failure in the sweep (the k > 0 case proves nothing), or too many"
+    where = {"plant.load.mass": {"max": 0.35}}
+    # 4 ok runs: upper limit 1 - 0.05^(1/4) = 0.527
+    expect = [{"metric": "failure_rate", "max": 0.6, "confidence": 0.95, "where": where},
+              {"metric": "failure_rate", "max": 0.3, "confidence": 0.95, "where": where, "name": "light"},
+              {"metric": "failure_rate", "max": 0.6, "confidence": 0.95}]
+    p = slung("check", baseline, "--spec", spec_with(tmp_path, expect))
+    upper = beta.ppf(0.95, k + 1, n - k)
+    rate = k / n
+    need = next(m for m in range(n, 100000) if beta.ppf(0.95, rate * m + 1, m - rate * m) <= 0.6)
+    verdict = [("pass", "failure_rate (upper 95% limit) where plant.load.mass <= 0.35"), ("FAIL", "light"),
+               ("pass" if upper <= 0.6 else "FAIL", "failure_rate (upper 95% limit)")]
+    assert table(p.stdout) == verdict, p.stdout
+    assert p.returncode == 3, p.stdout
+    assert "0 of 4 runs failed (rate 0): the upper 95% confidence limit 0.527129 is not <= 0.3" in p.stdout, p.stdout
+    assert "it needs at least 9 runs" in p.stdout, p.stdout
+    if upper > 0.6:
+        assert "it needs at least %d runs" % need in p.stdout, p.stdout
+    else:  # the whole sweep passes: its rate and interval are printed
+        assert "%d of %d runs failed: rate, 95%% interval" % (k, n) in p.stdout, p.stdout
+    assert re.search(r"^  pass +0\.527129 ", p.stdout, re.M), p.stdout  # the value is the limit
+
+
 def test_check_gives_the_verdict_of_run(tmp_path):
     for bound, rc in ((1e9, 0), (1e-9, 3)):
         expect = [{"metric": "tension_max", "statistic": "quantile", "q": 0.5, "max": bound},
@@ -318,6 +352,11 @@ BAD = [
     ({"metric": "failure_rate", "statistic": "mean", "max": 0}, "`expect.0.statistic`", "no statistic"),
     ({"metric": "tracking_rms", "statistic": "mean"}, "`expect.0`", "`max` and/or `min`"),
     ({"metric": "tracking_rms", "statistic": "cvar", "alpha": 1, "max": 1}, "`expect.0.alpha`", "[0, 1)"),
+    ({"metric": "failure_rate", "max": 0.01, "confidence": 1}, "`expect.0.confidence`", "(0, 1)"),
+    ({"metric": "failure_rate", "max": 0.01, "confidence": 0}, "`expect.0.confidence`", "(0, 1)"),
+    ({"metric": "tracking_rms", "statistic": "mean", "max": 1, "confidence": 0.9}, "`expect.0.confidence`",
+     "only `failure_rate`"),
+    ({"metric": "failure_rate", "min": 0, "max": 0.5, "confidence": 0.9}, "`expect.0.min`", "give `max` only"),
 ]
 
 

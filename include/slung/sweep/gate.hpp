@@ -20,6 +20,11 @@ struct ExpectationResult {
   double value = 0.0;        ///< the statistic (NaN when undefined)
   std::size_t runs = 0;      ///< runs selected (where, runs)
   std::size_t nan_runs = 0;  ///< of them, runs without a value of the metric
+  /// failure_rate: runs of the selected that failed, and the observed rate
+  /// (`value` is the upper confidence limit when the expectation has a
+  /// confidence, else the rate).
+  std::size_t failures = 0;
+  double rate = 0.0;
   bool passed = false;
   std::string message;  ///< why it failed ("" when passed)
 };

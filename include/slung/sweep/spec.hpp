@@ -54,6 +54,10 @@ struct Expectation {
   stats::Bound bound;
   std::vector<ParamRange> where;  ///< all must hold; empty = every run
   bool ok_runs_only = false;      ///< `"runs": "ok"`: only runs with status ok
+  /// `confidence` (failure_rate only, with `max` only), 0 < c < 1: the bound
+  /// is on the one-sided Clopper–Pearson upper limit at c, not on the
+  /// observed rate (stats::upper_limit). 0: the observed rate.
+  double confidence = 0.0;
   bool is_failure_rate() const { return metric == "failure_rate"; }
 };
 
