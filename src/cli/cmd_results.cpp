@@ -318,6 +318,11 @@ int cmd_info(const std::string& file) {
     if (counts[k])
       std::printf("  %-20s %8zu  (%.1f%%)\n", to_string(all_statuses()[k]), counts[k],
                   100.0 * double(counts[k]) / double(std::max<std::size_t>(rows.size(), 1)));
+  if (!rows.empty()) {
+    const std::size_t failed = rows.size() - counts[static_cast<std::size_t>(RunStatus::ok)];
+    std::printf("failure rate (status not ok): %zu of %zu = %s (95%% Clopper-Pearson interval)\n", failed, rows.size(),
+                stats::rate_text(failed, rows.size()).c_str());
+  }
   std::printf("varied parameters:\n");
   if (fi.varied_params.empty()) std::printf("  (none)\n");
   const std::vector<std::string> names = rd.param_names();

@@ -4,6 +4,7 @@
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/checkpoint.hpp>
 #include <slung/sweep/executor.hpp>
+#include <slung/sweep/statistics.hpp>
 #include <slung/version.hpp>
 
 #include "progress.hpp"
@@ -576,6 +577,12 @@ void print_summary(std::ostream& os, const SweepSummary& s, const std::string& p
       any = true;
     }
   os << line.str() << '\n';
+  std::size_t failed = 0;
+  for (std::size_t k = 0; k < st.size() && k < s.by_status.size(); ++k)
+    if (st[k] != RunStatus::ok) failed += s.by_status[k];
+  if (s.done > 0)
+    os << "  failure rate (status not ok): " << failed << " of " << s.done << " = "
+       << stats::rate_text(failed, s.done) << " (95% Clopper-Pearson interval)\n";
   char w[96];
   std::snprintf(w, sizeof w, "  (%.1f s running, %.1f s writing the file)\n", s.wall_seconds - s.write_seconds, s.write_seconds);
   os << w;

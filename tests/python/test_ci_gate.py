@@ -164,6 +164,25 @@ def test_a_confidence_passes_on_enough_runs_and_says_how_many_on_too_few(baselin
     assert re.search(r"^  pass +0\.527129 ", p.stdout, re.M), p.stdout  # the value is the limit
 
 
+def test_info_and_the_run_summary_give_the_failure_rate_with_its_interval(baseline, tmp_path):
+    """Two-sided 95% Clopper-Pearson, as scipy's beta quantiles give it."""
+    from scipy.stats import beta
+    with h5py.File(baseline, "r") as f:
+        k, n = int((f["status"][:] != 0).sum()), len(f["status"])
+    lo = 0.0 if k == 0 else beta.ppf(0.025, k, n - k + 1)
+    hi = 1.0 if k == n else beta.ppf(0.975, k + 1, n - k)
+    p = slung("info", baseline)
+    assert p.returncode == 0, p.stderr
+    want = "failure rate (status not ok): %d of %d = %.6g [%.6g, %.6g]" % (k, n, k / n, lo, hi)
+    assert want in p.stdout, p.stdout
+    s = copy.deepcopy(BASE_SPEC)
+    s["grid"] = {"plant.load.mass": [0.2]}  # 2 ok runs
+    spec = tmp_path / "two.json"
+    spec.write_text(json.dumps(s))
+    p = slung("run", spec, "-o", tmp_path / "two.h5")
+    assert p.returncode == 0, p.stderr
+    assert "failure rate (status not ok): 0 of 2 = 0 [0, %.6g]" % (1 - 0.025 ** 0.5) in p.stderr, p.stderr
+
 def test_check_gives_the_verdict_of_run(tmp_path):
     for bound, rc in ((1e9, 0), (1e-9, 3)):
         expect = [{"metric": "tension_max", "statistic": "quantile", "q": 0.5, "max": bound},
