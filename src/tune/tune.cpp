@@ -54,12 +54,15 @@ std::vector<double> column(const std::string& metric, const std::vector<io::Resu
   return out;
 }
 
+// `confidence` > 0 (a failure-rate constraint's): the upper confidence limit
+// instead of the rate, so the constraint is on the bound.
 double statistic_of(const std::string& metric, const stats::Statistic& st, bool ok_only,
-                    const std::vector<io::ResultRow>& rows, const io::Columns& cols) {
+                    const std::vector<io::ResultRow>& rows, const io::Columns& cols, double confidence = 0.0) {
   if (metric == "failure_rate") {
     std::vector<RunStatus> s;
     for (const io::ResultRow& r : rows)
       if (!ok_only || r.status == RunStatus::ok) s.push_back(r.status);
+    if (confidence > 0.0) return stats::upper_limit(double(stats::failures(s)), double(s.size()), confidence);
     return stats::failure_rate(s);
   }
   return st(column(metric, rows, cols, ok_only));
@@ -263,7 +266,7 @@ Figures evaluate(const sweep::TuneSpec& t, const std::vector<io::ResultRow>& row
   f.objective = statistic_of(t.objective.metric, t.objective.statistic, t.objective.ok_runs_only, rows, cols);
   f.feasible = true;
   for (const sweep::Expectation& c : t.constraints) {
-    f.constraints.push_back(statistic_of(c.metric, c.statistic, c.ok_runs_only, rows, cols));
+    f.constraints.push_back(statistic_of(c.metric, c.statistic, c.ok_runs_only, rows, cols, c.confidence));
     f.feasible = f.feasible && c.bound.holds(f.constraints.back());
   }
   return f;
@@ -602,8 +605,14 @@ void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSum
     os << "  " << label << " (" << f.runs << " runs, " << f.not_ok << " not ok): " << t.objective.name << " = "
        << number(f.objective);
     for (std::size_t k = 0; k < t.constraints.size(); ++k)
-      os << "; " << t.constraints[k].name << " = " << number(f.constraints[k])
-         << (t.constraints[k].bound.holds(f.constraints[k]) ? " ok" : " VIOLATED");
+    {
+      const sweep::Expectation& c = t.constraints[k];
+      os << "; " << c.name << " = " << number(f.constraints[k]);
+      if (c.is_failure_rate() && !c.ok_runs_only && f.runs > 0)
+        os << " (" << f.not_ok << " of " << f.runs << " failed: " << stats::rate_text(f.not_ok, f.runs)
+           << ", 95% interval)";
+      os << (c.bound.holds(f.constraints[k]) ? " ok" : " VIOLATED");
+    }
     os << '\n';
   };
   figures("in sample", s.in_sample);

@@ -345,3 +345,25 @@ def test_a_best_that_breaks_a_constraint_out_of_sample_exits_4_and_info_says_so(
     assert "NOT a feasible best: it breaks a constraint out of sample (exit 4)" in info.stdout, info.stdout
     info = slung("info", loose)
     assert "verdict: a feasible best (exit 0)" in info.stdout, info.stdout
+
+
+def test_a_failure_rate_constraint_with_confidence_is_on_the_upper_limit(tmp_path):
+    """Over 4 inner runs, 0 failures have the one-sided 95% upper limit 1 - 0.05^(1/4) = 0.527: a
+    constraint of max 0.5 on it no candidate meets (the observed rate, 0, would), max 0.6 every one."""
+    upper = 1 - 0.05 ** 0.25
+    for bound, rc in ((0.5, 3), (0.6, 0)):
+        spec = copy.deepcopy(SPEC)
+        spec["tune"].update({"constraints": [{"metric": "failure_rate", "max": bound, "confidence": 0.95}],
+                             "max_evaluations": 3})
+        del spec["tune"]["out_of_sample"]
+        out = tmp_path / ("c%g.h5" % bound)
+        p = slung("tune", write(tmp_path, spec, "c%g.json" % bound), "-o", out)
+        assert p.returncode == rc, p.stderr
+        assert "failure_rate (upper 95% limit) = 0.527129 (0 of 4 failed: 0 [0, 0.602365], 95% interval)" in p.stderr, \
+            p.stderr
+        with h5py.File(out, "r") as f:
+            assert f["status"][:].max() == 0, "a run failed: the limit is not the one of 0 of 4"
+            c = f["tune"]["constraints"]["0"]
+            assert np.allclose(c[:], upper, rtol=1e-12, atol=0)
+            assert "failure_rate (upper 95% limit)" in c.attrs["description"]
+            assert list(f["tune"]["feasible"][:]) == [int(rc == 0)] * len(c)
