@@ -28,6 +28,22 @@ Failed = namedtuple("Failed", "run cause flipped tilt message")
 
 
 # ------------------------------------------------------------------ helpers
+CONFIDENCE = 0.95  # of every failure rate's interval in the report
+
+
+def clopper_pearson(k, n, confidence=CONFIDENCE):
+    """The two-sided exact (Clopper-Pearson) interval of a failure rate, k of
+    n runs: each side at (1 + confidence)/2, as `slung info` prints it (the
+    C++ side's stats::failure_interval). (None, None) without runs."""
+    if n == 0:
+        return (None, None)
+    from scipy.stats import beta
+    tail = (1.0 - confidence) / 2.0
+    lo = 0.0 if k == 0 else float(beta.ppf(tail, k, n - k + 1))
+    hi = 1.0 if k == n else float(beta.ppf(1.0 - tail, k + 1, n - k))
+    return (lo, hi)
+
+
 def jnum(x):
     """JSON-safe number (NaN/inf → None)."""
     if x is None:
@@ -271,6 +287,7 @@ class Status:
     causes: dict
     n_flipped_ok: int
     fails: list              # Failed per failed run, in run order
+    failed_runs: dict        # {runs, failed, rate, ci95}: of the runs done
     summary: dict = field(default_factory=dict)
 
 
@@ -286,8 +303,12 @@ def status(d):
         causes[c] = causes.get(c, 0) + 1
     n_flipped_ok = int(np.count_nonzero(r.flipped_ok))
     n_not_run = 0 if r.done.all() else int(np.count_nonzero(~r.done))
-    return Status(r.n_runs, names, counts, n_not_run, causes, n_flipped_ok, fails,
-                  {"status_counts": counts, "failure_causes": causes, "flipped_ok": n_flipped_ok})
+    n_done, n_failed = int(np.count_nonzero(r.done)), int(np.count_nonzero(r.failed))
+    rate = {"runs": n_done, "failed": n_failed, "rate": n_failed / n_done if n_done else None,
+            "ci95": list(clopper_pearson(n_failed, n_done))}
+    return Status(r.n_runs, names, counts, n_not_run, causes, n_flipped_ok, fails, rate,
+                  {"status_counts": counts, "failure_causes": causes, "flipped_ok": n_flipped_ok,
+                   "failed_runs": rate})
 
 
 @dataclass
@@ -295,7 +316,7 @@ class FailureRates:
     kinds: list              # statuses other than ok/not_run that occur
     causes: list             # failure kinds that occur
     n_done: int
-    rates: dict              # parameter -> {"binning", "bins": [{bin, n, n_failed, rate, kinds, causes}]}
+    rates: dict              # parameter -> {"binning", "bins": [{bin, n, n_failed, rate, ci95, kinds, causes}]}
     summary: dict = field(default_factory=dict)
 
 
@@ -315,8 +336,8 @@ def failure_rates(d):
             kc = {kk: int(np.count_nonzero(r.status[m] == kk)) for kk in kinds}
             cc = {kk: int(np.count_nonzero(d.cause[m] == kk)) for kk in causes}
             nf = int(np.count_nonzero(r.failed[m]))
-            rows.append({"bin": bl, "n": nb, "n_failed": nf,
-                         "rate": nf / nb if nb else None, "kinds": kc, "causes": cc})
+            rows.append({"bin": bl, "n": nb, "n_failed": nf, "rate": nf / nb if nb else None,
+                         "ci95": list(clopper_pearson(nf, nb)), "kinds": kc, "causes": cc})
         out[lab] = {"binning": kind, "bins": rows}
     return FailureRates(kinds, causes, int(r.done.sum()), out, {"failure_rate": out})
 

@@ -113,6 +113,10 @@ def status(s, st, fig, top):
     s.table(["status", "runs", "share"],
             [[n, c, _share(c, st.n_runs)] for n, c in st.counts.items() if c or n == "ok"])
     s.fig(fig, "Runs by status.")
+    fr = st.failed_runs
+    if fr["runs"]:
+        s.p("Failure rate (status not ok): %d of %d runs = %s; %s." % (
+            fr["failed"], fr["runs"], fmt(fr["rate"], 4), _interval_words(fr["ci95"])))
     if st.n_not_run:
         s.p("%d runs were not run (an unfinished sweep: `slung run --resume` completes it); "
             "they are left out of every section." % st.n_not_run)
@@ -134,6 +138,16 @@ def status(s, st, fig, top):
         s.table(["run", "kind", "message"], [[f.run, f.cause, _message(f)] for f in st.fails[:top]])
 
 
+def _interval(ci):
+    """"[0.0021, 0.0587]" (or "–" without runs)."""
+    return "–" if ci[0] is None else "[%s, %s]" % (fmt(ci[0], 4), fmt(ci[1], 4))
+
+
+def _interval_words(ci):
+    return ("95%% confidence interval %s (two-sided Clopper-Pearson, exact: it covers the true rate in "
+            "at least 95%% of sweeps, also with no or every run failed)" % _interval(ci))
+
+
 def failure_rates(s, fr, fig):
     if fig is None:
         # a figure of empty bars says nothing; the tables below still give n per value
@@ -143,10 +157,11 @@ def failure_rates(s, fr, fig):
         s.fig(fig, "Share of failed runs per value (or quantile bin) of each swept parameter.")
     for lab, d in fr.rates.items():
         s.p("`%s` (%s):" % (lab, d["binning"]))
-        s.table(["value", "runs", "failed", "rate"] + fr.causes,
+        s.table(["value", "runs", "failed", "rate", "95% interval"] + fr.causes,
                 [[row["bin"], row["n"], row["n_failed"],
-                  "%.3f" % row["rate"] if row["rate"] is not None else "–"] +
+                  "%.3f" % row["rate"] if row["rate"] is not None else "–", _interval(row["ci95"])] +
                  [row["causes"][kk] for kk in fr.causes] for row in d["bins"]])
+    s.p("Intervals: two-sided 95% Clopper-Pearson per value; a bin of few runs has a wide one.")
 
 
 def distributions_intro(s):

@@ -1,5 +1,6 @@
 """slung_analysis.stats, the report's numbers, on small inputs whose answers
 can be checked by hand (no file, no matplotlib)."""
+import math
 import os
 import sys
 from types import SimpleNamespace
@@ -56,6 +57,8 @@ def test_failure_share_per_value_of_a_swept_parameter():
     assert [b["n"] for b in bins] == [2, 3, 1]  # the run not run is left out
     assert [b["rate"] for b in bins] == [0.5, pytest.approx(1 / 3), 1.0]
     assert bins[1]["causes"] == {"collided": 1, "diverged": 0}
+    assert bins[2]["ci95"] == [pytest.approx(0.025), 1.0]  # 1 of 1: p^1 = 0.025
+    assert bins[0]["ci95"] == pytest.approx([1 - 0.975 ** 0.5, 0.975 ** 0.5])  # 1 of 2: symmetric
     assert fr.summary == {"failure_rate": fr.rates}
 
 
@@ -70,7 +73,43 @@ def test_status_counts_causes_and_the_flipped_message():
     assert [f.run for f in st.fails] == [1, 2, 3, 4]
     assert (st.fails[0].flipped, st.fails[0].tilt) == (True, 175.0) and st.fails[1].flipped is False
     assert st.fails[1].message == "left the sphere"
-    assert list(st.summary) == ["status_counts", "failure_causes", "flipped_ok"]
+    assert list(st.summary) == ["status_counts", "failure_causes", "flipped_ok", "failed_runs"]
+    assert st.failed_runs["runs"] == 5 and st.failed_runs["failed"] == 4 and st.failed_runs["rate"] == 0.8
+    lo, hi = st.failed_runs["ci95"]
+    assert lo == pytest.approx(_binomial_limit(4, 5, 0.025, upper=False), abs=1e-10)
+    assert hi == pytest.approx(_binomial_limit(4, 5, 0.025, upper=True), abs=1e-10)
+
+
+def _binomial_cdf(k, n, p):
+    """P(X <= k), X ~ Binomial(n, p), summed term by term."""
+    return sum(math.comb(n, i) * p ** i * (1 - p) ** (n - i) for i in range(k + 1))
+
+
+def _binomial_limit(k, n, tail, upper):
+    """By bisection on the binomial sums: upper, the p with P(X <= k) = tail; lower, P(X >= k) = tail."""
+    f = (lambda p: _binomial_cdf(k, n, p)) if upper else (lambda p: 1.0 - _binomial_cdf(k - 1, n, p))
+    lo, hi = 0.0, 1.0
+    for _ in range(200):  # f falls (upper) or rises (lower) with p
+        mid = 0.5 * (lo + hi)
+        if (f(mid) > tail) == upper:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def test_clopper_pearson_intervals_against_binomial_sums():
+    # 0 of 300: (1 - p)^300 = 0.025; 300 of 300 its mirror; 3 of 300 by bisection on the sums
+    assert stats.clopper_pearson(0, 300) == (0.0, pytest.approx(1 - 0.025 ** (1 / 300), abs=1e-14))
+    assert stats.clopper_pearson(0, 300)[1] == pytest.approx(0.012221, abs=1e-6)
+    assert stats.clopper_pearson(300, 300) == (pytest.approx(0.025 ** (1 / 300), abs=1e-14), 1.0)
+    lo, hi = stats.clopper_pearson(3, 300)
+    assert lo == pytest.approx(_binomial_limit(3, 300, 0.025, upper=False), abs=1e-10)
+    assert hi == pytest.approx(_binomial_limit(3, 300, 0.025, upper=True), abs=1e-10)
+    assert lo < 0.01 < hi
+    lo, hi = stats.clopper_pearson(3, 300, 0.9)
+    assert hi == pytest.approx(_binomial_limit(3, 300, 0.05, upper=True), abs=1e-10)
+    assert stats.clopper_pearson(0, 0) == (None, None)
 
 
 def test_bins_exact_values_then_quantile_bins_then_round_widths():
