@@ -305,8 +305,7 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
     u.track_max_sq = std::max(u.track_max_sq, e_sq);
     if (settled) u.track_settled_max_sq = std::isnan(u.track_settled_max_sq) ? e_sq : std::max(u.track_settled_max_sq, e_sq);
 
-    // M̂ is contiguous: one flat reduction (Eigen vectorises it; the n × 3 row-major view it does not).
-    const double w_sq = Eigen::Map<const Eigen::VectorXd>(xv.weights(i).data(), 3 * layout_.n_basis).squaredNorm();
+    const double w_sq = xv.weights(i).squaredNorm();
     u.w_max_sq = std::max(u.w_max_sq, w_sq);
     m_z_sq_ = std::max(m_z_sq_, w_sq);
 

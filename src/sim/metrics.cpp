@@ -129,11 +129,6 @@ MetricAccumulator::MetricAccumulator(const Scenario& s, const StateLayout& layou
   probe_tension_.assign(n, 0.0);
 }
 
-double MetricAccumulator::tension_max_overall() const {
-  double m = -kInf;
-  for (const Uav& u : uav_) m = std::max(m, u.tension_max);
-  return m;
-}
 
 void MetricAccumulator::observe_sample(double t, const State& x, const Diagnostics& d) {
   const auto xv = view(layout_, x);

@@ -11,7 +11,9 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -141,7 +143,11 @@ class MetricAccumulator {
   /// The geometry of the state at t on the dense output (into a scratch).
   const PointGeometry& dense_geometry(double t, const DenseOutput& dense) const;
   void take_point(double t, const double* x, const Diagnostics& d, const double* tension_rate, const DenseOutput* dense);
-  double tension_max_overall() const;
+  double tension_max_overall() const {  // every point asks for it: inline
+    double m = -std::numeric_limits<double>::infinity();
+    for (const Uav& u : uav_) m = std::max(m, u.tension_max);
+    return m;
+  }
   PointStop locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const;
   /// First time in [t_point_, t] where the margin drops below 0 (or NaN).
   double first_collision(double t, const PointGeometry& g, const DenseOutput* dense) const;
