@@ -111,20 +111,26 @@ void require_file(const std::string& file) {
   if (!fs::is_regular_file(file, ec)) throw InputError("", "no such results file: " + file);
 }
 
-// FILE and --run of a command on one run of a results file (plot, animate).
-void add_one_run_options(CLI::App* c, std::string& file, std::optional<int>& run) {
-  c->add_option("FILE", file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
-  c->add_option("--run", run,
+// A command on one run of a results file (plot, animate): FILE, --run, -o.
+struct OneRunOpts {
+  std::string file, out;
+  std::optional<int> run;
+};
+
+void add_one_run_options(CLI::App* c, OneRunOpts& o, const char* out_help) {
+  c->add_option("FILE", o.file, "results file (.h5) from `slung sim`, `slung replay` or `slung run`")->required();
+  c->add_option("--run", o.run,
                 "run index as the sweep numbers it (a replay of run I holds run I; default: the one run of a "
                 "sim or replay file, else 0); in a sweep file it must have kept its trajectory")
       ->check(CLI::NonNegativeNumber);
+  c->add_option("-o,--out", o.out, out_help)->required();
 }
 
 // The script's arguments FILE -o OUT [--run I], once FILE is known to be there.
-std::vector<std::string> one_run_args(const std::string& file, const std::string& out, const std::optional<int>& run) {
-  require_file(file);
-  std::vector<std::string> args{file, "-o", out};
-  if (run) args.insert(args.end(), {"--run", std::to_string(*run)});
+std::vector<std::string> one_run_args(const OneRunOpts& o) {
+  require_file(o.file);
+  std::vector<std::string> args{o.file, "-o", o.out};
+  if (o.run) args.insert(args.end(), {"--run", std::to_string(*o.run)});
   return args;
 }
 
@@ -168,26 +174,19 @@ void register_report(CLI::App& app, Action& action) {
     };
   });
 
-  struct PlotOpts {
-    std::string file, out;
-    std::optional<int> run;
-  };
-  auto p = std::make_shared<PlotOpts>();
+  auto p = std::make_shared<OneRunOpts>();
   auto* plot = app.add_subcommand(
       "plot",
       "The paper's figures of one run as PNGs, each title naming the paper's figure (3-D path with the "
       "obstacles, their influence radius and the formation, positions vs reference, attitude vs command, "
       "inter-agent distance, load angles), tensions, and clearance to the obstacles against time. Runs "
       "analysis/plot_run.py.");
-  add_one_run_options(plot, p->file, p->run);
-  plot->add_option("-o,--out", p->out, "output directory")->required();
+  add_one_run_options(plot, *p, "output directory");
   plot->callback([p, &action] {
-    action = [p] { return run_script("plot_run.py", one_run_args(p->file, p->out, p->run)); };
+    action = [p] { return run_script("plot_run.py", one_run_args(*p)); };
   });
 
-  struct AnimateOpts {
-    std::string file, out;
-    std::optional<int> run;
+  struct AnimateOpts : OneRunOpts {
     double fps = 20, speed = 4;
     bool quiet = false;
   };
@@ -198,8 +197,7 @@ void register_report(CLI::App& app, Action& action) {
       "close-up that follows the team, the UAVs with their attitude, the cables solid while taut and dotted\n"
       "while slack, the load, the obstacles and their influence radius, a time stamp; progress on stderr.\n"
       "Runs analysis/animate_run.py.");
-  add_one_run_options(animate, a->file, a->run);
-  animate->add_option("-o,--out", a->out, "output file, .mp4 or .gif")->required();
+  add_one_run_options(animate, *a, "output file, .mp4 or .gif");
   animate->add_option("--fps", a->fps, "frames per second of the video")->check(CLI::PositiveNumber)->capture_default_str();
   animate->add_option("--speed", a->speed, "seconds of the run per second of video (a frame every speed/fps s)")
       ->check(CLI::PositiveNumber)
@@ -207,7 +205,7 @@ void register_report(CLI::App& app, Action& action) {
   animate->add_flag("-q,--quiet", a->quiet, "no progress bar");
   animate->callback([a, &action] {
     action = [a] {
-      std::vector<std::string> args = one_run_args(a->file, a->out, a->run);
+      std::vector<std::string> args = one_run_args(*a);
       const std::string ext = fs::path(a->out).extension().string();
       if (ext != ".mp4" && ext != ".gif")
         throw InputError("--out", a->out + ": the animation is written as .mp4 (ffmpeg) or .gif (Pillow)");

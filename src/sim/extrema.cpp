@@ -2,6 +2,8 @@
 // accepted step's end and inside steps on the dense output; stops located there.
 #include <slung/sim/metrics.hpp>
 
+#include "text.hpp"
+
 #include <slung/dynamics/vmath.hpp>
 
 #include <Eigen/Geometry>
@@ -12,7 +14,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <string>
 
 namespace slung {
@@ -21,12 +22,6 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-std::string fmt_number(double v) {
-  std::ostringstream o;
-  o.precision(4);
-  o << v;
-  return o.str();
-}
 
 double min_or_first(double least, double c) { return std::isnan(least) ? c : std::min(least, c); }
 
@@ -160,11 +155,17 @@ void MetricAccumulator::geometry(const double* x, const Vec3& p_load, const Vec3
   }
 }
 
-const MetricAccumulator::PointGeometry& MetricAccumulator::dense_geometry(double t, const DenseOutput& dense) const {
+Vec3 MetricAccumulator::probe(double t, const DenseOutput& dense, bool* on_ground) const {
   dense.state_at(t, probe_);
   Vec3 p_load;
-  bool on_ground = false, over = false;
-  plant_->cables(probe_.data(), probe_tension_.data(), p_load, on_ground, over);
+  bool ground = false, over = false;
+  plant_->cables(probe_.data(), probe_tension_.data(), p_load, ground, over);
+  if (on_ground != nullptr) *on_ground = ground;
+  return p_load;
+}
+
+const MetricAccumulator::PointGeometry& MetricAccumulator::dense_geometry(double t, const DenseOutput& dense) const {
+  const Vec3 p_load = probe(t, dense);
   const Vec3 v_load = layout_.load_states ? Vec3(view(layout_, probe_).load_velocity()) : Vec3::Zero();
   geometry(probe_.data(), p_load, v_load, layout_.load_states, evaluate_reference(s_->reference, t).p, geo_probe_);
   return geo_probe_;
@@ -208,7 +209,7 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
     if (have && geo_prev_.ref_distance_sq <= radius_sq)
       te = first_nonpositive([&](double tt) { return radius_sq - dense_geometry(tt, *dense).ref_distance_sq; }, t_point_,
                              t, radius_sq - geo_prev_.ref_distance_sq, radius_sq - g.ref_distance_sq);
-    return {RunStatus::diverged, te, "a UAV is farther than divergence_radius " + fmt_number(radius) + " m from the reference"};
+    return {RunStatus::diverged, te, "a UAV is farther than divergence_radius " + short_number(radius) + " m from the reference"};
   }
   if (g.overstretched)
     return {RunStatus::cable_overstretched, t, "quasi-static cables cannot reach the load (UAVs farther apart than l_1 + l_2)"};
@@ -223,8 +224,8 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
       const double two_r = 2.0 * s_->metrics.uav_radius;
       // Say what touched: an obstacle clearance of 30 m next to a UAV pair 0.1 m apart misleads.
       const std::string what = pair_min_sq - pair_reach_sq_ <= gc.margin
-                                   ? "UAVs " + fmt_number(std::sqrt(pair_min_sq)) + " m apart, 2 uav_radius = " +
-                                         fmt_number(two_r) + " m"
+                                   ? "UAVs " + short_number(std::sqrt(pair_min_sq)) + " m apart, 2 uav_radius = " +
+                                         short_number(two_r) + " m"
                                    : "obstacle clearance reached 0";
       return {RunStatus::collided, tc, what};
     }
@@ -273,10 +274,8 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
       double lo = tp, hi = t;
       while (hi - lo > 1e-9 * std::max(1.0, std::abs(t))) {
         const double mid = 0.5 * (lo + hi);
-        dense->state_at(mid, probe_);
-        Vec3 pl;
-        bool og = false, over = false;
-        plant_->cables(probe_.data(), probe_tension_.data(), pl, og, over);
+        bool og = false;
+        const Vec3 pl = probe(mid, *dense, &og);
         (lifted_at(probe_tension_.data(), pl, og) ? hi : lo) = mid;
       }
       liftoff_time_ = hi;
@@ -296,6 +295,25 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
   double cons_sq = 0, e1_sq = 0, r_sq = 0;
   Vec3 mean = Vec3::Zero();
   const std::size_t no = s_->obstacles.size();
+  // A body's clearance to obstacle k % no, in squared distances (a root only for a new minimum): at
+  // the point, then inside the segment when the Hermite of |p − c|² dips below the least so far.
+  auto lower_clearance = [&](double& least, std::size_t k, double reach, auto&& body) {
+    const double q = geo_.dist_sq[k], below = least + reach;  // a new minimum: |p − c| < below
+    if (below > 0.0 && q < below * below) least = std::sqrt(q) - reach;
+    const double below_now = least + reach;
+    if (have && below_now > 0.0 &&
+        hermite_falls_below(geo_prev_.dist_sq[k], geo_prev_.dist_sq_rate[k], q, geo_.dist_sq_rate[k], h,
+                            below_now * below_now)) {
+      const Vec3 centre = s_->obstacles[k % no].center;
+      const auto r = maximise(
+          [&](double tt) {
+            dense->state_at(tt, probe_);
+            return -(body(view(layout_, probe_)) - centre).squaredNorm();
+          },
+          tp, t);
+      least = std::min(least, std::sqrt(-r.second) - reach);
+    }
+  };
   for (int i = 0; i < n; ++i) {
     Uav& u = uav_[i];
     const Vec3 p = xv.uav_position(i);
@@ -320,10 +338,7 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
     if (have && hermite_exceeds(u.tension_prev, u.tension_rate_prev, tension, rate, h, u.tension_max)) {
       const auto r = maximise(
           [&](double tt) {
-            dense->state_at(tt, probe_);
-            Vec3 pl;
-            bool og = false, over = false;
-            plant_->cables(probe_.data(), probe_tension_.data(), pl, og, over);
+            probe(tt, *dense);
             return probe_tension_[i];
           },
           tp, t);
@@ -353,50 +368,19 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
       min_cos_tilt_ = std::min(min_cos_tilt_, std::cos(phi) * std::cos(theta));
     apf_max_sq_ = std::max(apf_max_sq_, d.a_obs[i].squaredNorm());
 
-    // Clearances at the point, and their minima inside the segment (slopes from the velocities), in
-    // squared distances: a root only for a new minimum.
+    // Clearances at the point, and their minima inside the segment (slopes from the velocities).
     for (std::size_t o = 0; o < no; ++o) {
       const std::size_t k = static_cast<std::size_t>(i) * no + o;
-      const double reach = s_->obstacles[o].radius + s_->metrics.uav_radius;
-      const double q = geo_.dist_sq[k], below = u.clearance_min + reach;  // a new minimum: |p − c| < below
-      if (below > 0.0 && q < below * below) u.clearance_min = std::sqrt(q) - reach;
-      const double below_now = u.clearance_min + reach;
-      if (have && below_now > 0.0 &&
-          hermite_falls_below(geo_prev_.dist_sq[k], geo_prev_.dist_sq_rate[k], q, geo_.dist_sq_rate[k], h,
-                              below_now * below_now)) {
-        const Vec3 centre = s_->obstacles[o].center;
-        const auto r = maximise(
-            [&](double tt) {
-              dense->state_at(tt, probe_);
-              return -(Vec3(view(layout_, probe_).uav_position(i)) - centre).squaredNorm();
-            },
-            tp, t);
-        u.clearance_min = std::min(u.clearance_min, std::sqrt(-r.second) - reach);
-      }
+      lower_clearance(u.clearance_min, k, s_->obstacles[o].radius + s_->metrics.uav_radius,
+                      [i](const auto& v) { return Vec3(v.uav_position(i)); });
       clear_uav_ = std::min(clear_uav_, u.clearance_min);
       const double reach_c = s_->obstacles[o].radius + s_->metrics.cable_radius, below_c = clear_cable_ + reach_c;
       if (below_c > 0.0 && geo_.cable_dist_sq[k] < below_c * below_c) clear_cable_ = std::sqrt(geo_.cable_dist_sq[k]) - reach_c;
     }
   }
-  for (std::size_t o = 0; o < no; ++o) {
-    const std::size_t k = static_cast<std::size_t>(n) * no + o;
-    const double reach = s_->obstacles[o].radius + s_->metrics.load_radius;
-    const double q = geo_.dist_sq[k], below = clear_load_ + reach;
-    if (below > 0.0 && q < below * below) clear_load_ = std::sqrt(q) - reach;
-    const double below_now = clear_load_ + reach;
-    if (have && below_now > 0.0 &&
-        hermite_falls_below(geo_prev_.dist_sq[k], geo_prev_.dist_sq_rate[k], q, geo_.dist_sq_rate[k], h,
-                            below_now * below_now)) {
-      const Vec3 centre = s_->obstacles[o].center;
-      const auto r = maximise(
-          [&](double tt) {
-            dense->state_at(tt, probe_);
-            return -(Vec3(view(layout_, probe_).load_position()) - centre).squaredNorm();
-          },
-          tp, t);
-      clear_load_ = std::min(clear_load_, std::sqrt(-r.second) - reach);
-    }
-  }
+  for (std::size_t o = 0; o < no; ++o)
+    lower_clearance(clear_load_, static_cast<std::size_t>(n) * no + o, s_->obstacles[o].radius + s_->metrics.load_radius,
+                    [](const auto& v) { return Vec3(v.load_position()); });
   const double t_max = tension_max_overall();
   for (const Uav& u : uav_)
     if (u.tension_max == t_max) {

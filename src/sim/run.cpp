@@ -10,6 +10,8 @@
 #include <slung/sim/trajectory.hpp>
 #include <slung/sim/uub.hpp>
 
+#include "text.hpp"
+
 #include <slung/sim/imex_ark.hpp>
 #include <slung/sim/stage_operations.hpp>
 #include <slung/sim/switch_locator.hpp>
@@ -22,7 +24,6 @@
 #include <functional>
 #include <limits>
 #include <optional>
-#include <sstream>
 
 namespace slung {
 
@@ -108,12 +109,7 @@ struct StepperDense final : DenseOutput {
 struct HermiteDense final : DenseOutput {
   double ta = 0, tb = 0;
   State ya, fa, yb, fb;
-  void state_at(double t, State& out) const override {
-    const double h = tb - ta, s = h > 0.0 ? (t - ta) / h : 1.0;
-    const double h00 = (1 + 2 * s) * (1 - s) * (1 - s), h10 = s * (1 - s) * (1 - s), h01 = s * s * (3 - 2 * s),
-                 h11 = s * s * (s - 1);
-    for (std::size_t k = 0; k < ya.size(); ++k) out[k] = h00 * ya[k] + h01 * yb[k] + h * (h10 * fa[k] + h11 * fb[k]);
-  }
+  void state_at(double t, State& out) const override { cubic_hermite(t, ta, tb, ya, fa, yb, fb, out, ya.size()); }
 };
 
 const char* stepper_name(StepperKind k) {
@@ -126,12 +122,6 @@ const char* stepper_name(StepperKind k) {
   return "stepper";
 }
 
-std::string fmt(double v) {
-  std::ostringstream o;
-  o.precision(4);
-  o << v;
-  return o.str();
-}
 
 /// Feeds the metrics: points (every step's end, events, the settle window's
 /// start, the horizon's end) and samples (t_k = k dt_out), and keeps the
@@ -185,11 +175,14 @@ class Observer {
   void check_wall(double t) const {
     const double budget = s_.integration.max_wall_seconds;
     if (budget > 0 && std::chrono::duration<double>(Clock::now() - start_).count() > budget)
-      throw StopRun{RunStatus::timeout, "wall-time budget of " + fmt(budget) + " s spent at t = " + fmt(t) + " s"};
+      throw StopRun{RunStatus::timeout, "wall-time budget of " + short_number(budget) + " s spent at t = " + short_number(t) + " s"};
   }
 
   const MetricAccumulator& metrics() const { return metrics_; }
-  MetricAccumulator& metrics_for_final() { return metrics_; }
+  /// The run is over: the final values from the last sample's state.
+  void finish(const State& last_sample) {
+    if (metrics_.samples() > 0) metrics_.final_sample_state(last_sample.data());
+  }
   double last_t() const { return last_t_; }
   Trajectory take_trajectory() { return traj_ ? traj_->take() : Trajectory{}; }
 
@@ -291,7 +284,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
       nan_state = x_point;  // a NaN state has no sample; it is the run's final state
       obs.mark_last(stop.t);
     }
-    throw StopRun{stop.status, stop.what + " at t = " + fmt(stop.t) + " s", stop.t};
+    throw StopRun{stop.status, stop.what + " at t = " + short_number(stop.t) + " s", stop.t};
   };
   // The points a step ending at tb brings, in time order: the settle window's start, then the
   // step's end (end_point()) or, past the horizon, the horizon's end.
@@ -388,8 +381,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           const double next = stepper.current_time_step();
           dt_stepper = next;
           if (k <= n_out && !(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
-            throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + fmt(next) + " s) at t = " +
-                                                      fmt(t_stepper) + " s"};
+            throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + short_number(next) + " s) at t = " +
+                                                      short_number(t_stepper) + " s"};
         }
       };
       if (ip.stepper == StepperKind::dopri5 || ip.stepper == StepperKind::bs3) {
@@ -425,8 +418,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     // said in slung's words: which stepper, where, how small its steps were, what to try.
     res.status = RunStatus::step_failed;
     const bool stuck = dynamic_cast<const odeint::no_progress_error*>(&e) != nullptr;
-    res.message = std::string(stepper_name(ip.stepper)) + " could not advance at t = " + fmt(t_stepper) +
-                  " s (step size " + fmt(dt_stepper) + " s): " +
+    res.message = std::string(stepper_name(ip.stepper)) + " could not advance at t = " + short_number(t_stepper) +
+                  " s (step size " + short_number(dt_stepper) + " s): " +
                   (stuck ? "more than " + std::to_string(max_steps) + " steps between two samples"
                          : "500 attempts in a row rejected by its error control") +
                   "; the motion is too fast or too stiff for it here (a cable or ground contact much stiffer than the "
@@ -438,7 +431,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   const MetricAccumulator& m = obs.metrics();
   if (m.reference_moving_in_settled()) {
     if (!res.message.empty()) res.message += "; ";
-    res.message += "warning: the reference still moves in the settled window (t >= " + fmt(m.settle_start()) +
+    res.message += "warning: the reference still moves in the settled window (t >= " + short_number(m.settle_start()) +
                    " s); settled metrics include the transient";
   }
 
@@ -462,7 +455,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     res.uub.assign(uub_columns().size(), std::numeric_limits<double>::quiet_NaN());
   }
 
-  if (obs.metrics().samples() > 0) obs.metrics_for_final().final_sample_state(x_obs.data());  // x_obs: the last sample
+  obs.finish(x_obs);  // x_obs: the last sample's state
   res.final_state = nan_state ? *nan_state : x_obs;
   res.t_final = obs.last_t();
   res.trajectory = obs.take_trajectory();

@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
 #include <vector>
 
@@ -40,6 +41,18 @@ namespace slung {
 /// at the entries of `mechanical()`, reading only those), `const
 /// std::vector<int>& mechanical()` and `int mechanical_dimension()` (d). The interface follows odeint's dense
 /// output steppers as SwitchLocator (switch_locator.hpp) uses them.
+/// The cubic Hermite interpolant at t of a step from (ta, ya, fa) to (tb, yb, fb)
+/// (states and derivatives, n entries): ark4's state between steps, and rk4's
+/// in the driver (run.cpp). Order 3.
+template <class Y, class Out>
+void cubic_hermite(double t, double ta, double tb, const Y& ya, const Y& fa, const Y& yb, const Y& fb, Out& out,
+                   std::size_t n) {
+  const double h = tb - ta, s = h > 0.0 ? (t - ta) / h : 1.0;
+  const double h00 = (1 + 2 * s) * (1 - s) * (1 - s), h10 = s * (1 - s) * (1 - s), h01 = s * s * (3 - 2 * s),
+               h11 = s * s * (s - 1);
+  for (std::size_t k = 0; k < n; ++k) out[k] = h00 * ya[k] + h01 * yb[k] + h * (h10 * fa[k] + h11 * fb[k]);
+}
+
 template <class System>
 class ImexArk43 {
  public:
@@ -113,11 +126,7 @@ class ImexArk43 {
   /// Cubic Hermite interpolant over the last step.
   template <class X>
   void calc_state(double t, X& out) const {
-    const double h = t_ - t_old_, s = h > 0.0 ? (t - t_old_) / h : 1.0;
-    const double h00 = (1 + 2 * s) * (1 - s) * (1 - s), h10 = s * (1 - s) * (1 - s), h01 = s * s * (3 - 2 * s),
-                 h11 = s * s * (s - 1);
-    for (int k = 0; k < n_; ++k)
-      out[k] = h00 * y_old_[k] + h01 * y_[k] + h * (h10 * f_old_[k] + h11 * f_[k]);
+    cubic_hermite(t, t_old_, t_, y_old_, f_old_, y_, f_, out, static_cast<std::size_t>(n_));
   }
 
   const State& current_state() const { return y_; }

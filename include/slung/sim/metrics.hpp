@@ -140,6 +140,8 @@ class MetricAccumulator {
   };
   void geometry(const double* x, const Vec3& p_load, const Vec3& v_load, bool v_load_known, const Vec3& p_ref,
                 PointGeometry& g) const;
+  /// The state at t on the dense output into probe_, its tensions into probe_tension_; the load's position.
+  Vec3 probe(double t, const DenseOutput& dense, bool* on_ground = nullptr) const;
   /// The geometry of the state at t on the dense output (into a scratch).
   const PointGeometry& dense_geometry(double t, const DenseOutput& dense) const;
   void take_point(double t, const double* x, const Diagnostics& d, const double* tension_rate, const DenseOutput* dense);
