@@ -258,11 +258,9 @@ void ClosedLoop::last_outputs(Diagnostics& d) const {
   d.ref = m.ref_last;
   const bool sum = m.sc.control.apf.share == ApfShare::sum;
   for (int i = 0; i < m.layout.n_uav; ++i) {
-    d.u_cmd[i] = m.us[i];
     d.a_obs[i] = !m.apf_on ? Vec3::Zero() : sum ? m.e_sum_last : m.e_apf[i];
     d.u_applied[i] = m.inputs[i].u;
     d.e1[i] = m.e1s[i];
-    d.e2[i] = m.e2s[i];
     d.r[i] = m.rs[i];
   }
 }

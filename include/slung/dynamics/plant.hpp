@@ -132,7 +132,6 @@ class Plant {
   /// quasi-static model, whose tensions are no function of integrated velocities).
   void cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched,
               const double* dxdt = nullptr, double* rate = nullptr) const;
-  bool quasi_static() const { return quasi_static_; }
 
   /// Wind velocity at t (m/s), MODEL.md §1.3.
   Vec3 wind(double t) const;

@@ -106,7 +106,6 @@ class MetricAccumulator {
   double phi_settled_max() const { return consensus_settled_max_; }  ///< stacked |φ| (m)
   bool reference_moving_in_settled() const { return ref_moving_settled_; }
   long samples() const { return n_; }
-  double last_point_time() const { return t_point_; }  ///< NaN before the first point
   double settle_start() const { return t_settle_; }
 
  private:
