@@ -54,6 +54,8 @@ const char* const kExtrema[] = {
     "clearance_min_load", "clearance_min_cable", "u1_max", "tilt_max", "apf_accel_max", "weights_max_uav1",
     "weights_max_uav2"};
 const char* const kEvents[] = {"liftoff_time", "ground_last_time", "tension_max_time"};
+// Integrals over the points (the steps' ends): the same steps at any dt_out, so equal to rounding.
+const char* const kPointIntegrals[] = {"effort", "saturation_fraction_uav1", "saturation_fraction_uav2"};
 const char* const kBoundInputs[] = {"Ds_Z", "M_Z", "H_Z", "e1_settled_max", "r_settled_max", "phi_settled_max"};
 
 bool within(double a, double b, double rel, double abs) {
@@ -85,6 +87,9 @@ TEST_P(GridIndependence, ExtremaEventsAndCountsDoNotDependOnDtOut) {
     EXPECT_TRUE(within(metric(coarse, 2, name), metric(fine, 2, name), 0.0, 1e-3))
         << name << ": " << metric(coarse, 2, name) << " at 10 ms, " << metric(fine, 2, name) << " at 0.1 ms";
   EXPECT_EQ(metric(coarse, 2, "slack_events"), metric(fine, 2, "slack_events"));
+  for (const char* name : kPointIntegrals)
+    EXPECT_TRUE(within(metric(coarse, 2, name), metric(fine, 2, name), 1e-12, 1e-15))
+        << name << ": " << metric(coarse, 2, name) << " at 10 ms, " << metric(fine, 2, name) << " at 0.1 ms";
   for (const char* name : kBoundInputs)
     EXPECT_TRUE(within(uub(coarse, name), uub(fine, name), 0.01, 1e-6))
         << name << ": " << uub(coarse, name) << " at 10 ms, " << uub(fine, name) << " at 0.1 ms";

@@ -56,6 +56,7 @@ slung::Diagnostics synthetic_diagnostics() {
   d.u_applied.assign(2, Eigen::Vector4d(5, 0, 0, 0));
   d.rotor_w.assign(2, Eigen::Vector4d::Zero());
   d.rotor_saturated.assign(2, false);
+  d.clamp_excess.assign(2, -1.0);
   d.tension.assign(2, 0.0);
   d.cable_force.assign(2, Vec3::Zero());
   d.e1.assign(2, Vec3::Zero());
@@ -85,6 +86,7 @@ TEST(SimMetrics, AccumulatorOnSyntheticSamples) {
     d.tension = {k % 2 == 0 ? 1.0 : 0.0, 2.0};
     d.cable_force = {Vec3(0, 0, -d.tension[0]), Vec3(0, 0, -2.0)};
     d.rotor_saturated = {k <= 2, false};
+    d.clamp_excess = {k <= 2 ? 1.0 : -1.0, -1.0};  // UAV 1 leaves the clamp halfway from 0.2 to 0.3 s
     const auto ev = acc.observe(t, x, d);
     EXPECT_FALSE(ev.collision);
   }
@@ -112,7 +114,7 @@ TEST(SimMetrics, AccumulatorOnSyntheticSamples) {
   EXPECT_NEAR(m("distance_rms_dev_12"), rms2, 1e-12);
   EXPECT_NEAR(m("distance_settled_mean_12"), 1.9, 1e-12);  // samples 8, 9, 10
   EXPECT_NEAR(m("effort"), 2.0, 1e-12);  // Σ|u|² = 2 for 1 s
-  EXPECT_NEAR(m("saturation_fraction_uav1"), 3.0 / 11.0, 1e-15);
+  EXPECT_NEAR(m("saturation_fraction_uav1"), 0.25, 1e-15);  // clamped until 0.25 s of 1 s
   EXPECT_DOUBLE_EQ(m("liftoff_time"), 0.0);
   EXPECT_DOUBLE_EQ(m("slack_events"), 5.0);  // cable 1 slackens at k = 1, 3, 5, 7, 9
   EXPECT_DOUBLE_EQ(m("tension_max_uav1"), 1.0);

@@ -37,6 +37,8 @@ struct ClosedLoop::Impl {
   mutable std::vector<Vector6d> zs;
   mutable std::vector<Vec3> e_apf;
   mutable std::vector<UavInput> inputs;
+  mutable std::vector<char> saturated;  // the last evaluation's mixer clamps (last_outputs)
+  mutable std::vector<Eigen::Vector4d> w_wanted;  // the mixer's w before clamping
   mutable ReferenceSample ref_last;  // the last evaluation's reference and APF sum (last_outputs)
   mutable Vec3 e_sum_last = Vec3::Zero();
   mutable long evals = 0;
@@ -106,6 +108,8 @@ ClosedLoop::Impl::Impl(const Scenario& s)
   u1s.assign(n, 0.0);
   e_apf.assign(n, Vec3::Zero());
   inputs.assign(n, UavInput{});
+  saturated.assign(n, 0);
+  w_wanted.assign(n, Eigen::Vector4d::Zero());
 }
 
 template <bool rates>
@@ -188,6 +192,8 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
     const MixerOutput mix = mixer.apply(Eigen::Vector4d(u1s[i], tau[0], tau[1], tau[2]), rates);
     inputs[i].u = mix.u;
     inputs[i].omega_residual = mix.omega_residual;
+    saturated[i] = mix.saturated;
+    w_wanted[i] = mix.w_wanted;
 
     if (diag) {
       diag->u_cmd[i] = us[i];
@@ -196,6 +202,7 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
       diag->u_applied[i] = mix.u;
       diag->rotor_w[i] = mix.w;
       diag->rotor_saturated[i] = mix.saturated;
+      diag->clamp_excess[i] = mixer.clamp_excess(mix.w_wanted);
       diag->e1[i] = e1s[i];
       diag->e2[i] = e2s[i];
       diag->r[i] = rs[i];
@@ -259,7 +266,10 @@ void ClosedLoop::last_outputs(Diagnostics& d) const {
   const bool sum = m.sc.control.apf.share == ApfShare::sum;
   for (int i = 0; i < m.layout.n_uav; ++i) {
     d.a_obs[i] = !m.apf_on ? Vec3::Zero() : sum ? m.e_sum_last : m.e_apf[i];
+    d.u_cmd[i] = m.us[i];
     d.u_applied[i] = m.inputs[i].u;
+    d.rotor_saturated[i] = m.saturated[i] != 0;
+    d.clamp_excess[i] = m.mixer.clamp_excess(m.w_wanted[i]);
     d.e1[i] = m.e1s[i];
     d.r[i] = m.rs[i];
   }
@@ -274,6 +284,7 @@ Diagnostics ClosedLoop::make_diagnostics() const {
   d.u_applied.assign(n, Eigen::Vector4d::Zero());
   d.rotor_w.assign(n, Eigen::Vector4d::Zero());
   d.rotor_saturated.assign(n, false);
+  d.clamp_excess.assign(n, -std::numeric_limits<double>::infinity());
   d.tension.assign(n, 0.0);
   d.cable_force.assign(n, Vec3::Zero());
   d.e1.assign(n, Vec3::Zero());

@@ -275,6 +275,13 @@ void Plant::derivative(const double* x, double t, const UavInput* in, double* dx
   }
 }
 
+Vec3 Plant::load_position(const double* x) const {
+  if (!quasi_static_) return view(layout_, x).load_position();
+  Vec3 p[2] = {Vec3::Zero(), Vec3::Zero()};  // n ≤ 2 entries used
+  for (int i = 0; i < n_; ++i) p[i] = view(layout_, x).uav_position(i);
+  return solve_quasi_static(n_, p, l_.data(), m_l_, ground_).p_load;
+}
+
 void Plant::cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched,
                    const double* dxdt, double* rate) const {
   const auto xv = view(layout_, x);

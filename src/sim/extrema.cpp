@@ -233,6 +233,38 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
   return {};
 }
 
+void MetricAccumulator::locate_clamps_with(const ClosedLoop& loop) {
+  loop_ = &loop;
+  probe_diag_ = loop.make_diagnostics();
+}
+
+double MetricAccumulator::clamped_time(int i, double e0, double e1, double t, const DenseOutput* dense) const {
+  const double tp = t_point_, h = t - tp;
+  const bool c0 = !(e0 <= 0.0), c1 = !(e1 <= 0.0);  // a NaN excess counts as clamped, as the mixer's flag
+  if (c0 == c1) return c0 ? h : 0.0;
+  if (std::isnan(e0) || std::isnan(e1)) return 0.5 * h;
+  double tc = tp + h * (e0 / (e0 - e1));  // the linear interpolant's crossing
+  if (loop_ != nullptr && dense != nullptr) {
+    // Where the clamp starts (g = −excess falls to 0) or ends (g = excess), to 1e-3 of the segment:
+    // a handful of evaluations of the closed loop, at the few segments where the flag changes.
+    const double sign = c0 ? 1.0 : -1.0;
+    auto g = [&](double tt) {
+      dense->state_at(tt, probe_);
+      loop_->evaluate(probe_, tt, nullptr, probe_diag_);
+      return sign * probe_diag_.clamp_excess[static_cast<std::size_t>(i)];
+    };
+    std::uintmax_t iters = 20;
+    try {
+      const auto r = boost::math::tools::toms748_solve(
+          g, tp, t, sign * e0, sign * e1,
+          [h](double a, double b) { return std::abs(b - a) <= 1e-3 * h; }, iters);
+      tc = 0.5 * (r.first + r.second);
+    } catch (const std::exception&) {  // no bracket TOMS 748 can use: the interpolant's crossing
+    }
+  }
+  return c0 ? tc - tp : t - tc;
+}
+
 PointStop MetricAccumulator::observe_point(double t, const double* x, const Diagnostics& d, const double* tension_rate,
                                            const DenseOutput* dense, bool check_stop) {
   const Vec3 v_load = layout_.load_states ? Vec3(view(layout_, x).load_velocity()) : Vec3::Zero();
@@ -292,7 +324,7 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
     }
   }
 
-  double cons_sq = 0, e1_sq = 0, r_sq = 0;
+  double cons_sq = 0, e1_sq = 0, r_sq = 0, u2 = 0;
   Vec3 mean = Vec3::Zero();
   const std::size_t no = s_->obstacles.size();
   // A body's clearance to obstacle k % no, in squared distances (a root only for a new minimum): at
@@ -360,6 +392,13 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
       r_sq += d.r[i].squaredNorm();
     }
     u1_max_ = std::max(u1_max_, d.u_applied[i](0));
+    // Effort and the time clamped, over the points, so that they are properties of the trajectory
+    // as the extrema are (no dt_out in them): the clamp's start or end inside a segment where the
+    // linear interpolant of the clamp excess crosses 0.
+    u2 += d.u_cmd[i].squaredNorm();
+    const double excess = d.clamp_excess[i];
+    if (points_ > 0) u.sat_time += clamped_time(i, u.excess_prev, excess, t, have ? dense : nullptr);
+    u.excess_prev = excess;
     // acos once, at the end. cos x ≥ 1 − x²/2, so a point whose lower bound of cos φ cos θ is above
     // the least so far (by far more than rounding) cannot lower it: no cos calls for most points.
     const double phi = xv.euler(i).x(), theta = xv.euler(i).y();
@@ -423,6 +462,10 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
     alpha_cos_min_lifted_ =
         min_or_first(alpha_cos_min_lifted_, out_of_plane_cos_sq(xv.uav_position(0), xv.uav_position(1), d.p_load));
 
+  if (points_ > 0) effort_ += 0.5 * h * (u2 + u2_prev_);
+  else t_point_first_ = t;
+  u2_prev_ = u2;
+
   std::swap(geo_, geo_prev_);
   pending_collision_ = kNaN;
   collision_checked_ = false;
@@ -433,7 +476,7 @@ void MetricAccumulator::take_point(double t, const double* x, const Diagnostics&
 
 SampleEvents MetricAccumulator::observe(double t, const State& x, const Diagnostics& d) {
   observe_point(t, x.data(), d, nullptr, nullptr, false);
-  observe_sample(t, x, d);
+  observe_sample(t, x, d.ref, d.p_load);
   final_sample_state(x.data());
   SampleEvents ev;
   ev.min_clearance = kInf;

@@ -84,7 +84,7 @@ void MetricAccumulator::init(int n) {
   for (int i = 0; i < n; ++i)
     for (int j = i + 1; j < n; ++j) pair_.push_back(Pair{i, j, 0.0, kInf, 0.0});
   t_last_ = kNaN;
-  t_point_ = kNaN;
+  t_point_ = t_point_first_ = kNaN;
   tension_max_time_ = kNaN;
   consensus_settled_max_ = kNaN;
   dist_min_all_sq_ = kInf;
@@ -130,17 +130,17 @@ MetricAccumulator::MetricAccumulator(const Scenario& s, const StateLayout& layou
 }
 
 
-void MetricAccumulator::observe_sample(double t, const State& x, const Diagnostics& d) {
+void MetricAccumulator::observe_sample(double t, const State& x, const ReferenceSample& ref, const Vec3& p_load) {
   const auto xv = view(layout_, x);
   const int n = layout_.n_uav;
   const bool settled = t >= t_settle_ - 1e-9;
   const bool lifted = lifted_ && t >= liftoff_time_;
-  const Vec3& pr = d.ref.p;
+  const Vec3& pr = ref.p;
   ++n_;
   if (settled) ++n_settled_;
   if (lifted) ++n_lifted_;
 
-  double cons_sq = 0, u2 = 0;
+  double cons_sq = 0;
   Vec3 mean = Vec3::Zero();
   for (int i = 0; i < n; ++i) {
     Uav& u = uav_[i];
@@ -150,13 +150,11 @@ void MetricAccumulator::observe_sample(double t, const State& x, const Diagnosti
     cons_sq += e * e;
     u.track_sq += e * e;
     u.track_final = e;
-    if (d.rotor_saturated[i]) ++u.sat_count;
     u.att_sq += (xv.filter(i) - xv.euler(i)).squaredNorm();
-    if (settled) u.beta_settled_sum += cable_angle(p, d.p_load);
-    u2 += d.u_cmd[i].squaredNorm();
+    if (settled) u.beta_settled_sum += cable_angle(p, p_load);
   }
   consensus_sq_ += cons_sq;
-  if (settled && !ref_moving_settled_ && (d.ref.v.norm() > 1e-6 || d.ref.a.norm() > 1e-6)) ref_moving_settled_ = true;
+  if (settled && !ref_moving_settled_ && (ref.v.norm() > 1e-6 || ref.a.norm() > 1e-6)) ref_moving_settled_ = true;
 
   for (auto& pp : pair_) {
     const double dist = (xv.uav_position(pp.i) - xv.uav_position(pp.j)).norm();
@@ -165,15 +163,12 @@ void MetricAccumulator::observe_sample(double t, const State& x, const Diagnosti
   }
 
   mean /= n;
-  const double sigma = swing_angle(d.p_load - mean);
+  const double sigma = swing_angle(p_load - mean);
   swing_sq_ += sigma * sigma;
   if (lifted) swing_sq_lifted_ += sigma * sigma;
   if (settled) swing_sq_settled_ += sigma * sigma;
-  if (n == 2 && settled) alpha_settled_sum_ += out_of_plane_angle(xv.uav_position(0), xv.uav_position(1), d.p_load);
+  if (n == 2 && settled) alpha_settled_sum_ += out_of_plane_angle(xv.uav_position(0), xv.uav_position(1), p_load);
 
-  if (n_ > 1) effort_ += 0.5 * (u2 + u2_prev_) * (t - t_prev_);
-  u2_prev_ = u2;
-  t_prev_ = t;
   t_last_ = t;
 }
 
@@ -279,14 +274,14 @@ void MetricAccumulator::emit(F&& f, const RunCost& cost) const {
   f("collision_time", "s", "first instant of a collision, located on the dense output (NaN: none)", collision_time_);
 
   // Effort.
-  f("effort", "m^2/s^3", "integral of sum_i |u_i|^2 dt (commanded accelerations incl. APF; trapezoid over samples)", effort_);
+  f("effort", "m^2/s^3", "integral of sum_i |u_i|^2 dt (commanded accelerations incl. APF; trapezoid over the steps)", effort_);
   f("u1_max", "N", "max applied collective thrust u1 over UAVs", nan_if(none, u1_max_));
   f("tilt_max", "rad", "max tilt acos(cos(phi) cos(theta)) over UAVs",
     nan_if(none, std::acos(std::clamp(min_cos_tilt_, -1.0, 1.0))));
   f("apf_accel_max", "m/s^2", "max |a_obs| of the APF term over UAVs", nan_if(none, std::sqrt(apf_max_sq_)));
   for (int i = 0; i < n; ++i)
-    f("saturation_fraction" + uav_suffix(i), "1", "fraction of samples with a rotor of UAV " + std::to_string(i + 1) + " clamped",
-      n_ > 0 ? double(uav_[i].sat_count) / n_ : kNaN);
+    f("saturation_fraction" + uav_suffix(i), "1", "fraction of the time with a rotor of UAV " + std::to_string(i + 1) + " clamped",
+      saturation_fraction(uav_[i]));
 
   // Attitude and adaptation.
   for (int i = 0; i < n; ++i)

@@ -136,6 +136,7 @@ class Observer {
         tension_rate_(static_cast<std::size_t>(cl.layout().n_uav), 0.0),
         tension_scratch_(static_cast<std::size_t>(cl.layout().n_uav), 0.0), metrics_(s, cl.layout(), &cl.plant()) {
     if (opt.keep_trajectory) traj_.emplace(cl.layout(), opt.trajectory_every, expected);
+    metrics_.locate_clamps_with(cl);
   }
 
   /// The end of a step whose last evaluation was at that end (bs3, dopri5, ark4).
@@ -157,9 +158,13 @@ class Observer {
   const State& last_dxdt() const { return dxdt_; }
   void sample(const State& x, double t, bool last) {
     last_t_ = t;
-    cl_.evaluate(x, t, nullptr, diag_);  // the diagnostics alone: ẋ is not needed here
-    metrics_.observe_sample(t, x, diag_);
-    if (traj_) traj_->observe(index_, t, x, diag_, last);
+    // The samples' metrics read the state, the reference and the load alone; the closed loop is
+    // evaluated only for a kept trajectory sample (its series), ẋ not needed.
+    metrics_.observe_sample(t, x, evaluate_reference(s_.reference, t), cl_.plant().load_position(x.data()));
+    if (traj_ && traj_->keeps(index_, last)) {
+      cl_.evaluate(x, t, nullptr, diag_);
+      traj_->observe(index_, t, x, diag_, last);
+    }
     ++index_;
   }
 

@@ -61,7 +61,7 @@ TrajectoryRecorder::TrajectoryRecorder(const StateLayout& layout, int every, std
 }
 
 void TrajectoryRecorder::observe(long index, double t, const State& x, const Diagnostics& d, bool last) {
-  if (index % every_ != 0 && !last) return;
+  if (!keeps(index, last)) return;
   const auto xv = view(layout_, x);
   const int n = layout_.n_uav;
   auto& S = traj_.series;

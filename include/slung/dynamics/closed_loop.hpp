@@ -49,11 +49,12 @@ class ClosedLoop {
   void evaluate(const State& x, double t, State* dxdt, Diagnostics& diag) const;
 
   /// The controller outputs of the last evaluation (operator() or evaluate()),
-  /// read from the workspace it left: ref, a_obs, u_applied, e1, r — what the
-  /// metrics' points read (the other fields are left as they are). Called right after a stepper's
-  /// step whose last evaluation is at its end (the FSAL stage of bs3 and
-  /// dopri5, ark4's derivative at the new state), it gives that point's
-  /// values without evaluating again (MODEL.md §8, extrema between samples).
+  /// read from the workspace it left: ref, u_cmd, a_obs, u_applied,
+  /// rotor_saturated, e1, r — what the metrics' points read (the other
+  /// fields are left as they are). Called right after a stepper's step whose
+  /// last evaluation is at its end (the FSAL stage of bs3 and dopri5, ark4's
+  /// derivative at the new state), it gives that point's values without
+  /// evaluating again (MODEL.md §8, extrema between samples).
   void last_outputs(Diagnostics& d) const;
 
   /// Diagnostics sized for this scenario (allocate once, reuse).

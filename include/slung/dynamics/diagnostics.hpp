@@ -21,6 +21,7 @@ struct Diagnostics {
   std::vector<Eigen::Vector4d> u_applied;  ///< (u1 N, u2..u4) after the mixer
   std::vector<Eigen::Vector4d> rotor_w;    ///< w_k = ω_k^2 after clamping
   std::vector<bool> rotor_saturated;       ///< any rotor clamped
+  std::vector<double> clamp_excess;        ///< Mixer::clamp_excess (rad²/s²)
   std::vector<double> tension;    ///< T_i (N)
   std::vector<Vec3> cable_force;  ///< F_cable,i on UAV i (N)
   std::vector<Vec3> e1, e2, r;    ///< MODEL.md §3 errors

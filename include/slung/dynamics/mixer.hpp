@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace slung {
 
@@ -21,6 +22,7 @@ struct MixerOutput {
   Eigen::Vector4d w;        ///< rotor speeds squared (rad²/s²), after clamping
   double omega_residual;    ///< Ω (rad/s), from sqrt(max(w_k, 0))
   bool saturated;           ///< any rotor clamped
+  Eigen::Vector4d w_wanted; ///< w before clamping (Mixer::clamp_excess)
 };
 
 class Mixer {
@@ -34,6 +36,16 @@ class Mixer {
         saturation_(saturation) {
     if (!(plant.omega_min >= 0.0 && plant.omega_min <= plant.omega_max))
       throw InputError("plant.uav.omega_min", "needs 0 <= omega_min <= omega_max");
+  }
+
+  /// max_k of how far w_k lay outside [ω_min², ω_max²] before clamping (rad²/s²;
+  /// > 0 when clamped, −∞ without saturation): continuous in the state, so the
+  /// metrics locate where clamping starts and ends inside a step (MODEL.md §8).
+  double clamp_excess(const Eigen::Vector4d& w_wanted) const {
+    if (!saturation_) return -std::numeric_limits<double>::infinity();
+    double e = -std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 4; ++k) e = std::max(e, std::max(w_min_ - w_wanted[k], w_wanted[k] - w_max_));
+    return e;
   }
 
   /// u = A(b, d) w.
@@ -53,6 +65,7 @@ class Mixer {
     MixerOutput out;
     out.w.noalias() = inv_nominal_ * u_wanted;
     out.saturated = false;
+    out.w_wanted = out.w;
     if (saturation_) {
       for (int k = 0; k < 4; ++k) {
         const double c = std::clamp(out.w[k], w_min_, w_max_);

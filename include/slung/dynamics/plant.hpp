@@ -133,6 +133,10 @@ class Plant {
   void cables(const double* x, double* tension, Vec3& p_load, bool& on_ground, bool& overstretched,
               const double* dxdt = nullptr, double* rate = nullptr) const;
 
+  /// The load's position from the state alone (integrated, or the
+  /// quasi-static hang), as cables() gives it.
+  Vec3 load_position(const double* x) const;
+
   /// Wind velocity at t (m/s), MODEL.md §1.3.
   Vec3 wind(double t) const;
 

@@ -68,7 +68,8 @@ struct RunCost {
 /// accepted step's end, located events, the settle window's start and the
 /// horizon's end, in time order; extrema and events come from them and from
 /// the dense output between them, so they do not depend on dt_out. Samples
-/// (observe_sample, at dt_out): averages, RMS, integrals, final values.
+/// (observe_sample, at dt_out): averages, RMS, final values. Effort and
+/// the saturation fractions are trapezoids over the points.
 class MetricAccumulator {
  public:
   /// `plant` (optional) computes tensions and the load from states on the
@@ -86,8 +87,13 @@ class MetricAccumulator {
   /// the returned time and check_stop = false, which takes it as the last.
   PointStop observe_point(double t, const double* x, const Diagnostics& d, const double* tension_rate,
                           const DenseOutput* dense, bool check_stop = true);
-  /// One observer sample (uniform dt_out; the run's last one may be off the grid).
-  void observe_sample(double t, const State& x, const Diagnostics& d);
+  /// With the closed loop, where a rotor clamp starts or ends inside a
+  /// segment is located on the dense output (its clamp excess, evaluated
+  /// there); without it, on the linear interpolant of the points' excesses.
+  void locate_clamps_with(const ClosedLoop& loop);
+  /// One observer sample (uniform dt_out; the run's last one may be off the
+  /// grid): the state, the reference and the load's position there.
+  void observe_sample(double t, const State& x, const ReferenceSample& ref, const Vec3& p_load);
   /// The state of the last sample, once, for the final values (weights, χ̂).
   void final_sample_state(const double* x);
   /// A point and a sample at once (synthetic tests): the collision flags of the point.
@@ -119,7 +125,8 @@ class MetricAccumulator {
   struct Uav {
     double track_sq = 0, track_max_sq = 0, track_settled_max_sq, track_final;
     double clearance_min;
-    long sat_count = 0;
+    double sat_time = 0;  // time with a rotor clamped (over the points)
+    double excess_prev = -std::numeric_limits<double>::infinity();  // clamp excess at the previous point
     double att_sq = 0;
     double w_final_sq, w_max_sq = 0, chi_final_sq;  // squared (see max_weight_norm)
     double tension_max = 0, tension_max_time;
@@ -149,6 +156,11 @@ class MetricAccumulator {
     for (const Uav& u : uav_) m = std::max(m, u.tension_max);
     return m;
   }
+  double saturation_fraction(const Uav& u) const {  // of the points' time span; a lone point's own flag
+    if (points_ == 0) return std::numeric_limits<double>::quiet_NaN();
+    const double span = t_point_ - t_point_first_;
+    return span > 0.0 ? u.sat_time / span : double(!(u.excess_prev <= 0.0));
+  }
   PointStop locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const;
   /// First time in [t_point_, t] where the margin drops below 0 (or NaN).
   double first_collision(double t, const PointGeometry& g, const DenseOutput* dense) const;
@@ -167,6 +179,10 @@ class MetricAccumulator {
   mutable bool collision_checked_ = false;  // locate_stop searched this segment (pending_collision_ is its answer)
   mutable State probe_;           // a state on the dense output
   mutable std::vector<double> probe_tension_;
+  const ClosedLoop* loop_ = nullptr;  // locate_clamps_with
+  mutable Diagnostics probe_diag_;
+  /// The time with UAV i's rotors clamped in the segment (t_point_, t] (e0, e1: the clamp excess at its ends).
+  double clamped_time(int i, double e0, double e1, double t, const DenseOutput* dense) const;
   double t_point_;                // time of the previous point (NaN: none yet)
   long points_ = 0;
   double tension_max_time_;
@@ -192,7 +208,8 @@ class MetricAccumulator {
   double clear_uav_, clear_load_, clear_cable_;
   bool collided_ = false;
   double collision_time_;
-  double effort_ = 0, u2_prev_ = 0, t_prev_ = 0;
+  double effort_ = 0, u2_prev_ = 0;  // over the points
+  double t_point_first_;
   double u1_max_ = 0, min_cos_tilt_ = 1, apf_max_sq_ = 0;
   double m_z_sq_ = 0;  // squared: |M̂|_F²
   double e1_settled_max_, r_settled_max_;

@@ -21,6 +21,8 @@ class TrajectoryRecorder {
   /// Sample number `index` (0-based, at dt_out); kept when index % every == 0
   /// or when it is the run's last (`last`: the horizon's end or the failure).
   void observe(long index, double t, const State& x, const Diagnostics& d, bool last = false);
+  /// Whether observe() keeps sample `index` (the caller evaluates its diagnostics only then).
+  bool keeps(long index, bool last) const { return last || index % every_ == 0; }
   Trajectory take() { return std::move(traj_); }
 
  private:
