@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
 """Robustness, gain-map, sensitivity and UUB report of a slung sweep file.
 
-    report.py FILE.h5 -o DIR [--metric NAME] [--axes P1,P2] [--top K]
+    report.py FILE.h5 -o DIR [--metric NAME] [--axes P1,P2] [--top K] [--no-figures]
 
 Writes DIR/report.html (self-contained: figures embedded as base64 PNG),
 DIR/report.md (links the PNGs next to it), DIR/*.png and DIR/summary.json
 (every number shown, for tests and scripts). Sections that do not apply to
 the file are listed with a one-line reason. Exit 2 on bad input.
+--no-figures draws no figure (the same numbers and prose, pages without
+images): for scripts and tests that read only summary.json.
 """
 import argparse
 import json
@@ -38,8 +40,8 @@ class Report:
     """Runs each section: its numbers (stats), figures (figures) and prose
     (text), in the order of the page; collects summary.json on the way."""
 
-    def __init__(self, res, outdir, metric=None, axes=None, top=10):
-        self.res, self.outdir, self.top = res, outdir, top
+    def __init__(self, res, outdir, metric=None, axes=None, top=10, draw=True):
+        self.res, self.outdir, self.top, self.draw = res, outdir, top, draw
         self.metric_arg, self.axes_arg = metric, axes
         self.sections = []
         self.data = stats.load(res)
@@ -51,9 +53,13 @@ class Report:
         self.sections.append(s)
         return s
 
-    def savefig(self, fig, name):
-        figures.save(fig, os.path.join(self.outdir, name))
-        self.summary["figures"].append(name)
+    def savefig(self, name, plot, *args):
+        """Saves plot(*args) as `name`; without drawing, plot is not called
+        (rendering is most of a report's time) and the name is still
+        returned, so the prose is the same."""
+        if self.draw:
+            figures.save(plot(*args), os.path.join(self.outdir, name))
+            self.summary["figures"].append(name)
         return name
 
     def _numbers(self, s, numbers):
@@ -76,20 +82,20 @@ class Report:
             return
         s = self.section("tuning", "Tuning")
         self._numbers(s, t)
-        figs = {"tune_progress": self.savefig(figures.tune_progress(t), "tune_progress.png"),
-                "tune_candidates": self.savefig(figures.tune_candidates(t), "tune_candidates.png")}
+        figs = {"tune_progress": self.savefig("tune_progress.png", figures.tune_progress, t),
+                "tune_candidates": self.savefig("tune_candidates.png", figures.tune_candidates, t)}
         text.tuning(s, t, figs)
 
     def status_counts(self):
         s = self.section("status", "Status counts")
         st = self._numbers(s, stats.status(self.data))
-        text.status(s, st, self.savefig(figures.status_counts(st), "status_counts.png"), self.top)
+        text.status(s, st, self.savefig("status_counts.png", figures.status_counts, st), self.top)
 
     def failure_rates(self):
         s = self.section("failures", "Failure rate against each swept parameter")
         fr = self._numbers(s, stats.failure_rates(self.data))
         if fr:
-            fig = self.savefig(figures.failure_rate(fr, self.data.plabel), "failure_rate.png") if fr.kinds else None
+            fig = self.savefig("failure_rate.png", figures.failure_rate, fr, self.data.plabel) if fr.kinds else None
             text.failure_rates(s, fr, fig)
 
     def distributions(self):
@@ -100,7 +106,7 @@ class Report:
             return
         text.distributions_intro(s)
         for k, ds in enumerate(dists.params):
-            fig = self.savefig(figures.distribution(ds, self.roles, self.data.plabel), "dist_%02d.png" % k)
+            fig = self.savefig("dist_%02d.png" % k, figures.distribution, ds, self.roles, self.data.plabel)
             text.distribution(s, ds, self.roles, fig, self.data.plabel)
         self._numbers(s, dists)
 
@@ -108,15 +114,15 @@ class Report:
         s = self.section("gain_map", "Gain map")
         gm = self._numbers(s, stats.gain_map(self.data, self.metric_arg, self.axes_arg))
         if gm:
-            fig = figures.gain_map(gm.cells, [self.data.plabel(a) for a in gm.axes],
-                                   "%s (%s)" % (gm.label, gm.unit) if gm.unit else gm.label, gm.better)
-            text.gain_map(s, gm, self.savefig(fig, "gain_map.png"))
+            fig = self.savefig("gain_map.png", figures.gain_map, gm.cells, [self.data.plabel(a) for a in gm.axes],
+                               "%s (%s)" % (gm.label, gm.unit) if gm.unit else gm.label, gm.better)
+            text.gain_map(s, gm, fig)
 
     def uub(self):
         s = self.section("uub", "UUB bound against measurement")
         u = self._numbers(s, stats.uub(self.data))
         if u:
-            text.uub(s, u, self.savefig(figures.uub(u), "uub.png") if u.plot else None, self.top)
+            text.uub(s, u, self.savefig("uub.png", figures.uub, u) if u.plot else None, self.top)
 
     def best_runs(self):
         s = self.section("best", "Best runs")
@@ -128,20 +134,20 @@ class Report:
         s = self.section("obstacle", "Clearance against obstacle position")
         ob = self._numbers(s, stats.obstacle(self.data))
         if ob:
-            fig = self.savefig(figures.obstacle_clearance(ob, self.data.plabel), "obstacle_clearance.png")
+            fig = self.savefig("obstacle_clearance.png", figures.obstacle_clearance, ob, self.data.plabel)
             text.obstacle(s, ob, fig, stats.n_failed_at_top(self.data, ob))
 
     def spearman(self):
         s = self.section("spearman", "Spearman rank correlation (random designs)")
         sp = self._numbers(s, stats.spearman(self.data))
         if sp:
-            text.spearman(s, sp, self.savefig(figures.spearman(sp), "spearman.png"))
+            text.spearman(s, sp, self.savefig("spearman.png", figures.spearman, sp))
 
     def sobol(self):
         s = self.section("sobol", "Sobol sensitivity indices (Saltelli design)")
         sb = self._numbers(s, stats.sobol(self.data))
         if sb:
-            text.sobol(s, sb, self.savefig(figures.sobol(sb, self.roles), "sobol.png"))
+            text.sobol(s, sb, self.savefig("sobol.png", figures.sobol, sb, self.roles))
 
     # ------------------------------------------------------------- render
     def build(self):
@@ -154,6 +160,10 @@ class Report:
             if s.skipped:
                 self.summary["skipped"][s.key] = s.skipped
         self.summary["sections"] = [s.key for s in self.sections]
+        self.summary["figures_drawn"] = self.draw
+        if not self.draw:  # the pages link no PNG that was not written
+            for s in self.sections:
+                s.blocks = [b for b in s.blocks if b[0] != "fig"]
         with open(os.path.join(self.outdir, "summary.json"), "w") as f:
             json.dump(self.summary, f, indent=1, default=stats.pyval)
         with open(os.path.join(self.outdir, "report.md"), "w") as f:
@@ -176,6 +186,8 @@ def main(argv=None):
     ap.add_argument("--axes", help="swept parameters for the gain map, P1,P2 (x, y) or P1,P2,P3 "
                     "(one panel per value of P3); default: the grid parameters, k, rho, delta first")
     ap.add_argument("--top", type=int, default=10, help="rows in the best-runs table (default 10)")
+    ap.add_argument("--no-figures", action="store_true",
+                    help="draw no figure: the same numbers (summary.json) and text, without images")
     a = ap.parse_args(argv)
     if not os.path.isfile(a.file):
         sys.stderr.write("report: error: no such file: %s\n" % a.file)
@@ -196,7 +208,7 @@ def main(argv=None):
         sys.stderr.write("report: error: %s\n" % e)
         return 2
     try:
-        rep = Report(res, a.out, a.metric, axes, a.top)
+        rep = Report(res, a.out, a.metric, axes, a.top, draw=not a.no_figures)
         if a.metric and a.metric not in rep.roles:
             res.column(a.metric)  # raises with the list of names
         rep.build()

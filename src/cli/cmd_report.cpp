@@ -146,6 +146,7 @@ void register_report(CLI::App& app, Action& action) {
   struct ReportOpts {
     std::string file, out, metric, axes;
     int top = 10;
+    bool no_figures = false;
   };
   auto r = std::make_shared<ReportOpts>();
   auto* rep = app.add_subcommand(
@@ -164,12 +165,15 @@ void register_report(CLI::App& app, Action& action) {
   rep->add_option("--axes", r->axes, "swept parameters of the gain map, P1,P2[,P3]: P1 x P2 heatmaps, one panel per value of P3 "
                   "(default: the grid parameters, k, rho, delta first)");
   rep->add_option("--top", r->top, "rows in the best-runs table")->check(CLI::PositiveNumber);
+  rep->add_flag("--no-figures", r->no_figures,
+                "draw no figure: the same numbers (summary.json) and text, without images (fast)");
   rep->callback([r, &action] {
     action = [r] {
       require_file(r->file);
       std::vector<std::string> args{r->file, "-o", r->out, "--top", std::to_string(r->top)};
       if (!r->metric.empty()) args.insert(args.end(), {"--metric", r->metric});
       if (!r->axes.empty()) args.insert(args.end(), {"--axes", r->axes});
+      if (r->no_figures) args.emplace_back("--no-figures");
       return run_script("report.py", args);
     };
   });

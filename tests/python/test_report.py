@@ -129,7 +129,8 @@ def check_numbers(h5, s, tracking="tracking_settled_max"):
             if x.size:
                 assert got == pytest.approx(np.median(x))
     # a failure figure only when something failed (empty bars say nothing)
-    assert ("failure_rate.png" in s["figures"]) == bool(want)
+    if s["figures_drawn"]:  # a report with --no-figures lists none
+        assert ("failure_rate.png" in s["figures"]) == bool(want)
     # best run by the default metric among ok runs: the settled tracking error
     # (lowest), or for a study that varies only the obstacle the clearance (highest)
     obstacle_only = all(p.startswith("obstacles.") for p in d["varied"] if not p.startswith("_"))
@@ -166,7 +167,9 @@ def check_numbers(h5, s, tracking="tracking_settled_max"):
     # the UUB figure exists exactly when some run has a finite positive bound
     with np.errstate(invalid="ignore"):
         plottable = np.isfinite(u["B_s"]) & (u["B_s"] > 0) & (u["e1_settled_max"] > 0)
-    assert ("uub.png" in s["figures"]) == bool(plottable.any())
+    assert s["uub"]["figure"] == bool(plottable.any())
+    if s["figures_drawn"]:
+        assert ("uub.png" in s["figures"]) == bool(plottable.any())
     # the best runs say whether the conditions hold where that can matter:
     # a gain is swept or some run satisfies them
     gains = hold.any() or any(p in d["params"] for p in

@@ -1,7 +1,10 @@
 """report.py on synthetic files that follow the layout contract (every design:
 grid, random, saltelli), and the gain map's marking of failed cells. The
-numbers are checked against direct h5py computations (test_report.py)."""
+numbers are checked against direct h5py computations (test_report.py).
+Tests that read only numbers run the report with --no-figures (drawing is
+most of its time); test_report.py and test_report_layout.py draw them."""
 import os
+import re
 import subprocess
 import sys
 
@@ -12,6 +15,14 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from test_report import ANALYSIS, PY, check_files, check_numbers, run_report  # noqa: E402
 
 sys.path.insert(0, ANALYSIS)
+
+
+def numbers(h5, out, *extra):
+    """summary.json of a report that draws no figure."""
+    s = run_report(h5, out, "--no-figures", *extra)
+    assert s["figures"] == [] and s["figures_drawn"] is False
+    assert "](" not in open(os.path.join(out, "report.md")).read()  # no link to a PNG not written
+    return s
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +37,7 @@ def synthetic(tmp_path_factory):
 
 
 def test_grid_report_numbers(synthetic, tmp_path):
-    s = run_report(synthetic["grid"], tmp_path)
+    s = numbers(synthetic["grid"], tmp_path)
     check_files(tmp_path, s)
     d = check_numbers(synthetic["grid"], s)
     assert s["uub"]["n_violations"] == 2  # the synthetic file has two, by construction
@@ -50,7 +61,7 @@ def test_grid_report_numbers(synthetic, tmp_path):
 
 def test_random_report_has_spearman_and_obstacle(synthetic, tmp_path):
     from scipy.stats import spearmanr
-    s = run_report(synthetic["random"], tmp_path)
+    s = numbers(synthetic["random"], tmp_path)
     check_files(tmp_path, s)
     d = check_numbers(synthetic["random"], s)
     assert "spearman" not in s["skipped"] and "obstacle" not in s["skipped"]
@@ -63,7 +74,7 @@ def test_random_report_has_spearman_and_obstacle(synthetic, tmp_path):
 
 
 def test_saltelli_report_has_sobol(synthetic, tmp_path):
-    s = run_report(synthetic["saltelli"], tmp_path)
+    s = numbers(synthetic["saltelli"], tmp_path)
     check_files(tmp_path, s)
     check_numbers(synthetic["saltelli"], s)
     sob = s["sobol"]["tracking_settled"]
@@ -107,17 +118,28 @@ def test_bad_input_exit_2(synthetic, tmp_path):
 
 
 def test_metric_and_axes_options(synthetic, tmp_path):
-    s = run_report(synthetic["grid"], tmp_path, "--metric", "effort", "--axes",
+    s = numbers(synthetic["grid"], tmp_path, "--metric", "effort", "--axes",
                    "control.nngdac.rho,control.nngdac.k", "--top", "3")
     assert s["gain_map"]["metric"] == "effort"
     assert s["gain_map"]["axes"] == ["control.nngdac.rho", "control.nngdac.k"]
     assert len(s["best"]["runs"]) == 3
 
 
+def test_no_figures_gives_the_numbers_and_text_of_the_full_report(synthetic, tmp_path):
+    full = run_report(synthetic["random"], tmp_path / "full")
+    check_files(tmp_path / "full", full)
+    bare = numbers(synthetic["random"], tmp_path / "bare")
+    assert full["figures"] and full["figures_drawn"] is True
+    for k in ("figures", "figures_drawn"):
+        del full[k], bare[k]
+    assert bare == full
+    def prose(d):  # report.md without its figures (a link and the blank line after it)
+        return re.sub(r"!\[[^\n]*\n\n", "", open(d / "report.md").read())
+    assert prose(tmp_path / "bare") == prose(tmp_path / "full")
 
 
 def test_grid3_gain_map_has_one_panel_per_delta(synthetic, tmp_path):
-    s = run_report(synthetic["grid3"], tmp_path)
+    s = numbers(synthetic["grid3"], tmp_path)
     check_files(tmp_path, s)
     d = check_numbers(synthetic["grid3"], s)
     gm = s["gain_map"]
@@ -195,7 +217,7 @@ def test_uub_without_a_finite_bound_has_no_empty_figure(tmp_path):
 
 def test_obstacle_distance_from_the_reference_path(synthetic, tmp_path):
     import h5py
-    s = run_report(synthetic["random"], tmp_path)
+    s = numbers(synthetic["random"], tmp_path)
     with h5py.File(synthetic["random"], "r") as f:
         c = f["params/obstacles.0.center"][()]
     # the reference runs along (0,0,0) -> (15,15,15); UAV 2 is offset by (1,0,0)
@@ -236,7 +258,7 @@ def test_obstacle_study_ranks_by_clearance(tmp_path):
     syn.write_results(str(h5), "random", seed=4)
     with h5py.File(h5, "r+") as f:
         f.attrs["varied_params"] = '["obstacles.0.center"]'
-    s = run_report(h5, tmp_path / "r")
+    s = numbers(h5, tmp_path / "r")
     assert s["best"]["metric"] == "clearance_min" and s["best"]["better"] == "high"
     assert s["gain_map"]["metric"] == "clearance_min"
     vals = [r["value"] for r in s["best"]["runs"]]
@@ -268,7 +290,7 @@ def test_failed_runs_far_from_the_obstacle_sit_at_the_top(tmp_path):
             f["metrics"][name][...] = c
         cl = np.fmin(f["metrics/clearance_min_uav"][()], f["metrics/clearance_min_load"][()])
         ok = st == 0
-    s = run_report(h5, tmp_path / "r")
+    s = numbers(h5, tmp_path / "r")
     top = 1.25 * np.nanmax(cl[ok])
     assert s["obstacle"]["n_drawn_at_top"] == int(np.sum(cl > top)) >= 3
 
@@ -282,7 +304,7 @@ def test_an_ok_run_whose_uav_flipped_counts_as_failed(synthetic, tmp_path):
     with h5py.File(h5, "r+") as f:
         ok_runs = np.flatnonzero(f["status"][()] == 0)
         f["metrics/tilt_max"][ok_runs[:2]] = np.radians(175.0)
-    s = run_report(h5, tmp_path / "report")
+    s = numbers(h5, tmp_path / "report")
     check_numbers(h5, s)  # the direct computation counts them as failed too
     assert s["flipped_ok"] == 2
     assert s["failure_causes"]["flipped (status ok)"] == 2
@@ -303,6 +325,6 @@ def test_uub_conditions_met_without_a_network_are_called_vacuous(synthetic, tmp_
         assert hold.any()
         f.create_dataset("params/control.rbf.neurons", data=np.where(hold, 0, 25).astype(np.int64))
         f.create_dataset("params/control.rbf.bias", data=np.zeros(n, dtype=np.uint8))
-    s = run_report(h5, tmp_path / "report")
+    s = numbers(h5, tmp_path / "report")
     assert s["uub_hold_without_network"] == int(np.count_nonzero(hold))
     assert "have no network" in (tmp_path / "report" / "report.md").read_text()
