@@ -6,11 +6,13 @@
 # algebra, dense output, driver, UUB). Repeatable whatever else the machine
 # does, so before/after comparisons in bench/README.md use these.
 #
-#   bench/callgrind.sh [BUILD_DIR]   (default build/perf; needs SLUNG_BUILD_BENCH=ON)
+#   bench/callgrind.sh [BUILD_DIR]   (default build/bench: `cmake --preset bench && cmake --build --preset bench`)
 set -euo pipefail
+case "${1:-}" in -h|--help) sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"; exit 0;; esac
 here="$(cd "$(dirname "$0")" && pwd)"
-build="${1:-$here/../build/perf}"
+build="${1:-$here/../build/bench}"
 exe="$build/bench/bench_sim_run"
+[ -x "$exe" ] || { echo "callgrind.sh: $exe not found (build the bench preset, or pass a build directory configured with -DSLUNG_BUILD_BENCH=ON)" >&2; exit 2; }
 out="$(mktemp /tmp/slung_callgrind.XXXXXX)"
 trap 'rm -f "$out"' EXIT
 valgrind --tool=callgrind --callgrind-out-file="$out" --toggle-collect='slung::simulate(*' \

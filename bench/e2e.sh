@@ -4,14 +4,16 @@
 # summary line with the machine load, for bench/README.md.
 #
 #   bench/e2e.sh [SPEC] [THREADS]        (defaults: bench/e2e_10k.json, 2)
-#   SLUNG=path/to/slung bench/e2e.sh ... (default: build/perf/slung)
+#   SLUNG=path/to/slung bench/e2e.sh ... (default: build/release/slung, the release preset's)
 #
 # The results file goes to /tmp and is removed afterwards.
 set -euo pipefail
+case "${1:-}" in -h|--help) sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"; exit 0;; esac
 here="$(cd "$(dirname "$0")" && pwd)"
 spec="${1:-$here/e2e_10k.json}"
 threads="${2:-2}"
-slung="${SLUNG:-$here/../build/perf/slung}"
+slung="${SLUNG:-$here/../build/release/slung}"
+[ -x "$slung" ] || { echo "e2e.sh: $slung not found (cmake --workflow --preset release, or set SLUNG)" >&2; exit 2; }
 out="/tmp/slung_e2e_$$.h5"
 log="/tmp/slung_e2e_$$.time"
 trap 'rm -f "$out" "$out.ckpt" "$out.tmp" "$log"' EXIT

@@ -5,14 +5,15 @@
 # and the PNG of all three.
 #
 #   bench/work_precision.sh [BUILD_DIR] [OUT_DIR] [REPS]
-#   (defaults build/perf, /tmp/slung_work_precision, 3; the PNG goes to OUT_DIR/work_precision.png)
+#   (defaults build/bench, the bench preset's, /tmp/slung_work_precision, 3; the PNG goes to OUT_DIR/work_precision.png)
 set -euo pipefail
+case "${1:-}" in -h|--help) sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"; exit 0;; esac
 here="$(cd "$(dirname "$0")" && pwd)"
-build="${1:-$here/../build/perf}"
+build="${1:-$here/../build/bench}"
 out="${2:-/tmp/slung_work_precision}"
 reps="${3:-3}"
 exe="$build/bench/work_precision"
-[ -x "$exe" ] || { echo "work_precision.sh: $exe not found (configure with -DSLUNG_BUILD_BENCH=ON)" >&2; exit 2; }
+[ -x "$exe" ] || { echo "work_precision.sh: $exe not found (build the bench preset: cmake --preset bench && cmake --build --preset bench)" >&2; exit 2; }
 mkdir -p "$out"
 for t_end in 40 80; do
   "$exe" --t-end "$t_end" --reps "$reps" --csv "$out/t$t_end.csv" | tee "$out/t$t_end.md"
