@@ -224,8 +224,8 @@ struct IntegrationParams {
   double abs_tol = std::numeric_limits<double>::quiet_NaN();
   double rel_tol = std::numeric_limits<double>::quiet_NaN();
   /// bs3, dopri5: both tolerances × this for the attitude rates ξ̇ and ẋ_c alone
-  /// (MODEL.md §7): they bind 92% of its steps and carry 10× the error the
-  /// accuracy checks need.
+  /// (MODEL.md §7): they bind most steps while carrying more error than the
+  /// accuracy checks need (bench/README.md "Which states bind dopri5's error control").
   double rate_tol_scale = 10.0;
   double dt_out = 0.01;            ///< observer period (s)
   double t_end = 40.0;             ///< horizon (s)

@@ -46,7 +46,7 @@ void sincos3_avx2(const double* x, double* s, double* c) {
   const Sleef___m256d_2 sc = Sleef_finz_sincosd4_u10avx2(_mm256_setr_pd(x[0], x[1], x[2], 0.0));
   // Through the stack, not masked loads and stores: fewer instructions, but
   // the caller's loads of s and c then wait for the masked stores (no store
-  // forwarding; measured +5% per RHS on AMD EPYC).
+  // forwarding; bench/README.md "The right-hand side, third pass").
   alignas(32) double ss[4], cc[4];
   _mm256_store_pd(ss, sc.x);
   _mm256_store_pd(cc, sc.y);

@@ -178,8 +178,8 @@ using LeavesOf = ResultsFileWriter::LeavesOf;
 using Leaves = std::vector<std::pair<std::string, nlohmann::json>>;
 
 // body(r) for r < count on every OpenMP thread, the first exception rethrown
-// here: resolving a run's scenario for /params costs ~100 us, which would
-// make the file's last step as long as the sweep on one thread.
+// here: resolving every run's scenario for /params on one thread would make
+// the file's last step long (bench/README.md "The streaming writer").
 template <class Body>
 void for_rows_in_parallel(std::size_t count, Body&& body) {
   std::exception_ptr error;
@@ -410,9 +410,10 @@ struct ColumnBlock {
 };
 
 // The HDF5 half of the writer on a thread of its own: deflate and HDF5's
-// calls per column per block (~15 us a row) overlap the caller's half (the
-// runner's journal and reorder window, an MPI root's receiving), so the
-// writing process's rate is that of the slower half, not of their sum.
+// calls per column per block overlap the caller's half (the runner's
+// journal and reorder window, an MPI root's receiving), so the writing
+// process's rate is that of the slower half, not of their sum
+// (bench/README.md "The streaming writer").
 // Tasks run one at a time in submission order, so the file is the one a
 // single thread would write; at most kMaxPendingBytes of them wait. The
 // first failure stops the rest and is rethrown to the caller.

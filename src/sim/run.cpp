@@ -329,7 +329,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
         ++step_calls;
         ++cost.steps_accepted;
         t_stepper = tb;
-        // The wall clock every 256 steps (at every sample it cost ≈ 1% of a run), and once at the end.
+        // The wall clock every 256 steps (at every sample it was dearer: bench/README.md
+        // "AVX-512 and the observer"), and once at the end.
         if ((step_calls & 255) == 0) obs.check_wall(t_stepper);
         std::swap(dense.ya, dense.yb);
         std::swap(dense.fa, dense.fb);

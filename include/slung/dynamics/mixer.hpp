@@ -46,7 +46,7 @@ class Mixer {
     return A;
   }
 
-  // Always inlined: on the RHS path, out of line it costs ≈ 2% of an evaluation.
+  // Always inlined: it is on the RHS path (bench/README.md "The right-hand side, third pass").
   // rotor_speed = false leaves Ω at 0: the diagnostics need no Ω, and its square roots end
   // the evaluation's longest latency chain (thrust mapping, AFBL, mixer).
   [[gnu::always_inline]] MixerOutput apply(const Eigen::Vector4d& u_wanted, bool rotor_speed = true) const {
