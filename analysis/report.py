@@ -22,7 +22,7 @@ ensure_scientific_python()
 
 # numpy's warnings are silenced only where a NaN is expected
 # (slung_analysis.columns.nan_expected), not for the whole process.
-from slung_analysis import columns, figures, stats, text  # noqa: E402
+from slung_analysis import columns, stats, text  # noqa: E402
 from slung_analysis.results import InputFileError, Results  # noqa: E402
 # tests reach the binning through this module
 from slung_analysis.stats import N_BINS, bins_for  # noqa: E402,F401
@@ -32,6 +32,7 @@ def gain_map_figure(vx, vy, metric, ok, names, metric_label, done=None, vz=None,
                     hold=None):
     """(figure, summary entry) of the gain map of `metric` over vx × vy
     (one panel per value of vz); see stats.gain_cells and figures.gain_map."""
+    from slung_analysis import figures
     cells = stats.gain_cells(vx, vy, metric, ok, done, vz=vz, hold=hold)
     return figures.gain_map(cells, names, metric_label, better), cells.info()
 
@@ -54,11 +55,12 @@ class Report:
         return s
 
     def savefig(self, name, plot, *args):
-        """Saves plot(*args) as `name`; without drawing, plot is not called
-        (rendering is most of a report's time) and the name is still
+        """Saves figures.<plot>(*args) as `name`. Without drawing neither it
+        nor matplotlib runs (most of a report's time) and the name is still
         returned, so the prose is the same."""
         if self.draw:
-            figures.save(plot(*args), os.path.join(self.outdir, name))
+            from slung_analysis import figures
+            figures.save(getattr(figures, plot)(*args), os.path.join(self.outdir, name))
             self.summary["figures"].append(name)
         return name
 
@@ -82,20 +84,20 @@ class Report:
             return
         s = self.section("tuning", "Tuning")
         self._numbers(s, t)
-        figs = {"tune_progress": self.savefig("tune_progress.png", figures.tune_progress, t),
-                "tune_candidates": self.savefig("tune_candidates.png", figures.tune_candidates, t)}
+        figs = {"tune_progress": self.savefig("tune_progress.png", "tune_progress", t),
+                "tune_candidates": self.savefig("tune_candidates.png", "tune_candidates", t)}
         text.tuning(s, t, figs)
 
     def status_counts(self):
         s = self.section("status", "Status counts")
         st = self._numbers(s, stats.status(self.data))
-        text.status(s, st, self.savefig("status_counts.png", figures.status_counts, st), self.top)
+        text.status(s, st, self.savefig("status_counts.png", "status_counts", st), self.top)
 
     def failure_rates(self):
         s = self.section("failures", "Failure rate against each swept parameter")
         fr = self._numbers(s, stats.failure_rates(self.data))
         if fr:
-            fig = self.savefig("failure_rate.png", figures.failure_rate, fr, self.data.plabel) if fr.kinds else None
+            fig = self.savefig("failure_rate.png", "failure_rate", fr, self.data.plabel) if fr.kinds else None
             text.failure_rates(s, fr, fig)
 
     def distributions(self):
@@ -106,7 +108,7 @@ class Report:
             return
         text.distributions_intro(s)
         for k, ds in enumerate(dists.params):
-            fig = self.savefig("dist_%02d.png" % k, figures.distribution, ds, self.roles, self.data.plabel)
+            fig = self.savefig("dist_%02d.png" % k, "distribution", ds, self.roles, self.data.plabel)
             text.distribution(s, ds, self.roles, fig, self.data.plabel)
         self._numbers(s, dists)
 
@@ -114,7 +116,7 @@ class Report:
         s = self.section("gain_map", "Gain map")
         gm = self._numbers(s, stats.gain_map(self.data, self.metric_arg, self.axes_arg))
         if gm:
-            fig = self.savefig("gain_map.png", figures.gain_map, gm.cells, [self.data.plabel(a) for a in gm.axes],
+            fig = self.savefig("gain_map.png", "gain_map", gm.cells, [self.data.plabel(a) for a in gm.axes],
                                "%s (%s)" % (gm.label, gm.unit) if gm.unit else gm.label, gm.better)
             text.gain_map(s, gm, fig)
 
@@ -122,7 +124,7 @@ class Report:
         s = self.section("uub", "UUB bound against measurement")
         u = self._numbers(s, stats.uub(self.data))
         if u:
-            text.uub(s, u, self.savefig("uub.png", figures.uub, u) if u.plot else None, self.top)
+            text.uub(s, u, self.savefig("uub.png", "uub", u) if u.plot else None, self.top)
 
     def best_runs(self):
         s = self.section("best", "Best runs")
@@ -134,20 +136,20 @@ class Report:
         s = self.section("obstacle", "Clearance against obstacle position")
         ob = self._numbers(s, stats.obstacle(self.data))
         if ob:
-            fig = self.savefig("obstacle_clearance.png", figures.obstacle_clearance, ob, self.data.plabel)
+            fig = self.savefig("obstacle_clearance.png", "obstacle_clearance", ob, self.data.plabel)
             text.obstacle(s, ob, fig, stats.n_failed_at_top(self.data, ob))
 
     def spearman(self):
         s = self.section("spearman", "Spearman rank correlation (random designs)")
         sp = self._numbers(s, stats.spearman(self.data))
         if sp:
-            text.spearman(s, sp, self.savefig("spearman.png", figures.spearman, sp))
+            text.spearman(s, sp, self.savefig("spearman.png", "spearman", sp))
 
     def sobol(self):
         s = self.section("sobol", "Sobol sensitivity indices (Saltelli design)")
         sb = self._numbers(s, stats.sobol(self.data))
         if sb:
-            text.sobol(s, sb, self.savefig("sobol.png", figures.sobol, sb, self.roles))
+            text.sobol(s, sb, self.savefig("sobol.png", "sobol", sb, self.roles))
 
     # ------------------------------------------------------------- render
     def build(self):
