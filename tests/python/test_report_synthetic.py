@@ -17,9 +17,9 @@ from test_report import ANALYSIS, PY, check_files, check_numbers, run_report  # 
 sys.path.insert(0, ANALYSIS)
 
 
-def numbers(h5, out, *extra):
+def numbers(h5, out, *extra, via_cli=False):
     """summary.json of a report that draws no figure."""
-    s = run_report(h5, out, "--no-figures", *extra)
+    s = run_report(h5, out, "--no-figures", *extra, via_cli=via_cli)
     assert s["figures"] == [] and s["figures_drawn"] is False
     assert "](" not in open(os.path.join(out, "report.md")).read()  # no link to a PNG not written
     return s
@@ -118,8 +118,9 @@ def test_bad_input_exit_2(synthetic, tmp_path):
 
 
 def test_metric_and_axes_options(synthetic, tmp_path):
+    # through `slung report`, which passes each option on
     s = numbers(synthetic["grid"], tmp_path, "--metric", "effort", "--axes",
-                   "control.nngdac.rho,control.nngdac.k", "--top", "3")
+                "control.nngdac.rho,control.nngdac.k", "--top", "3", via_cli=True)
     assert s["gain_map"]["metric"] == "effort"
     assert s["gain_map"]["axes"] == ["control.nngdac.rho", "control.nngdac.k"]
     assert len(s["best"]["runs"]) == 3
