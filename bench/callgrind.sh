@@ -21,23 +21,25 @@ ann="$(callgrind_annotate --inclusive=yes --show-percs=no "$out" 2>/dev/null)"
 tree="$(callgrind_annotate --tree=caller --inclusive=yes --show-percs=no "$out" 2>/dev/null)"
 # Inclusive Ir of the first line naming a function.
 ir() { grep -F -m1 "$1" <<< "$ann" | awk '{gsub(",", "", $1); print $1}'; }
-# Calls of ClosedLoop::Impl::eval from the caller named $1: in the caller
+# Calls of the function named $1, summed over its callers: in the caller
 # tree, "< caller (Nx)" lines precede the callee's "* callee" line.
 calls() { awk -v who="$1" '
-  / < / { if (index($0, who)) { match($0, /\([0-9,]+x\)/); n = substr($0, RSTART + 1, RLENGTH - 3) } ; next }
-  / \*  / { if (index($0, "ClosedLoop::Impl::eval") && n != "") { gsub(",", "", n); print n; exit } ; n = "" }' <<< "$tree"; }
+  / < / { if (match($0, /\([0-9,]+x\)/)) { c = substr($0, RSTART + 1, RLENGTH - 3); gsub(",", "", c); n += c } ; next }
+  / \*  / { if (index($0, who)) { print n; exit } ; n = 0 }
+  /^ *$/ { n = 0 }' <<< "$tree"; }
 total=$(ir 'slung::simulate(slung::Scenario const&')
 rhs=$(ir 'slung::ClosedLoop::operator()(')
 n_rhs=$(calls 'slung::ClosedLoop::operator()(')
 obs=$(ir 'slung::ClosedLoop::evaluate(')
 n_obs=$(calls 'slung::ClosedLoop::evaluate(')
-met=$(ir 'slung::MetricAccumulator::observe(')
+# the metrics: at the points (steps' ends, inside steps) and at the samples (MODEL.md §8)
+met=$(( $(ir 'slung::MetricAccumulator::observe_point(') + $(ir 'slung::MetricAccumulator::observe_sample(') ))
 awk -v T="$total" -v R="$rhs" -v nR="$n_rhs" -v O="$obs" -v nO="$n_obs" -v M="$met" 'BEGIN {
   rest = T - R - O - M;
   printf "simulate():                 %12d Ir\n", T;
   printf "  stepper RHS evaluations:  %12d Ir (%5.1f%%)  %d calls, %.0f Ir each\n", R, 100 * R / T, nR, R / nR;
   printf "  observer evaluate():      %12d Ir (%5.1f%%)  %d calls, %.0f Ir each\n", O, 100 * O / T, nO, O / nO;
-  printf "  metrics (observe):        %12d Ir (%5.1f%%)\n", M, 100 * M / T;
+  printf "  metrics (points, samples): %11d Ir (%5.1f%%)\n", M, 100 * M / T;
   printf "  stepper algebra + rest:   %12d Ir (%5.1f%%)\n", rest, 100 * rest / T;
   printf "  total / (RHS evals x Ir each) = %.3f\n", T / R;
 }'
