@@ -68,7 +68,8 @@ foreach(f ${cli_tests})
 endforeach()
 
 # The fuzzer (tests/fuzz/README.md): a clang build of its own next to this
-# one, then 60 s of fuzzing; skipped without clang.
+# one, then 60 s of fuzzing; skipped without clang. Labels fuzz and cluster
+# are what `ctest --preset quick` leaves out (CMakePresets.json).
 add_test(NAME fuzz_readers
   COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_SOURCE_DIR} -DBUILD=${CMAKE_BINARY_DIR}/fuzz -DSECONDS=60
           -DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER} -P ${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz_run.cmake)
