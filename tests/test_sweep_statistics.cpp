@@ -63,12 +63,17 @@ TEST(Statistics, CvarIsTheMeanOfTheWorstTail) {
   EXPECT_TRUE(std::isnan(stats::cvar(kOneToTen, 1.0)));
 }
 
-TEST(Statistics, FailureRateCountsEveryStatusButOk) {
+TEST(Statistics, FailureRateCountsEveryStatusButOkAmongTheRunsDone) {
   using S = slung::RunStatus;
   EXPECT_EQ(stats::failure_rate({S::ok, S::ok, S::collided, S::ok}), 0.25);
-  EXPECT_EQ(stats::failure_rate({S::ok, S::not_run, S::diverged, S::timeout}), 0.75);
+  // not_run is neither (an unfinished sweep's rows), as the report counts
+  EXPECT_DOUBLE_EQ(stats::failure_rate({S::ok, S::not_run, S::diverged, S::timeout}), 2.0 / 3.0);
+  EXPECT_EQ(stats::failures({S::ok, S::not_run, S::diverged, S::timeout}), 2u);
+  EXPECT_EQ(stats::runs_done({S::ok, S::not_run, S::diverged, S::timeout}), 3u);
+  EXPECT_EQ(stats::failure_rate({S::ok, S::flipped, S::not_delivered, S::ok}), 0.5);
   EXPECT_EQ(stats::failure_rate({S::ok}), 0.0);
   EXPECT_TRUE(std::isnan(stats::failure_rate({})));
+  EXPECT_TRUE(std::isnan(stats::failure_rate({S::not_run})));
 }
 
 TEST(Statistics, NanOrEmptyGivesNanAndNanNeverHolds) {

@@ -12,16 +12,15 @@ import matplotlib.transforms as mtransforms  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
 
-from .results import FLIPPED_OK  # noqa: E402
 from .stats import fmt, short  # noqa: E402
 
 STATUS_COLORS = {"ok": "tab:green", "diverged": "tab:purple", "collided": "tab:red",
                  "step_failed": "tab:brown", "timeout": "tab:gray", "cable_overstretched": "tab:orange",
-                 "invalid": "black", "not_run": "lightgray"}
+                 "invalid": "black", "not_run": "lightgray", "flipped": "#3d0c5c", "not_delivered": "tab:olive"}
 
 # collisions in shades of red: light = UAV contact, dark = after a flip
 CAUSE_COLORS = {"collided: obstacle": "tab:red", "collided: UAVs": "#ff9896",
-                "collided: UAVs, flipped": "#7f0000", FLIPPED_OK: "#3d0c5c"}
+                "collided: UAVs, flipped": "#7f0000"}
 
 
 def cause_color(c):

@@ -9,13 +9,7 @@ import h5py
 import numpy as np
 
 from . import columns
-
-
-# Failure kind of a run whose status is `ok` but whose UAV flipped (tilt > 90°).
-FLIPPED_OK = "flipped (status ok)"
-
-class InputFileError(Exception):
-    """Bad input (missing file, wrong layout, unknown run/metric): exit 2."""
+from .resultsfile import InputFileError, failed_mask, open_file, status_names, statuses  # noqa: F401
 
 
 def _text(v):
@@ -39,35 +33,20 @@ class Results:
     """Everything a report needs, read once. `f` stays open until close()."""
 
     def __init__(self, path):
-        try:
-            self.f = h5py.File(path, "r")
-        except (OSError, IOError) as e:
-            raise InputFileError("cannot open %s as HDF5: %s" % (path, e))
-        f = self.f
+        # resultsfile: checksums verified, statuses named by the file's enum
+        self.f = f = open_file(path)
         self.path = path
-        if "status" not in f:
-            raise InputFileError("%s: no /status dataset; not a slung results file" % path)
         self.attrs = dict(f.attrs)
         st = f["status"]
         self.n_runs = int(st.shape[0])
-        enum = h5py.check_enum_dtype(st.dtype)
         self.status_code = np.asarray(st[()], dtype=np.int64)
-        if enum:
-            self.status_names = {int(v): k for k, v in enum.items()}
-        else:  # enum order of RunStatus (run.hpp)
-            self.status_names = dict(enumerate(
-                ["ok", "diverged", "collided", "step_failed", "timeout",
-                 "cable_overstretched", "invalid", "not_run"]))
-        self.status = np.array([self.status_names.get(int(c), "code%d" % c)
-                                for c in self.status_code], dtype=object)
-        # A run that ended `ok` with a UAV turned past 90° of tilt had crashed
-        # (lost its attitude, still within divergence_radius): it counts as
-        # failed, of kind FLIPPED_OK, though its status stays `ok`.
-        self.flipped_ok = (self.status == "ok") & self._tilt_past_90()
-        self.ok = (self.status == "ok") & ~self.flipped_ok
-        # not_run: rows of an unfinished sweep (checkpoint); neither ok nor failed
-        self.done = self.status != "not_run"
-        self.failed = self.done & ~self.ok
+        self.status_names = {k: n for k, n in enumerate(status_names(f)) if n}
+        self.status = statuses(f)
+        # The simulator decides: ok is delivered, every other status of a run done
+        # failed (flipped and not_delivered included); not_run: rows of an
+        # unfinished sweep (checkpoint), neither ok nor failed.
+        self.failed, self.done = failed_mask(self.status)
+        self.ok = self.status == "ok"
         self.messages = ([_text(m) for m in f["status_message"][()]]
                          if "status_message" in f else [""] * self.n_runs)
         self.seed = f["seed"][()] if "seed" in f else None
@@ -86,13 +65,6 @@ class Results:
 
     def close(self):
         self.f.close()
-
-    def _tilt_past_90(self):
-        m = self.f["metrics"] if "metrics" in self.f else {}
-        if "tilt_max" not in m:
-            return np.zeros(self.n_runs, dtype=bool)
-        with np.errstate(invalid="ignore"):
-            return np.asarray(m["tilt_max"][()], np.float64) > np.pi / 2  # stored in rad
 
     # ---------------------------------------------------------------- params
     def _guess_n_uav(self):
@@ -242,10 +214,8 @@ class Results:
         "collided: UAVs" (inter-agent distance below 2·metrics.uav_radius),
         "collided: UAVs, flipped" (the same, after a UAV's tilt passed 90°:
         it had lost its attitude, the contact only ended the run);
-        other statuses are their own kind; FLIPPED_OK for a run that ended
-        `ok` after a UAV's tilt passed 90°."""
+        other statuses are their own kind."""
         cause = np.where(self.failed, self.status, "").astype(object)
-        cause[self.flipped_ok] = FLIPPED_OK
         coll = np.flatnonzero(self.status == "collided")
         if coll.size == 0:
             return cause
@@ -260,7 +230,7 @@ class Results:
             r_uav = self.param("metrics.uav_radius")
             r_uav = np.full(self.n_runs, np.nan) if r_uav is None else np.asarray(r_uav, float)
             uavs = col("distance_min") < 2 * r_uav
-            flipped = self._tilt_past_90()
+            flipped = col("tilt_max") > np.pi / 2  # files written before the status `flipped`
         for i in coll:
             if clear[i] < 0:
                 cause[i] = "collided: obstacle"

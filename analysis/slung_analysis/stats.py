@@ -23,8 +23,8 @@ GAIN_ORDER = ["control.nngdac.k", "control.nngdac.rho", "control.nngdac.delta"] 
 
 # why a section does not apply, and the number or name the sentence needs
 Skip = namedtuple("Skip", "why value", defaults=(None,))
-# a failed run; `flipped`: status ok but a UAV turned past 90° (its tilt in deg)
-Failed = namedtuple("Failed", "run cause flipped tilt message")
+# a failed run
+Failed = namedtuple("Failed", "run cause message")
 
 
 # ------------------------------------------------------------------ helpers
@@ -285,7 +285,6 @@ class Status:
     counts: dict
     n_not_run: int
     causes: dict
-    n_flipped_ok: int
     fails: list              # Failed per failed run, in run order
     failed_runs: dict        # {runs, failed, rate, ci95}: of the runs done
     summary: dict = field(default_factory=dict)
@@ -295,20 +294,16 @@ def status(d):
     r = d.res
     names = [r.status_names[k] for k in sorted(r.status_names)]
     counts = {n: int(np.count_nonzero(r.status == n)) for n in names}
-    tilt = r.column("tilt_max")[0] if "tilt_max" in r.metric_names() else None  # deg
-    fails = [Failed(i, d.cause[i], bool(r.flipped_ok[i] and tilt is not None),
-                    tilt[i] if tilt is not None else None, r.messages[i]) for i in np.flatnonzero(r.failed)]
+    fails = [Failed(i, d.cause[i], r.messages[i]) for i in np.flatnonzero(r.failed)]
     causes = {}
     for c in d.cause[r.failed]:
         causes[c] = causes.get(c, 0) + 1
-    n_flipped_ok = int(np.count_nonzero(r.flipped_ok))
     n_not_run = 0 if r.done.all() else int(np.count_nonzero(~r.done))
     n_done, n_failed = int(np.count_nonzero(r.done)), int(np.count_nonzero(r.failed))
     rate = {"runs": n_done, "failed": n_failed, "rate": n_failed / n_done if n_done else None,
             "ci95": list(clopper_pearson(n_failed, n_done))}
-    return Status(r.n_runs, names, counts, n_not_run, causes, n_flipped_ok, fails, rate,
-                  {"status_counts": counts, "failure_causes": causes, "flipped_ok": n_flipped_ok,
-                   "failed_runs": rate})
+    return Status(r.n_runs, names, counts, n_not_run, causes, fails, rate,
+                  {"status_counts": counts, "failure_causes": causes, "failed_runs": rate})
 
 
 @dataclass

@@ -8,8 +8,8 @@ import json
 import h5py
 import numpy as np
 
-STATUSES = ["ok", "diverged", "collided", "step_failed", "timeout",
-            "cable_overstretched", "invalid", "not_run"]
+STATUSES = ["ok", "diverged", "collided", "step_failed", "timeout",  # RunStatus (run.hpp), code order
+            "cable_overstretched", "invalid", "not_run", "flipped", "not_delivered"]
 
 METRICS = [  # name, units
     ("tracking_rms_uav1", "m"), ("tracking_rms_uav2", "m"),

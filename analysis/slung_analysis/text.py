@@ -10,7 +10,6 @@ import os
 import re
 
 from . import columns
-from .results import FLIPPED_OK
 from .stats import fmt
 
 
@@ -102,13 +101,6 @@ def tuning(s, t, figs):
           "The candidates over each pair of decision variables, coloured by the objective (x: infeasible).")
 
 
-def _message(f):
-    """A failed run's message; a flipped ok run has none of its own."""
-    if f.flipped:
-        return ("max tilt %.0f° (status ok)" % f.tilt) + ("; " + f.message if f.message else "")
-    return f.message
-
-
 def status(s, st, fig, top):
     s.table(["status", "runs", "share"],
             [[n, c, _share(c, st.n_runs)] for n, c in st.counts.items() if c or n == "ok"])
@@ -120,22 +112,16 @@ def status(s, st, fig, top):
     if st.n_not_run:
         s.p("%d runs were not run (an unfinished sweep: `slung run --resume` completes it); "
             "they are left out of every section." % st.n_not_run)
-    if st.n_flipped_ok:
-        s.p("%d run(s) ended with status `ok` although a UAV had flipped (max tilt > 90°): "
-            "it crashed without leaving divergence_radius or touching anything. They count as "
-            "failed, of kind `%s`, in every section below (and are left out of the "
-            "distributions of `ok` runs)." % (st.n_flipped_ok, FLIPPED_OK))
     if st.causes:
         s.p("Failure kinds. `collided` is split by what the metrics say touched: the obstacle "
             "(clearance of a UAV, the load or a cable < 0), the UAVs each other (inter-agent "
             "distance < 2·uav_radius), and of those the runs where a UAV had flipped first "
-            "(max tilt > 90°: it lost its attitude; the contact only ended the run). "
-            "`%s`: status `ok`, but a UAV flipped." % FLIPPED_OK)
+            "(max tilt > 90°: it lost its attitude; the contact only ended the run).")
         s.table(["failure kind", "runs", "share of all runs"],
                 [[c, n, _share(n, st.n_runs)] for c, n in sorted(st.causes.items(), key=lambda kv: -kv[1])])
     if st.fails:
         s.p("First failed runs (run, kind, message):")
-        s.table(["run", "kind", "message"], [[f.run, f.cause, _message(f)] for f in st.fails[:top]])
+        s.table(["run", "kind", "message"], [[f.run, f.cause, f.message] for f in st.fails[:top]])
 
 
 def _interval(ci):

@@ -240,6 +240,9 @@ struct MetricsParams {
   double load_radius = 0.1;    ///< m
   double cable_radius = 0.0;   ///< m
   bool stop_on_collision = true;
+  /// m: an ok run's tracking_settled_max above this did not deliver the
+  /// load (status not_delivered, MODEL.md §8).
+  double delivery_error_max = 1.0;
 };
 
 /// UUB inputs (MODEL.md §9). JSON key `uub`; each of Ds_Z, H_Z, M_Z is

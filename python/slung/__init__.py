@@ -109,66 +109,25 @@ def run(spec, output=None, threads=None, overwrite=False, resume=False):
     raise TypeError("spec: a dict or the path of a spec file, not %s" % type(spec).__name__)
 
 
-def _read_columns(f):
-    """{column: (1-D array, units)}: status, ..., the params, metrics, uub."""
-    import h5py
-    import numpy as np
-
-    cols = {}
-
-    def add(name, values, ds=None):
-        if name in cols:
-            raise ValueError("%s: two columns are named %s" % (f.filename, name))
-        units = ds.attrs.get("units", "") if ds is not None else ""
-        cols[name] = (values, units.decode() if isinstance(units, bytes) else str(units))
-
-    def strings(ds):
-        return np.asarray(ds.asstr()[()], dtype=object)
-
-    enum = h5py.check_enum_dtype(f["status"].dtype)
-    names = sorted(enum, key=enum.get)
-    add("status", [names[c] for c in f["status"][()]])
-    add("status_message", strings(f["status_message"]))
-    add("t_fail", f["t_fail"][()], f["t_fail"])
-    add("seed", f["seed"][()])
-    for path, ds in f["params"].items():
-        if h5py.check_string_dtype(ds.dtype):
-            add(path, strings(ds))
-        elif ds.ndim == 2:  # a vector: one column per element, named as a spec names it
-            for k in range(ds.shape[1]):
-                add("%s.%d" % (path, k), ds[:, k], ds)
-        elif ds.dtype == np.uint8:  # booleans (FILE_FORMAT.md)
-            add(path, ds[()].astype(bool), ds)
-        else:
-            add(path, ds[()], ds)
-    for group in ("metrics", "uub"):
-        for name in json.loads(f[group].attrs["columns"]):
-            add(name, f[group][name][()], f[group][name])
-    return cols, names
-
-
 def load(path, xarray=False):
     """The runs of a results file: a pandas DataFrame indexed by `run`, one
     row per run, with status (categorical), status_message, t_fail, seed,
     every /params column (dotted path; vectors as path.0, path.1, ...),
     then the metric and UUB columns. attrs: units, the file's attributes.
     xarray=True: an xarray Dataset over `run` with the same variables."""
-    import h5py
     import pandas as pd
 
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise InputError("no such results file: %s" % path)
+    from . import _resultsfile  # analysis/slung_analysis/resultsfile.py: the one reader
+
     try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise InputError("cannot open %s as HDF5: %s" % (path, e)) from None
-    with f:
-        if "status" not in f or "metrics" not in f:
-            raise InputError("%s: not a slung results file (no /status or /metrics)" % path)
-        run_index = pd.Index(f["run"][()], name="run")
-        cols, status_names = _read_columns(f)
-        file_attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        with _resultsfile.open_file(path) as f:  # its checksums verified, as `slung` does
+            if "metrics" not in f:
+                raise InputError("%s: not a slung results file (no /status or /metrics)" % path)
+            run_index = pd.Index(f["run"][()], name="run")
+            cols, status_names = _resultsfile.read_columns(f)
+            file_attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    except _resultsfile.InputFileError as e:
+        raise InputError(str(e)) from None
     data = {k: v for k, (v, _) in cols.items()}
     data["status"] = pd.Categorical(data["status"], categories=status_names)
     frame = pd.DataFrame(data, index=run_index)

@@ -326,10 +326,12 @@ int cmd_info(const std::string& file) {
     if (counts[k])
       std::printf("  %-20s %8zu  (%.1f%%)\n", to_string(all_statuses()[k]), counts[k],
                   100.0 * double(counts[k]) / double(std::max<std::size_t>(rows.size(), 1)));
-  if (!rows.empty()) {
-    const std::size_t failed = rows.size() - counts[static_cast<std::size_t>(RunStatus::ok)];
-    std::printf("failure rate (status not ok): %zu of %zu = %s (95%% Clopper-Pearson interval)\n", failed, rows.size(),
-                stats::rate_text(failed, rows.size()).c_str());
+  std::vector<RunStatus> statuses;
+  for (const io::ResultRow& r : rows) statuses.push_back(r.status);
+  if (const std::size_t done = stats::runs_done(statuses); done > 0) {  // the runs done, as expect and report count
+    const std::size_t failed = stats::failures(statuses);
+    std::printf("failure rate (status not ok): %zu of %zu = %s (95%% Clopper-Pearson interval)\n", failed, done,
+                stats::rate_text(failed, done).c_str());
   }
   std::printf("varied parameters:\n");
   if (fi.varied_params.empty()) std::printf("  (none)\n");

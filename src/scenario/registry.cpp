@@ -385,6 +385,9 @@ Table build_table() {
         S(metrics.cable_radius));
   t.add(T::boolean, "metrics.stop_on_collision", "", "", "end the run with status collided on contact",
         S(metrics.stop_on_collision));
+  t.add(T::number, "metrics.delivery_error_max", "m", ">0",
+        "a run that ends with tracking_settled_max above this did not deliver the load (status not_delivered)",
+        S(metrics.delivery_error_max));
 
   t.group("uub", "inputs of the UUB bound (MODEL.md §9); \"auto\" = measured during the run");
   t.add(T::auto_or_number, "uub.Ds_Z", "m/s^2", ">=0", "bound of the cable disturbance; auto: max |F_cable| / m_q",

@@ -107,6 +107,31 @@ double first_nonpositive(G&& g, double a, double b, double ga, double gb) {
   }
 }
 
+// min over UAVs of cos φ cos θ (the cosine of the tilt, MODEL.md §8): < 0 is a flip. `uav` gets the UAV.
+double least_cos_tilt(const StateLayout& l, const double* x, int* uav = nullptr) {
+  const auto xv = view(l, x);
+  double least = kInf;
+  for (int i = 0; i < l.n_uav; ++i) {
+    const double c = std::cos(xv.euler(i).x()) * std::cos(xv.euler(i).y());
+    if (!(c >= least)) {
+      least = c;
+      if (uav != nullptr) *uav = i;
+    }
+  }
+  return least;
+}
+
+// Whether a UAV may have tilted past 90°: cos x ≥ 1 − x²/2, so both bounds positive rule it out
+// without a cos (most points).
+bool may_be_flipped(const StateLayout& l, const double* x) {
+  const auto xv = view(l, x);
+  for (int i = 0; i < l.n_uav; ++i) {
+    const double phi = xv.euler(i).x(), theta = xv.euler(i).y();
+    if (!(1.0 - 0.5 * phi * phi > 0.0 && 1.0 - 0.5 * theta * theta > 0.0)) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 // Squared distance from p to the segment [a, b] (no root: the points compare squares).
@@ -200,7 +225,28 @@ double MetricAccumulator::first_collision(double t, const PointGeometry& g, cons
   return first_nonpositive(margin, tp, t_dip, geo_prev_.margin, deepest);
 }
 
-PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const {
+PointStop MetricAccumulator::locate_flip(double t, const double* x, const DenseOutput* dense) const {
+  const bool have = points_ > 0 && dense != nullptr && plant_ != nullptr && !geo_prev_.flipped;
+  int uav = 0;
+  const double c = least_cos_tilt(layout_, x, &uav);
+  double tf = t;
+  if (have) {
+    dense->state_at(t_point_, probe_);
+    const double c0 = least_cos_tilt(layout_, probe_.data());
+    tf = first_nonpositive(
+        [&](double tt) {
+          dense->state_at(tt, probe_);
+          return least_cos_tilt(layout_, probe_.data());
+        },
+        t_point_, t, c0, c);
+    dense->state_at(tf, probe_);
+    least_cos_tilt(layout_, probe_.data(), &uav);
+  }
+  return {RunStatus::flipped, tf, "UAV " + std::to_string(uav + 1) + " flipped: its tilt passed 90°"};
+}
+
+PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const double* x,
+                                         const DenseOutput* dense) const {
   const bool have = points_ > 0 && dense != nullptr && plant_ != nullptr;
   const double radius = s_->integration.divergence_radius, radius_sq = radius * radius;
   if (!g.finite) return {RunStatus::diverged, t, "state holds NaN/Inf"};
@@ -213,10 +259,16 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
   }
   if (g.overstretched)
     return {RunStatus::cable_overstretched, t, "quasi-static cables cannot reach the load (UAVs farther apart than l_1 + l_2)"};
+  const PointStop flip = g.flipped ? locate_flip(t, x, dense) : PointStop{};
   if (s_->metrics.stop_on_collision && !collided_) {
     const double tc = first_collision(t, g, dense);
     collision_checked_ = true;  // the point's own check is this one
     pending_collision_ = tc;
+    if (flip.status != RunStatus::ok && !(tc <= flip.t)) {  // the flip first: its point looks for collisions again
+      collision_checked_ = false;
+      pending_collision_ = kNaN;
+      return flip;
+    }
     if (!std::isnan(tc)) {
       const PointGeometry& gc = have && tc != t ? dense_geometry(tc, *dense) : g;
       double pair_min_sq = kInf;
@@ -230,7 +282,7 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
       return {RunStatus::collided, tc, what};
     }
   }
-  return {};
+  return flip;
 }
 
 PointStop MetricAccumulator::observe_point(double t, const double* x, const Diagnostics& d, const double* tension_rate,
@@ -239,8 +291,9 @@ PointStop MetricAccumulator::observe_point(double t, const double* x, const Diag
   geometry(x, d.p_load, v_load, layout_.load_states, d.ref.p, geo_);
   geo_.finite = all_finite(x, layout_.size());
   geo_.overstretched = d.cable_overstretched;
+  geo_.flipped = may_be_flipped(layout_, x) && least_cos_tilt(layout_, x) < 0.0;
   if (check_stop) {
-    PointStop stop = locate_stop(t, geo_, dense);
+    PointStop stop = locate_stop(t, geo_, x, dense);
     // A stop inside the segment: the caller takes the point at stop.t; a NaN state is no point.
     if (stop.status != RunStatus::ok && (stop.t < t || !geo_.finite)) return stop;
     if (stop.status != RunStatus::ok) {

@@ -37,6 +37,8 @@ const char* to_string(RunStatus s) {
     case RunStatus::cable_overstretched: return "cable_overstretched";
     case RunStatus::invalid: return "invalid";
     case RunStatus::not_run: return "not_run";
+    case RunStatus::flipped: return "flipped";
+    case RunStatus::not_delivered: return "not_delivered";
   }
   return "unknown";
 }
@@ -45,7 +47,8 @@ const std::vector<RunStatus>& all_statuses() {
   static const std::vector<RunStatus> v = {RunStatus::ok,      RunStatus::diverged,
                                            RunStatus::collided, RunStatus::step_failed,
                                            RunStatus::timeout, RunStatus::cable_overstretched,
-                                           RunStatus::invalid, RunStatus::not_run};
+                                           RunStatus::invalid, RunStatus::not_run,
+                                           RunStatus::flipped, RunStatus::not_delivered};
   return v;
 }
 
@@ -429,6 +432,19 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   }
 
   const MetricAccumulator& m = obs.metrics();
+  // MODEL.md §8: a run that ended without a failure but did not do its job.
+  if (res.status == RunStatus::ok) {
+    const double err = m.tracking_settled_max(), limit = s.metrics.delivery_error_max;
+    if (!m.lifted())
+      res.message = "the load never lifted off the ground";
+    else if (err > limit)
+      res.message = "settled tracking error " + short_number(err) + " m > metrics.delivery_error_max " +
+                    short_number(limit) + " m: the load was not delivered";
+    if (!res.message.empty()) {
+      res.status = RunStatus::not_delivered;
+      res.t_fail = obs.last_t();  // decided at the end of the horizon
+    }
+  }
   if (m.reference_moving_in_settled()) {
     if (!res.message.empty()) res.message += "; ";
     res.message += "warning: the reference still moves in the settled window (t >= " + short_number(m.settle_start()) +

@@ -144,8 +144,8 @@ std::vector<ExpectationResult> evaluate_expectations(const io::ResultsReader& fi
     if (x.is_failure_rate()) {
       res.failures = stats::failures(picked);
       res.rate = stats::failure_rate(picked);
-      res.value = x.confidence > 0.0 ? stats::upper_limit(double(res.failures), double(res.runs), x.confidence)
-                                     : res.rate;
+      const double done = double(stats::runs_done(picked));
+      res.value = x.confidence > 0.0 ? stats::upper_limit(double(res.failures), done, x.confidence) : res.rate;
     } else {
       res.value = x.statistic(values);
     }

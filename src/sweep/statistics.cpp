@@ -78,15 +78,21 @@ double cvar(std::vector<double> v, double alpha) {
   return sum / m;
 }
 
-double failure_rate(const std::vector<RunStatus>& statuses) {
-  if (statuses.empty()) return kNaN;
-  const auto bad = std::count_if(statuses.begin(), statuses.end(), [](RunStatus s) { return s != RunStatus::ok; });
-  return double(bad) / double(statuses.size());
+std::size_t failures(const std::vector<RunStatus>& statuses) {
+  return static_cast<std::size_t>(std::count_if(statuses.begin(), statuses.end(), [](RunStatus s) {
+    return s != RunStatus::ok && s != RunStatus::not_run;
+  }));
 }
 
-std::size_t failures(const std::vector<RunStatus>& statuses) {
+std::size_t runs_done(const std::vector<RunStatus>& statuses) {
   return static_cast<std::size_t>(
-      std::count_if(statuses.begin(), statuses.end(), [](RunStatus s) { return s != RunStatus::ok; }));
+      std::count_if(statuses.begin(), statuses.end(), [](RunStatus s) { return s != RunStatus::not_run; }));
+}
+
+double failure_rate(const std::vector<RunStatus>& statuses) {
+  const std::size_t done = runs_done(statuses);
+  if (done == 0) return kNaN;
+  return double(failures(statuses)) / double(done);
 }
 
 double upper_limit(double k, double n, double c) {

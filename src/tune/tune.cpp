@@ -62,7 +62,7 @@ double statistic_of(const std::string& metric, const stats::Statistic& st, bool 
     std::vector<RunStatus> s;
     for (const io::ResultRow& r : rows)
       if (!ok_only || r.status == RunStatus::ok) s.push_back(r.status);
-    if (confidence > 0.0) return stats::upper_limit(double(stats::failures(s)), double(s.size()), confidence);
+    if (confidence > 0.0) return stats::upper_limit(double(stats::failures(s)), double(stats::runs_done(s)), confidence);
     return stats::failure_rate(s);
   }
   return st(column(metric, rows, cols, ok_only));

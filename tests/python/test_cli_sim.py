@@ -129,3 +129,27 @@ def test_a_5000_character_path_is_shortened_in_the_message(tmp_path, args):
     p = slung(*argv)
     assert p.returncode == 2, p.stderr
     assert len(p.stderr) < 1500 and "characters)" in p.stderr and long not in p.stderr, p.stderr[:2000]
+
+
+@pytest.mark.parametrize("load,status,words", [
+    # 0.68 kg at 46.5°: the rotors clamped 90% of the time, the load dragged 59 m from the goal
+    ({"mass": 0.68, "cable_angle_deg": 46.5}, "not_delivered",
+     r"settled tracking error 59\.\d+ m > metrics\.delivery_error_max 1 m"),
+    ({"mass": 1.0}, "flipped", r"UAV \d flipped: its tilt passed 90° at t = [\d.]+ s"),
+])
+def test_a_load_too_heavy_to_deliver_is_not_ok(tmp_path, load, status, words):
+    """The simulator decides: a run that does not deliver the load fails, in slung's words."""
+    with open(os.path.join(SOURCE, "sweeps", "scenarios", "paper_obstacle.json")) as fh:
+        sc = json.load(fh)
+    sc.setdefault("plant", {}).setdefault("load", {}).update(load)
+    (tmp_path / "heavy.json").write_text(json.dumps(sc))
+    p = slung("sim", tmp_path / "heavy.json", "-o", tmp_path / "heavy.h5", "--no-trajectory")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert re.search(r"^status: %s\b" % status, p.stdout, re.M), p.stdout
+    assert re.search(words, p.stdout), p.stdout
+    with h5py.File(tmp_path / "heavy.h5", "r") as f:
+        names = {v: k for k, v in h5py.check_enum_dtype(f["status"].dtype).items()}
+        assert names[int(f["status"][0])] == status
+        assert f.attrs["n_ok"] == 0 and f.attrs["n_failed"] == 1
+        if status == "flipped":  # ended at the located flip: the tilt is 90° there
+            assert f["metrics/tilt_max"][0] == pytest.approx(np.pi / 2, abs=1e-6)

@@ -39,9 +39,7 @@ def direct(h5):
         names = {v: k for k, v in enum.items()}
         code = f["status"][()]
         status = np.array([names[int(c)] for c in code])
-        # a UAV past 90° of tilt crashed, whatever the status says (kind "flipped (status ok)")
-        flipped_ok = (status == "ok") & (f["metrics/tilt_max"][()] > np.pi / 2)
-        ok = (status == "ok") & ~flipped_ok
+        ok = status == "ok"  # the simulator decides (flipped, not_delivered are failures)
         done = status != "not_run"
         varied = json.loads(f.attrs["varied_params"])
         metrics = {k: f["metrics"][k][()] for k in f["metrics"]}
@@ -58,7 +56,6 @@ def direct(h5):
     clear = np.fmin.reduce([metrics.get(k, np.full(n, np.nan)) for k in
                             ("clearance_min_uav", "clearance_min_load", "clearance_min_cable")])
     cause = np.array([s if s not in ("ok", "not_run") else "" for s in status], dtype=object)
-    cause[flipped_ok] = "flipped (status ok)"
     for i in np.flatnonzero(status == "collided"):
         if clear[i] < 0:
             cause[i] = "collided: obstacle"
@@ -247,7 +244,7 @@ def test_real_grid_report_via_cli(real, tmp_path):
     assert set(s["skipped"]) == {"obstacle", "spearman", "sobol"}
     assert s["status_counts"]["ok"] < 9  # the spec makes at least one failure
     # k = 2, rho = 0.3: the UAVs touch each other, not the obstacle
-    assert set(s["failure_causes"]) <= {"collided: UAVs", "collided: UAVs, flipped"}
+    assert set(s["failure_causes"]) <= {"collided: UAVs", "collided: UAVs, flipped", "flipped"}
     gm = s["gain_map"]
     k, rho = d["params"]["control.nngdac.k"], d["params"]["control.nngdac.rho"]
     want = [(a, b, int(np.sum((k == kv) & (rho == rv) & ~d["ok"])))

@@ -23,7 +23,7 @@ def fake(status, swept=(), roles=None, failed=None, cause=None, tilt=None, messa
     res = SimpleNamespace(
         n_runs=n, status=status, status_names=dict(enumerate(names)),
         done=status != "not_run", failed=failed & (status != "not_run"),
-        ok=~failed & (status == "ok"), flipped_ok=failed & (status == "ok"),
+        ok=~failed & (status == "ok"),
         messages=messages or [""] * n,
         metric_names=lambda: ["tilt_max"] if tilt is not None else [],
         column=lambda name: (np.asarray(tilt, float), "deg"),
@@ -62,18 +62,18 @@ def test_failure_share_per_value_of_a_swept_parameter():
     assert fr.summary == {"failure_rate": fr.rates}
 
 
-def test_status_counts_causes_and_the_flipped_message():
-    d = fake(["ok", "ok", "diverged", "collided", "collided"], failed=[False, True, True, True, True],
-             cause=["ok", "flipped (status ok)", "diverged", "collided: UAVs", "collided: UAVs"],
-             tilt=[10.0, 175.0, 30.0, 20.0, 20.0], messages=["", "", "left the sphere", "", ""])
+def test_status_counts_causes_and_failures_by_status_alone():
+    d = fake(["ok", "flipped", "diverged", "collided", "collided"],
+             cause=["", "flipped", "diverged", "collided: UAVs", "collided: UAVs"],
+             messages=["", "UAV 1 flipped", "left the sphere", "", ""])
+    d.res.status_names = dict(enumerate(["ok", "diverged", "collided", "not_run", "flipped"]))
     st = stats.status(d)
-    assert st.counts == {"ok": 2, "diverged": 1, "collided": 2, "not_run": 0}
-    assert st.causes == {"flipped (status ok)": 1, "diverged": 1, "collided: UAVs": 2}
-    assert st.n_flipped_ok == 1 and st.n_not_run == 0
+    assert st.counts == {"ok": 1, "diverged": 1, "collided": 2, "not_run": 0, "flipped": 1}
+    assert st.causes == {"flipped": 1, "diverged": 1, "collided: UAVs": 2}
+    assert st.n_not_run == 0
     assert [f.run for f in st.fails] == [1, 2, 3, 4]
-    assert (st.fails[0].flipped, st.fails[0].tilt) == (True, 175.0) and st.fails[1].flipped is False
-    assert st.fails[1].message == "left the sphere"
-    assert list(st.summary) == ["status_counts", "failure_causes", "flipped_ok", "failed_runs"]
+    assert st.fails[0].message == "UAV 1 flipped" and st.fails[1].message == "left the sphere"
+    assert list(st.summary) == ["status_counts", "failure_causes", "failed_runs"]
     assert st.failed_runs["runs"] == 5 and st.failed_runs["failed"] == 4 and st.failed_runs["rate"] == 0.8
     lo, hi = st.failed_runs["ci95"]
     assert lo == pytest.approx(_binomial_limit(4, 5, 0.025, upper=False), abs=1e-10)

@@ -273,22 +273,26 @@ def test_failed_runs_far_from_the_obstacle_sit_at_the_top(tmp_path):
     assert s["obstacle"]["n_drawn_at_top"] == int(np.sum(cl > top)) >= 3
 
 
-def test_an_ok_run_whose_uav_flipped_counts_as_failed(synthetic, tmp_path):
-    # status ok, but a UAV turned past 90°: a crash inside divergence_radius
+def test_the_report_counts_failures_by_status_alone(synthetic, tmp_path):
+    # an ok run with a large tilt stays ok (the simulator decides: a flip is status flipped);
+    # flipped and not_delivered runs fail, read by the names of the file's enum
     import shutil
     import h5py
-    h5 = tmp_path / "flipped.h5"
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / "statuses.h5"
     shutil.copy(synthetic["grid"], h5)
     with h5py.File(h5, "r+") as f:
         ok_runs = np.flatnonzero(f["status"][()] == 0)
         f["metrics/tilt_max"][ok_runs[:2]] = np.radians(175.0)
+        code = f["status"][()]
+        code[ok_runs[2:4]] = [syn.STATUSES.index("flipped"), syn.STATUSES.index("not_delivered")]
+        f["status"][...] = code
     s = run_report(h5, tmp_path / "report")
-    check_numbers(h5, s)  # the direct computation counts them as failed too
-    assert s["flipped_ok"] == 2
-    assert s["failure_causes"]["flipped (status ok)"] == 2
-    assert s["status_counts"]["ok"] == len(ok_runs)  # the status itself is kept
-    text = (tmp_path / "report" / "report.md").read_text()
-    assert "max tilt 175° (status ok)" in text
+    check_numbers(h5, s)
+    assert "flipped_ok" not in s
+    assert s["status_counts"]["ok"] == len(ok_runs) - 2
+    assert s["failure_causes"]["flipped"] == 1 and s["failure_causes"]["not_delivered"] == 1
+    assert s["failed_runs"]["failed"] == int(np.count_nonzero(code != 0))
 
 
 def test_uub_conditions_met_without_a_network_are_called_vacuous(synthetic, tmp_path):

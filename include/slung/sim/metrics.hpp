@@ -105,6 +105,13 @@ class MetricAccumulator {
   double r_settled_max() const { return r_settled_max_; }     ///< stacked |r| (m/s)
   double phi_settled_max() const { return consensus_settled_max_; }  ///< stacked |φ| (m)
   bool reference_moving_in_settled() const { return ref_moving_settled_; }
+  bool lifted() const { return lifted_; }  ///< the load has lifted off (liftoff_time)
+  /// The column tracking_settled_max (m): max over UAVs and the settled window; NaN if none.
+  double tracking_settled_max() const {
+    double m = kNaN_;
+    for (const Uav& u : uav_) m = std::isnan(m) ? u.track_settled_max_sq : std::max(m, u.track_settled_max_sq);
+    return std::sqrt(m);
+  }
   long samples() const { return n_; }
   double settle_start() const { return t_settle_; }
 
@@ -136,6 +143,7 @@ class MetricAccumulator {
     double margin = 0;                          // min over those of (squared distance − reach²): < 0 is a collision
     double ref_distance_sq = 0;                 // max_i |p_i − p_r|²
     bool finite = true, overstretched = false;
+    bool flipped = false;                       // a UAV's tilt past 90° (cos φ cos θ < 0)
   };
   void geometry(const double* x, const Vec3& p_load, const Vec3& v_load, bool v_load_known, const Vec3& p_ref,
                 PointGeometry& g) const;
@@ -149,7 +157,9 @@ class MetricAccumulator {
     for (const Uav& u : uav_) m = std::max(m, u.tension_max);
     return m;
   }
-  PointStop locate_stop(double t, const PointGeometry& g, const DenseOutput* dense) const;
+  PointStop locate_stop(double t, const PointGeometry& g, const double* x, const DenseOutput* dense) const;
+  /// The first time in [t_point_, t] a UAV's tilt reaches 90°, with the UAV (g.flipped at t).
+  PointStop locate_flip(double t, const double* x, const DenseOutput* dense) const;
   /// First time in [t_point_, t] where the margin drops below 0 (or NaN).
   double first_collision(double t, const PointGeometry& g, const DenseOutput* dense) const;
   struct Pair {
@@ -158,6 +168,7 @@ class MetricAccumulator {
     double d_min_sq, d_max_sq, dev_sq = 0, settled_sum = 0;
   };
 
+  static constexpr double kNaN_ = std::numeric_limits<double>::quiet_NaN();
   const Scenario* s_;
   const Plant* plant_ = nullptr;
   StateLayout layout_;

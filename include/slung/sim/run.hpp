@@ -11,9 +11,13 @@
 
 namespace slung {
 
-/// MODEL.md §8. Stored in HDF5 as an enum with these names.
+/// MODEL.md §8. Stored in HDF5 as an enum with these names and codes; new
+/// statuses go at the end so a code keeps its meaning. ok: the run ended and
+/// delivered the load (flipped: a UAV's tilt passed 90°, located, the run
+/// ends there; not_delivered: it ran to the end but the load never lifted
+/// off or the settled tracking error passed metrics.delivery_error_max).
 enum class RunStatus : std::int8_t {
-  ok = 0, diverged, collided, step_failed, timeout, cable_overstretched, invalid, not_run
+  ok = 0, diverged, collided, step_failed, timeout, cable_overstretched, invalid, not_run, flipped, not_delivered
 };
 const char* to_string(RunStatus s);
 /// All statuses in enum order (for the HDF5 enum type and reports).

@@ -12,8 +12,9 @@
 ///   share of the empirical distribution; m = (1 − alpha)·n values count, the
 ///   boundary value with weight m − ⌊m⌋. alpha = 0 is the mean; as alpha → 1
 ///   it tends to the max.
-/// - failure rate: the share of runs whose status is not ok (not_run counts
-///   as not ok).
+/// - failure rate: the share of the runs done (status not not_run) whose
+///   status is not ok; ok means delivered (MODEL.md §8: flipped and
+///   not_delivered fail). The report and slung.load read the same statuses.
 /// - confidence limits of a failure rate, k failures in n runs:
 ///   Clopper–Pearson (exact: the binomial tail, never below the nominal
 ///   coverage), through the beta distribution's quantiles. One-sided upper
@@ -42,8 +43,10 @@ double min(const std::vector<double>& v);
 double quantile(std::vector<double> v, double q);
 double cvar(std::vector<double> v, double alpha);
 double failure_rate(const std::vector<RunStatus>& statuses);
-/// Runs whose status is not ok.
+/// Runs done whose status is not ok (not_run is neither).
 std::size_t failures(const std::vector<RunStatus>& statuses);
+/// Runs whose status is not not_run: failure_rate's denominator.
+std::size_t runs_done(const std::vector<RunStatus>& statuses);
 
 /// One-sided Clopper–Pearson limits for k failures in n runs, 0 < c < 1
 /// (NaN for n = 0 or k > n). `k` may be fractional (runs_needed
