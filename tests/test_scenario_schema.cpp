@@ -91,7 +91,7 @@ TEST(ScenarioSchema, RegistryIsComplete) {
   EXPECT_TRUE(leaves.empty()) << *leaves.begin();
   // A member added to Scenario without a registry entry breaks the round trip
   // silently; this size check makes the author look here (x86-64, gcc).
-  EXPECT_EQ(sizeof(Scenario), 976u) << "Scenario changed: update src/scenario/registry.cpp";
+  EXPECT_EQ(sizeof(Scenario), 992u) << "Scenario changed: update src/scenario/registry.cpp";
 }
 
 TEST(ScenarioSchema, JsonSchemaDocumentsEveryKey) {

@@ -43,8 +43,12 @@ void expect_partial_metrics(const RunResult& r, const Scenario& s) {
 TEST(SimFailures, UnstableStepGivesDivergedOnNaN) {
   Scenario s = paper();
   s.integration.stepper = slung::StepperKind::rk4;
-  s.integration.dt = 0.05;  // ω·dt ≈ 7 for the ground contact: far outside rk4's stability region
-  s.integration.dt_out = 0.05;
+  // A cable of 1e8 N/m: ω·dt ≈ 220 once it is taut, far outside rk4's stability region; it blows
+  // up within a step or two, before a UAV can flip (the ground contact's ω·dt ≈ 7 at dt 0.05 s
+  // makes the UAVs tumble first: status flipped).
+  s.plant.load.cable_stiffness = 1e8;
+  s.integration.dt = 0.01;
+  s.integration.dt_out = 0.01;
   s.integration.divergence_radius = 1e300;  // let it run into NaN/Inf
   s.metrics.stop_on_collision = false;       // (blown-up UAVs may also coincide)
   const RunResult r = slung::simulate(s);
@@ -133,11 +137,38 @@ TEST(SimFailures, CollisionIsFlaggedWhenNotStopping) {
   Scenario s = obstacle_on_path();
   s.metrics.stop_on_collision = false;
   const RunResult r = slung::simulate(s);
-  EXPECT_EQ(r.status, RunStatus::ok) << r.message;
+  // The run goes on after the contact, until the UAV that hit the obstacle flips.
+  EXPECT_EQ(r.status, RunStatus::flipped) << r.message;
   EXPECT_EQ(metric(r, 2, "collided"), 1.0);
-  EXPECT_TRUE(std::isfinite(metric(r, 2, "collision_time")));
-  EXPECT_DOUBLE_EQ(metric(r, 2, "t_last"), 40.0);
-  EXPECT_LT(r.t_fail, 0.0);
+  const double tc = metric(r, 2, "collision_time");
+  EXPECT_TRUE(std::isfinite(tc));
+  EXPECT_GT(r.t_fail, tc);
+  EXPECT_DOUBLE_EQ(metric(r, 2, "t_last"), r.t_fail);
+}
+
+TEST(SimFailures, FlipIsLocatedAndTheRunEndsThere) {
+  Scenario s = paper();
+  s.plant.load.mass = 1.0;  // far beyond the rotors: a UAV tips over
+  const RunResult r = slung::simulate(s);
+  ASSERT_EQ(r.status, RunStatus::flipped) << r.message;
+  EXPECT_NE(r.message.find("tilt passed 90°"), std::string::npos) << r.message;
+  EXPECT_NEAR(metric(r, 2, "tilt_max"), M_PI / 2, 1e-7);  // located to rounding, not at a step's end
+  EXPECT_DOUBLE_EQ(metric(r, 2, "t_last"), r.t_fail);
+}
+
+TEST(SimFailures, AHoverFarFromTheReferenceIsNotDelivered) {
+  Scenario s = paper();
+  s.metrics.delivery_error_max = 1e-3;  // below the paper run's 9 mm
+  RunResult r = slung::simulate(s);
+  EXPECT_EQ(r.status, RunStatus::not_delivered) << r.message;
+  EXPECT_NE(r.message.find("metrics.delivery_error_max 0.001 m"), std::string::npos) << r.message;
+  EXPECT_DOUBLE_EQ(r.t_fail, 40.0);
+  s.metrics.delivery_error_max = 1.0;
+  EXPECT_EQ(slung::simulate(s).status, RunStatus::ok);
+  s.integration.t_end = 2.0;  // the load still on the ground
+  r = slung::simulate(s);
+  EXPECT_EQ(r.status, RunStatus::not_delivered);
+  EXPECT_EQ(r.message.rfind("the load never lifted off the ground", 0), 0u) << r.message;
 }
 
 TEST(SimFailures, TinyWallBudgetTimesOut) {
