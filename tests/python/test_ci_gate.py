@@ -267,14 +267,14 @@ def test_compare_of_other_gains_reports_changes_and_exits_3(baseline, tmp_path):
     p = slung("compare", new, baseline, "--rtol", 1e-6, "--junit", xml, "--markdown", md)
     assert p.returncode == 3, p.stdout + p.stderr
     assert "same varied parameters" in p.stdout  # the spec hash differs, the runs are the same
-    assert re.search(r"^  collided -> ok +[1-9]", p.stdout, re.M), p.stdout
+    assert re.search(r"^  ok -> flipped +[1-9]", p.stdout, re.M), p.stdout
     assert re.search(r"^tracking_settled_max +\S+ +\d+ ", p.stdout, re.M), p.stdout  # a key metric
     assert "BEYOND tolerance" in p.stdout
     cases = junit_cases(xml)
-    assert cases["status"] and "collided -> ok" in cases["status"]
+    assert cases["status"] and "ok -> flipped" in cases["status"]
     assert cases["tracking_rms"] and "beyond tolerance" in cases["tracking_rms"]
     text = md.read_text()
-    assert "| collided -> ok |" in text and "| `tracking_settled_max` |" in text
+    assert "| ok -> flipped |" in text and "| `tracking_settled_max` |" in text
     # --metrics narrows it; a huge tolerance passes the metrics but not the status change
     p = slung("compare", new, baseline, "--metrics", "tracking_rms", "--rtol", 1e9, "--atol", 1e9)
     assert p.returncode == 3 and "1 of 1 metrics changed, 0 beyond tolerance" in p.stdout, p.stdout
@@ -307,10 +307,12 @@ def test_compare_key_metrics_first_then_a_count_or_all(baseline, tmp_path):
     shown_beyond = tables[1][1] if len(tables) > 1 else []
     assert all(b > 0 for _, _, b in shown_beyond), p.stdout
     n_total, n_changed = (int(re.search(r"^(\d+) of (\d+) metrics changed", p.stdout, re.M).group(k)) for k in (2, 1))
-    m = re.search(r"^(\d+) other metric\(s\) changed within tolerance, (\d+) unchanged \(--all lists every metric\)$",
-                  p.stdout, re.M)
-    assert m and int(m.group(1)) > 10, p.stdout  # none hidden beyond tolerance: no "N more beyond" before it
-    assert len(KEY_METRICS) + len(shown_beyond) + int(m.group(1)) + int(m.group(2)) == n_total
+    m = re.search(r"^(?:(\d+) more beyond tolerance, )?(\d+) other metric\(s\) changed within tolerance, (\d+) "
+                  r"unchanged \(--all lists every metric\)$", p.stdout, re.M)
+    assert m and int(m.group(2)) > 10, p.stdout  # beyond tolerance past the ten shown: counted ("N more beyond")
+    hidden = int(m.group(1) or 0)
+    assert hidden == 0 or len(shown_beyond) == 10, p.stdout
+    assert len(KEY_METRICS) + len(shown_beyond) + hidden + int(m.group(2)) + int(m.group(3)) == n_total
     p_all = slung("compare", new, baseline, "--rtol", 1e9, "--atol", 1e9, "--all")
     tables = table_rows(p_all.stdout)
     assert [t for t, _ in tables] == ["key metric", "other metric (largest rel first)"], p_all.stdout

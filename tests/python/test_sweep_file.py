@@ -84,8 +84,9 @@ def test_layout_contract(sweep_file):
             assert "units" in ds.attrs and "description" in ds.attrs, name
         assert f["params/plant.load.mass"].attrs["units"] in ("kg", b"kg")
         mapping = h5py.check_enum_dtype(f["status"].dtype)
-        assert set(mapping) == {"ok", "diverged", "collided", "step_failed", "timeout",
-                                "cable_overstretched", "invalid", "not_run"}
+        assert mapping == {"ok": 0, "diverged": 1, "collided": 2, "step_failed": 3, "timeout": 4,
+                           "cable_overstretched": 5, "invalid": 6, "not_run": 7, "flipped": 8,
+                           "not_delivered": 9}  # codes fixed: new statuses go at the end
         assert f["seed"].dtype == np.uint64
         assert f["metrics/wall_seconds"].attrs["nondeterministic"] == 1
         assert sorted(f["trajectories"].keys(), key=int) == ["0", "1"]
