@@ -107,9 +107,16 @@ def flip(src, dst, at, restamp):
 
 
 def refused_by_both(path):
+    """slung info's (exit code, stderr) and the Python reader's message; slung.load
+    (when the module is built) reads through the same reader and says the same."""
     c = slung("info", path)
     with pytest.raises(resultsfile.InputFileError) as e:
         resultsfile.open_file(path).close()
+    if os.environ.get("SLUNG_PYTHON_MODULE"):
+        import slung as module
+        with pytest.raises(module.InputError) as m:
+            module.load(path)
+        assert str(m.value) == str(e.value)
     return c.returncode, c.stderr, str(e.value)
 
 
