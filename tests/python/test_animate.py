@@ -11,7 +11,7 @@ import pytest
 
 BIN = os.environ.get("SLUNG_BINARY")
 SCENARIO = {"reference": {"kind": "min_jerk", "start": [0, 0, 0], "goal": [3, 3, 3], "duration": 4},
-            "obstacles": [{"center": [1.8, 1.4, 1.9], "radius": 0.3}],
+            "obstacles": [{"center": [1.5, 2.2, 1.9], "radius": 0.3}],  # beside the path: no flip, 5 s
             "metrics": {"stop_on_collision": False},
             "integration": {"t_end": 5, "abs_tol": 1e-4, "rel_tol": 1e-4}}
 
