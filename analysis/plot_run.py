@@ -35,6 +35,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from slung_analysis import geometry  # noqa: E402
+from slung_analysis.style import STYLE, WIDTH  # noqa: E402
 from slung_analysis.results import InputFileError, Results  # noqa: E402
 
 FIGURES = ["path_3d.png", "positions.png", "attitude.png", "distance.png",
@@ -45,13 +46,7 @@ PAPER_FIGURES = {"path_3d.png": (9, 13), "positions.png": (5, 10), "attitude.png
                  "distance.png": (7, 11), "load_angles.png": (8, 14), "tension.png": None,
                  "clearance.png": None}
 
-# Sizes in points at the figure's own size (figsize, in inches; the PNG's dpi is only the
-# pixel density): nothing below 8 pt, and every figure WIDTH inches wide, a paper's text
-# width, so a figure printed across the page (or pasted at that width) keeps them >= 8 pt.
-WIDTH = 7.0
-STYLE = {"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "xtick.labelsize": 8,
-         "ytick.labelsize": 8, "legend.fontsize": 8, "figure.titlesize": 10,
-         "legend.title_fontsize": 8}
+# Every figure WIDTH inches wide, nothing below 8 pt at that size (slung_analysis.style).
 DPI = 130
 
 

@@ -52,9 +52,10 @@ class Report:
         return s
 
     def savefig(self, fig, name):
-        figures.save(fig, os.path.join(self.outdir, name))
-        self.summary["figures"].append(name)
-        return name
+        """`name`, or the list of names where the figure is several (name, name_2.png, ...)."""
+        names = figures.save(fig, os.path.join(self.outdir, name))
+        self.summary["figures"] += names
+        return names[0] if len(names) == 1 else names
 
     def _numbers(self, s, numbers):
         """The section's numbers with their summary entries added, or None

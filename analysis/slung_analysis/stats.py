@@ -14,6 +14,7 @@ import numpy as np
 
 from . import columns
 from .results import InputFileError
+from .style import with_unit
 
 MAX_CATEGORIES = 10  # a parameter with more distinct values is binned
 N_BINS = 6           # quantile bins for continuous parameters
@@ -176,9 +177,12 @@ class Data:
     uub_relevant: bool
 
     def plabel(self, lab):
-        """Axis label of a swept parameter, with its unit."""
-        u = self.res.param_unit(lab)
-        return "%s (%s)" % (lab, u) if u else lab
+        """Axis label of a swept parameter, with its unit ("dimensionless" for a number
+        without one); a parameter of names (bins_for's "categorical") has none."""
+        v = dict(self.swept).get(lab)
+        if v is not None and bins_for(v)[2] == "categorical":
+            return lab
+        return with_unit(lab, self.res.param_unit(lab))
 
 
 def load(res):
@@ -250,6 +254,20 @@ class Tuning:
     oos: object              # {"objective", "runs", "constraints"} or None
     best_so_far: np.ndarray
     summary: dict = field(default_factory=dict)
+    x_units: dict = field(default_factory=dict)   # decision variable -> its /params units
+    objective_unit: str = ""                      # the objective metric's units
+
+
+def _objective_unit(f):
+    """Units of the metric the tune block's objective is a statistic of ("" if unknown)."""
+    try:
+        metric = json.loads(_text(f.attrs["spec"]))["tune"]["objective"]["metric"]
+    except (KeyError, ValueError, TypeError):
+        return ""
+    group, name = ("uub", metric[4:]) if metric.startswith("uub.") else ("metrics", metric)
+    if metric == "failure_rate" or group not in f or name not in f[group]:
+        return ""
+    return _text(f[group][name].attrs.get("units", ""))
 
 
 def tuning(d):
@@ -275,7 +293,8 @@ def tuning(d):
                           "x": {k: jnum(v[best]) for k, v in x.items()},
                           "objective": jnum(obj[best]),
                           "objective_out_of_sample": jnum(oos["objective"]) if oos is not None else None}}
-    return Tuning(a, obj, feas, names, x, cons, best, bc, oos, best_so_far(obj, feas, a["sense"]), summary)
+    return Tuning(a, obj, feas, names, x, cons, best, bc, oos, best_so_far(obj, feas, a["sense"]), summary,
+                  {n: d.res.param_unit(n) for n in names}, _objective_unit(f))
 
 
 @dataclass

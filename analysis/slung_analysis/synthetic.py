@@ -23,6 +23,11 @@ UUB = [("lambda_min_C", "1"), ("cond_lambda_C", "1"), ("cond_delta_gt_gamma", "1
        ("cond_k_ge_k_min", "1"), ("conditions_hold", "1"), ("B_s", ""), ("B_37", ""), ("phi_bound", "m"),
        ("e1_settled_max", "m"), ("r_settled_max", "m/s"), ("phi_settled_max", "m")]
 
+# the registry's units (src/scenario/registry.cpp) of the parameters written here; others have none
+PARAM_UNITS = {"control.nngdac.k": "1/s", "control.nngdac.rho": "1/s", "plant.load.mass": "kg",
+               "obstacles.0.center": "m", "obstacles.0.radius": "m", "metrics.uav_radius": "m",
+               "reference.start": "m", "reference.goal": "m", "formation.offsets": "m"}
+
 
 def _per_run(f, name, data, units="", description=""):
     ds = f.create_dataset(name, data=data, chunks=True, compression="gzip")
@@ -237,7 +242,7 @@ def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16):
                                       dtype=h5py.string_dtype())
                 ds.dims[0].attach_scale(f["run"])
             else:
-                _per_run(f, "params/" + p, v, "", "synthetic " + p)
+                _per_run(f, "params/" + p, v, PARAM_UNITS.get(p, ""), "synthetic " + p)
         for name, unit in METRICS:
             _per_run(f, "metrics/" + name, np.asarray(met[name], float), unit, name)
         for name, unit in UUB:
@@ -262,3 +267,37 @@ def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16):
                 d.attrs["units"] = TRAJ_UNITS[key]
     return {"n": n, "status": status, "params": params, "metrics": met, "uub": uub,
             "varied": varied, "spec": spec}
+
+
+def add_tune(path, variables=("control.nngdac.k", "control.nngdac.rho", "control.nngdac.delta"), n=24, seed=0):
+    """Adds a /tune group (docs/FILE_FORMAT.md, tuning files) to a synthetic file: n candidates
+    over `variables`, the objective a quantile of tracking_settled_max, one constraint."""
+    rng = np.random.default_rng(seed)
+    with h5py.File(path, "a") as f:
+        spec = json.loads(f.attrs["spec"])
+        spec["tune"] = {"vary": {v: {"min": 1.0, "max": 10.0} for v in variables},
+                        "objective": {"metric": "tracking_settled_max", "statistic": "quantile", "q": 0.9},
+                        "constraints": [{"metric": "failure_rate", "max": 0.1}]}
+        f.attrs["spec"] = json.dumps(spec)
+        for v in variables:
+            if "params/" + v not in f:
+                _per_run(f, "params/" + v, np.full(f.attrs["n_runs"], 5.0), PARAM_UNITS.get(v, ""), "synthetic " + v)
+        x = {v: rng.uniform(1.0, 10.0, n) for v in variables}
+        obj = 0.05 / x[variables[0]] + 0.01 * rng.random(n)
+        fr = rng.uniform(0, 0.2, n)
+        feas = fr <= 0.1
+        best = int(np.argmin(np.where(feas, obj, np.inf)))
+        t = f.create_group("tune")
+        attrs = {"algorithm": "cobyla", "objective": "quantile(q=0.9) of tracking_settled_max (ok runs)",
+                 "sense": "minimize", "constraints": json.dumps(["failure_rate <= 0.1"]),
+                 "variables": json.dumps(list(variables)), "stop_reason": "evaluations",
+                 "n_candidates": float(n), "inner_runs": 4.0, "calls": float(n), "best_candidate": float(best),
+                 "best_feasible": 1.0, "best_objective": float(obj[best])}
+        for k, v in attrs.items():
+            t.attrs[k] = v
+        t["objective"] = obj
+        t["feasible"] = feas.astype(np.int64)
+        t["phase"] = np.zeros(n, np.int64)
+        for v in variables:
+            t["x/" + v] = x[v]
+        t["constraints/0"] = fr

@@ -8,6 +8,7 @@ import base64
 import html
 import os
 import re
+import struct
 
 from . import columns
 from .results import FLIPPED_OK
@@ -27,7 +28,11 @@ class Section:
         self.blocks.append(("table", header, rows))
 
     def fig(self, name, caption):
-        self.blocks.append(("fig", name, caption))
+        """One figure, or a list of files: one figure split over several (each captioned)."""
+        names = name if isinstance(name, list) else [name]
+        for k, n in enumerate(names):
+            part = " (part %d of %d)" % (k + 1, len(names)) if len(names) > 1 else ""
+            self.blocks.append(("fig", n, caption + part))
 
     def skip(self, reason):
         self.skipped = reason
@@ -95,8 +100,8 @@ def tuning(s, t, figs):
     s.table(["", "in sample (%d runs)" % int(a["inner_runs"]),
              "out of sample (%d runs)" % int(oos["runs"]) if oos is not None else "out of sample (none)"], rows)
     s.fig(figs["tune_progress"],
-          "Left: objective of each candidate, feasible (o) or not (x), and the best feasible so far. "
-          "Right: the path of the decision variables.")
+          "Top: objective of each candidate, feasible (o) or not (x), and the best feasible so far. "
+          "Bottom: the path of the decision variables.")
     s.fig(figs["tune_candidates"],
           "The objective against the decision variable." if len(t.names) == 1 else
           "The candidates over each pair of decision variables, coloured by the objective (x: infeasible).")
@@ -348,6 +353,10 @@ def _inline(text):
 # 1200 px; figures scale down to it (never up); a table wider than the column scrolls in
 # its own box (.scroll), not the page; headers wrap, even inside a long column name.
 # tests/python/test_report_layout.py measures it in headless Chromium at 1280 and 1920 px.
+# In print each figure takes its own width (--w, from the PNG: at most 7 in, its fonts
+# >= 8 pt there), inside 0.5-in margins of A4 or Letter (7.27 or 7.5 in); a table wraps its
+# cells, even inside a number, at 8 pt instead of scrolling; no background, no link bar.
+# tests/python/test_report_print.py prints it to PDF and measures the pages.
 PAGE_CSS = (
     "*,*::before,*::after{box-sizing:border-box}"
     "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em;line-height:1.35}"
@@ -359,8 +368,24 @@ PAGE_CSS = (
     "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
     "th{background:#eee}.skip{color:#777;font-style:italic}"
     "nav a{margin-right:1em;display:inline-block}"
-    "@media print{body{max-width:none;padding:0}.scroll{overflow:visible}"
-    "figure,tr{break-inside:avoid}}")
+    "@page{margin:0.5in}"
+    "@media print{body{max-width:none;padding:0;font-size:10pt;background:none;color:#000}"
+    "nav{display:none}img{width:var(--w,100%);max-width:100%}"
+    ".scroll{overflow:visible}table{font-size:8pt;max-width:100%}"
+    "td,th{padding:1px 3px;overflow-wrap:anywhere}th{background:none}"
+    "code{overflow-wrap:anywhere}figcaption{font-size:9pt}"
+    "h1,h2{break-after:avoid}figure,tr{break-inside:avoid}}")
+
+
+def png_inches(data):
+    """(width, height) in inches of a PNG from its pHYs chunk (matplotlib writes the dpi
+    there), or None without one."""
+    w, h = struct.unpack(">II", data[16:24])
+    k = data.find(b"pHYs")
+    if k < 0 or data[k + 12] != 1:  # unit 1: pixels per metre
+        return None
+    px, py = struct.unpack(">II", data[k + 4:k + 12])
+    return w / px / 0.0254, h / py / 0.0254
 
 
 def _header(text):
@@ -387,10 +412,13 @@ def html_page(title, sections, outdir):
                 out.append("<p>%s</p>" % _inline(b[1]))
             elif b[0] == "fig":
                 with open(os.path.join(outdir, b[1]), "rb") as f:
-                    data = base64.b64encode(f.read()).decode()
-                out.append("<figure><img alt='%s' src='data:image/png;base64,%s'>"
+                    raw = f.read()
+                size = png_inches(raw)
+                width = " style='--w:%.2fin'" % size[0] if size else ""
+                out.append("<figure><img alt='%s'%s src='data:image/png;base64,%s'>"
                            "<figcaption>%s (%s)</figcaption></figure>"
-                           % (html.escape(b[2]), data, _inline(b[2]), html.escape(b[1])))
+                           % (html.escape(b[2]), width, base64.b64encode(raw).decode(), _inline(b[2]),
+                              html.escape(b[1])))
             else:
                 out.append("<div class='scroll'><table><tr>%s</tr>"
                            % "".join("<th>%s</th>" % _header(h) for h in b[1]))

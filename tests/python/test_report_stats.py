@@ -199,8 +199,10 @@ def test_tune_region_figure_has_a_panel_per_pair_of_variables(n_vars, panels):
     fig = figures.tune_candidates(t)
     shown = [ax for ax in fig.axes if ax.get_visible() and ax.get_label() != "<colorbar>"]
     assert len(shown) == panels
+    # a file without units: the labels say "dimensionless" (figures print a unit on every axis)
     labels = {(ax.get_xlabel(), ax.get_ylabel()) for ax in shown}
+    d = lambda n: n + " (dimensionless)"
     if n_vars == 1:
-        assert labels == {("v0", "tracking_rms")}
+        assert labels == {(d("v0"), d("tracking_rms"))}
     else:
-        assert labels == {(a, b) for i, a in enumerate(names) for b in names[i + 1:]}
+        assert labels == {(d(a), d(b)) for i, a in enumerate(names) for b in names[i + 1:]}
