@@ -92,7 +92,8 @@ foreach(py ${py_tests})
 endforeach()
 # The reports and plots must not warn where no NaN is expected (the analysis
 # silences numpy only around all-NaN columns): there a warning fails the test.
-foreach(t py_test_report py_test_report_synthetic py_test_report_stats py_test_plot_run py_test_sobol)
+foreach(t py_test_report py_test_report_synthetic py_test_report_stats py_test_plot_run py_test_sobol
+    py_test_figures_print py_test_report_print)
   set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT "PYTHONWARNINGS=error::RuntimeWarning")
 endforeach()
 # Without the module every test of it is skipped: a line that starts "N skipped".

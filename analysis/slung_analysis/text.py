@@ -354,8 +354,9 @@ def _inline(text):
 # its own box (.scroll), not the page; headers wrap, even inside a long column name.
 # tests/python/test_report_layout.py measures it in headless Chromium at 1280 and 1920 px.
 # In print each figure takes its own width (--w, from the PNG: at most 7 in, its fonts
-# >= 8 pt there), inside 0.5-in margins of A4 or Letter (7.27 or 7.5 in); a table wraps its
-# cells, even inside a number, at 8 pt instead of scrolling; no background, no link bar.
+# >= 8 pt there), inside 0.5-in margins of A4 or Letter (7.27 or 7.5 in); a table is at
+# 8 pt and wraps its headers (anywhere, if need be) instead of scrolling, a table whose
+# numbers cannot fit side by side (.wide) wraps inside them too; no background, no link bar.
 # tests/python/test_report_print.py prints it to PDF and measures the pages.
 PAGE_CSS = (
     "*,*::before,*::after{box-sizing:border-box}"
@@ -372,7 +373,8 @@ PAGE_CSS = (
     "@media print{body{max-width:none;padding:0;font-size:10pt;background:none;color:#000}"
     "nav{display:none}img{width:var(--w,100%);max-width:100%}"
     ".scroll{overflow:visible}table{font-size:8pt;max-width:100%}"
-    "td,th{padding:1px 3px;overflow-wrap:anywhere}th{background:none}"
+    "td,th{padding:1px 3px;overflow-wrap:break-word}th{background:none;overflow-wrap:anywhere}"
+    ".wide td,.wide th{overflow-wrap:anywhere}"
     "code{overflow-wrap:anywhere}figcaption{font-size:9pt}"
     "h1,h2{break-after:avoid}figure,tr{break-inside:avoid}}")
 
@@ -386,6 +388,28 @@ def png_inches(data):
         return None
     px, py = struct.unpack(">II", data[k + 4:k + 12])
     return w / px / 0.0254, h / py / 0.0254
+
+
+# what a table's cells need side by side in print: 8-pt characters about 4.6 pt wide,
+# 8 pt of padding and borders a column; the page's text is 7.27 in (A4) = 523 pt wide
+PRINT_TABLE_PT = 520
+
+
+# where a cell may wrap: at spaces, and after `_`, `.`, `/`, `,` before a letter (names,
+# not numbers: 0.0123 stays whole)
+_BREAK = re.compile(r"\s+|(?<=[_./,])(?=[A-Za-z{\[])")
+
+
+def _print_width(rows):
+    if not rows:
+        return 0
+    cols = zip(*[[str(c) for c in row] for row in rows])
+    return sum(4.6 * max(len(w) for c in col for w in _BREAK.split(c)) + 8 for col in cols)
+
+
+def _cell(text):
+    """A table cell that may wrap inside a long name (after `_`, `.`, `/`, `,`)."""
+    return re.sub(r"([_./,])(?=[A-Za-z{\[])", r"\1<wbr>", html.escape(str(text)))
 
 
 def _header(text):
@@ -420,10 +444,11 @@ def html_page(title, sections, outdir):
                            % (html.escape(b[2]), width, base64.b64encode(raw).decode(), _inline(b[2]),
                               html.escape(b[1])))
             else:
-                out.append("<div class='scroll'><table><tr>%s</tr>"
-                           % "".join("<th>%s</th>" % _header(h) for h in b[1]))
+                out.append("<div class='scroll%s'><table><tr>%s</tr>"
+                           % (" wide" if _print_width(b[2]) > PRINT_TABLE_PT else "",
+                              "".join("<th>%s</th>" % _header(h) for h in b[1])))
                 for row in b[2]:
-                    out.append("<tr>%s</tr>" % "".join("<td>%s</td>" % html.escape(str(c)) for c in row))
+                    out.append("<tr>%s</tr>" % "".join("<td>%s</td>" % _cell(c) for c in row))
                 out.append("</table></div>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
