@@ -61,7 +61,7 @@ def panel(ax, rows):
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("CPU per run (ms)")
-    ax.set_ylabel("worst metric, relative error")
+    ax.set_ylabel("worst metric, relative error (dimensionless)")
     r0 = rows[0]
     ax.set_title("paper obstacle, t_end %s s, cables x%s" % (r0["t_end"], r0["stiffness"]))
     ax.grid(True, which="both", alpha=0.3)
@@ -73,11 +73,13 @@ def main():
         sys.exit(2)
     out, paths = sys.argv[1], sys.argv[2:]
     tables = [read(p) for p in paths]
-    fig, axes = plt.subplots(1, len(tables), figsize=(6.0 * len(tables), 4.8), squeeze=False)
-    for ax, rows in zip(axes[0], tables):
+    # a panel a row, 7 in wide and at most 9 tall: printed at a paper's width its fonts stay >= 8 pt
+    fig, axes = plt.subplots(len(tables), 1, figsize=(7.0, min(4.0 * len(tables), 9.0)), squeeze=False)
+    for ax, rows in zip(axes[:, 0], tables):
         panel(ax, rows)
     axes[0][0].legend(loc="upper right", fontsize=8)
-    fig.suptitle("work against precision: filled = meets 1e-5 m and 1e-3 on every metric; ringed = default")
+    fig.suptitle("work against precision: filled = meets 1e-5 m and 1e-3 on every metric;\nringed = default",
+                 fontsize=10)
     fig.tight_layout()
     try:
         fig.savefig(out, dpi=110)

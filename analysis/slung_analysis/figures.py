@@ -217,6 +217,7 @@ def status_counts(st):
     ax.bar(shown, [counts[n] for n in shown], color=[STATUS_COLORS.get(n, "tab:red") for n in shown])
     for i, n in enumerate(shown):
         ax.text(i, counts[n], str(counts[n]), ha="center", va="bottom")
+    ax.margins(y=0.12)  # room for the count over the tallest bar
     if len(shown) > 5:  # eight statuses side by side overlap at 8 pt
         ax.tick_params(axis="x", labelrotation=20)
     ax.set_xlabel("status")

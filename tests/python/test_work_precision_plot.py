@@ -27,6 +27,9 @@ def test_writes_a_png_per_call(tmp_path):
     r = run(str(out), str(csv), str(csv))
     assert r.returncode == 0, r.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    from PIL import Image
+    with Image.open(out) as im:  # a panel a row, 7 in wide: printed at a paper's width, fonts >= 8 pt
+        assert im.size[0] / im.info["dpi"][0] <= 7.0 + 1e-3 and im.size[1] / im.info["dpi"][1] <= 9.0 + 1e-3
 
 
 def test_bad_input_exits_2_naming_the_file(tmp_path):
