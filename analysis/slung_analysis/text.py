@@ -355,8 +355,9 @@ def _inline(text):
 # tests/python/test_report_layout.py measures it in headless Chromium at 1280 and 1920 px.
 # In print each figure takes its own width (--w, from the PNG: at most 7 in, its fonts
 # >= 8 pt there), inside 0.5-in margins of A4 or Letter (7.27 or 7.5 in); a table is at
-# 8 pt and wraps its headers (anywhere, if need be) instead of scrolling, a table whose
-# numbers cannot fit side by side (.wide) wraps inside them too; no background, no link bar.
+# 8 pt and wraps its headers after `_ . / ,` instead of scrolling; a table whose headers
+# cannot fit side by side so (.tight) wraps them anywhere, one whose numbers cannot (.wide)
+# wraps inside them too; no background, no link bar.
 # tests/python/test_report_print.py prints it to PDF and measures the pages.
 PAGE_CSS = (
     "*,*::before,*::after{box-sizing:border-box}"
@@ -373,8 +374,8 @@ PAGE_CSS = (
     "@media print{body{max-width:none;padding:0;font-size:10pt;background:none;color:#000}"
     "nav{display:none}img{width:var(--w,100%);max-width:100%}"
     ".scroll{overflow:visible}table{font-size:8pt;max-width:100%}"
-    "td,th{padding:1px 3px;overflow-wrap:break-word}th{background:none;overflow-wrap:anywhere}"
-    ".wide td,.wide th{overflow-wrap:anywhere}"
+    "td,th{padding:1px 3px;overflow-wrap:break-word}th{background:none}"
+    ".tight th,.wide td,.wide th{overflow-wrap:anywhere}"
     "code{overflow-wrap:anywhere}figcaption{font-size:9pt}"
     "h1,h2{break-after:avoid}figure,tr{break-inside:avoid}}")
 
@@ -390,8 +391,8 @@ def png_inches(data):
     return w / px / 0.0254, h / py / 0.0254
 
 
-# what a table's cells need side by side in print: 8-pt characters about 4.6 pt wide,
-# 8 pt of padding and borders a column; the page's text is 7.27 in (A4) = 523 pt wide
+# what a table needs side by side in print: 8-pt characters about 4.6 pt wide (5 in bold
+# headers), 8 pt of padding and borders a column; the page's text is 7.27 in (A4) = 523 pt
 PRINT_TABLE_PT = 520
 
 
@@ -400,11 +401,21 @@ PRINT_TABLE_PT = 520
 _BREAK = re.compile(r"\s+|(?<=[_./,])(?=[A-Za-z{\[])")
 
 
-def _print_width(rows):
+def _print_width(rows, header=None):
+    """Points the table's columns need side by side in print, wrapped where they may wrap."""
     if not rows:
         return 0
-    cols = zip(*[[str(c) for c in row] for row in rows])
-    return sum(4.6 * max(len(w) for c in col for w in _BREAK.split(c)) + 8 for col in cols)
+    longest = lambda cells, pt: [pt * max(len(w) for c in col for w in _BREAK.split(c)) for col in cells]
+    need = longest(zip(*[[str(c) for c in row] for row in rows]), 4.6)
+    if header is not None:
+        need = [max(a, b) for a, b in zip(need, longest([[str(h)] for h in header], 5.0))]
+    return sum(w + 8 for w in need)
+
+
+def _print_class(header, rows):
+    if _print_width(rows) > PRINT_TABLE_PT:
+        return " wide"
+    return " tight" if _print_width(rows, header) > PRINT_TABLE_PT else ""
 
 
 def _cell(text):
@@ -445,7 +456,7 @@ def html_page(title, sections, outdir):
                               html.escape(b[1])))
             else:
                 out.append("<div class='scroll%s'><table><tr>%s</tr>"
-                           % (" wide" if _print_width(b[2]) > PRINT_TABLE_PT else "",
+                           % (_print_class(b[1], b[2]),
                               "".join("<th>%s</th>" % _header(h) for h in b[1])))
                 for row in b[2]:
                     out.append("<tr>%s</tr>" % "".join("<td>%s</td>" % _cell(c) for c in row))

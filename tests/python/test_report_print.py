@@ -107,10 +107,11 @@ def png_inches(path):
 
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
-    """The report of a synthetic grid that was tuned: the tuning figures print too."""
+    """The report of a synthetic random design that was tuned: the tuning figures print too,
+    and its best-runs table needs its headers wrapped anywhere on A4."""
     from slung_analysis import synthetic
     root = tmp_path_factory.mktemp("print")
-    synthetic.write_results(str(root / "tuned.h5"), "grid", seed=4)
+    synthetic.write_results(str(root / "tuned.h5"), "random", seed=4)
     synthetic.add_tune(str(root / "tuned.h5"))
     return root / "report", run_report(root / "tuned.h5", root / "report")
 
@@ -126,7 +127,7 @@ def test_report_prints_every_figure_at_its_own_size_inside_the_page(report, pape
     # keep their points; none split or scaled to fit
     images = [im for pg in m["pages"] for im in pg["images"]]
     own = [png_inches(out / f) for f in summary["figures"]]
-    assert len(images) == len(own) >= 8 and "tune_candidates.png" in summary["figures"], summary["figures"]
+    assert len(images) == len(own) >= 12 and "tune_candidates.png" in summary["figures"], summary["figures"]
     for name, (x, y, w, h), (wi, hi) in zip(summary["figures"], images, own):
         assert abs(w - 72 * wi) < 2 and abs(h - 72 * hi) < 2, (name, w, h, wi, hi)
     # no fewer pages than the figures' heights need, no more than a page each beside the text's
