@@ -356,8 +356,10 @@ def _inline(text):
 # In print each figure takes its own width (--w, from the PNG: at most 7 in, its fonts
 # >= 8 pt there), inside 0.5-in margins of A4 or Letter (7.27 or 7.5 in); a table is at
 # 8 pt and wraps its headers after `_ . / ,` instead of scrolling; a table whose headers
-# cannot fit side by side so (.tight) wraps them anywhere, one whose numbers cannot (.wide)
-# wraps inside them too; no background, no link bar.
+# cannot fit side by side so (.tight) wraps them anywhere; one whose columns cannot stand
+# side by side prints as several tables of a few columns each (.print-only), each led by
+# the first column, and a column too wide alone (.wide) wraps inside its numbers too; no
+# background, no link bar.
 # tests/python/test_report_print.py prints it to PDF and measures the pages.
 PAGE_CSS = (
     "*,*::before,*::after{box-sizing:border-box}"
@@ -369,10 +371,10 @@ PAGE_CSS = (
     "table{border-collapse:collapse;margin:0.5em 0;font-size:0.9em}"
     "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
     "th{background:#eee}.skip{color:#777;font-style:italic}"
-    "nav a{margin-right:1em;display:inline-block}"
+    "nav a{margin-right:1em;display:inline-block}.print-only{display:none}"
     "@page{margin:0.5in}"
     "@media print{body{max-width:none;padding:0;font-size:10pt;background:none;color:#000}"
-    "nav{display:none}img{width:var(--w,100%);max-width:100%}"
+    "nav,.screen-only{display:none}.print-only{display:block}img{width:var(--w,100%);max-width:100%}"
     ".scroll{overflow:visible}table{font-size:8pt;max-width:100%}"
     "td,th{padding:1px 3px;overflow-wrap:break-word}th{background:none}"
     ".tight th,.wide td,.wide th{overflow-wrap:anywhere}"
@@ -401,21 +403,40 @@ PRINT_TABLE_PT = 520
 _BREAK = re.compile(r"\s+|(?<=[_./,])(?=[A-Za-z{\[])")
 
 
-def _print_width(rows, header=None):
-    """Points the table's columns need side by side in print, wrapped where they may wrap."""
-    if not rows:
-        return 0
+def _print_needs(header, rows, with_header=True):
+    """Points each column needs in print, wrapped where it may wrap (padding included)."""
     longest = lambda cells, pt: [pt * max(len(w) for c in col for w in _BREAK.split(c)) for col in cells]
-    need = longest(zip(*[[str(c) for c in row] for row in rows]), 4.6)
-    if header is not None:
+    need = longest(zip(*[[str(c) for c in row] for row in rows]), 4.6) if rows else [0] * len(header)
+    if with_header:
         need = [max(a, b) for a, b in zip(need, longest([[str(h)] for h in header], 5.0))]
-    return sum(w + 8 for w in need)
+    return [w + 8 for w in need]
 
 
 def _print_class(header, rows):
-    if _print_width(rows) > PRINT_TABLE_PT:
-        return " wide"
-    return " tight" if _print_width(rows, header) > PRINT_TABLE_PT else ""
+    if sum(_print_needs(header, rows, with_header=False)) > PRINT_TABLE_PT:
+        return "wide"
+    return "tight" if sum(_print_needs(header, rows)) > PRINT_TABLE_PT else ""
+
+
+def _column_groups(header, rows):
+    """The columns in groups that fit the printed page side by side, each led by the first
+    column (what a row is: the run, the value); one group when they all fit."""
+    need = _print_needs(header, rows)
+    groups, cur, width = [], [], need[0]
+    for j in range(1, len(need)):
+        if cur and width + need[j] > PRINT_TABLE_PT:
+            groups.append([0] + cur)
+            cur, width = [], need[0]
+        cur.append(j)
+        width += need[j]
+    return groups + [[0] + cur] if cur or not groups else groups
+
+
+def _table(header, rows, cls=""):
+    out = ["<table%s><tr>%s</tr>" % (" class='%s'" % cls if cls else "",
+                                     "".join("<th>%s</th>" % _header(h) for h in header))]
+    out += ["<tr>%s</tr>" % "".join("<td>%s</td>" % _cell(c) for c in row) for row in rows]
+    return out + ["</table>"]
 
 
 def _cell(text):
@@ -455,11 +476,17 @@ def html_page(title, sections, outdir):
                            % (html.escape(b[2]), width, base64.b64encode(raw).decode(), _inline(b[2]),
                               html.escape(b[1])))
             else:
-                out.append("<div class='scroll%s'><table><tr>%s</tr>"
-                           % (_print_class(b[1], b[2]),
-                              "".join("<th>%s</th>" % _header(h) for h in b[1])))
-                for row in b[2]:
-                    out.append("<tr>%s</tr>" % "".join("<td>%s</td>" % _cell(c) for c in row))
-                out.append("</table></div>")
+                header, rows = b[1], b[2]
+                groups = _column_groups(header, rows)
+                if len(groups) == 1:
+                    out += ["<div class='scroll'>"] + _table(header, rows, _print_class(header, rows)) + ["</div>"]
+                    continue
+                # too wide for the printed page: on screen it scrolls, in print it is
+                # several tables of a few columns each
+                out += ["<div class='scroll screen-only'>"] + _table(header, rows) + ["</div><div class='print-only'>"]
+                for g in groups:
+                    sub_h, sub_r = [header[j] for j in g], [[row[j] for j in g] for row in rows]
+                    out += _table(sub_h, sub_r, _print_class(sub_h, sub_r))
+                out.append("</div>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"

@@ -13,7 +13,7 @@ set(prefix ${WORK}/prefix)
 run(${CMAKE_COMMAND} --install ${BUILD} --prefix ${prefix})
 foreach(must include/slung/version.hpp include/slung/sim/run.hpp share/slung/analysis/report.py
              share/slung/analysis/slung_analysis/stats.py share/slung/analysis/slung_analysis/figures.py
-             share/slung/analysis/slung_analysis/text.py)
+             share/slung/analysis/slung_analysis/text.py share/slung/analysis/slung_analysis/style.py)
   if(NOT EXISTS ${prefix}/${must})
     message(FATAL_ERROR "not installed: ${must}")
   endif()

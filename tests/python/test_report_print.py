@@ -2,7 +2,7 @@
 pdfinfo and pdftohtml -xml (poppler-utils): every figure is on a page, inside the margins and
 printed at its own width (the PNG's pixels over its dpi, at most 7 in: its fonts print at
 >= 8 pt, test_figures_print), no text below 8 pt, no word outside the page's text box (a
-table wraps rather than being cut) and no page dark. On Letter (Chromium's default) and A4."""
+table wraps, or prints as several, rather than being cut) and no page dark. On Letter (Chromium's default) and A4."""
 import json
 import math
 import os
@@ -140,31 +140,36 @@ def test_report_prints_every_figure_at_its_own_size_inside_the_page(report, pape
         assert fmt(q["median"]) in words, (role, fmt(q["median"]))
 
 
-def digits(m):
-    return sum(c.isdigit() for pg in m["pages"] for _, w in pg["words"] for c in w)
+def missing(m, values):
+    """The values not printed whole (as a word of their own) on any page."""
+    words = set(" ".join(w for pg in m["pages"] for _, w in pg["words"]).split())
+    return [v for v in values if v not in words]
 
 
 def wide_table(n_cols, n_rows):
-    """A Section with a table of n_cols columns of numbers, and the number of digits it holds."""
+    """A Section with a table of n_cols columns of numbers, and its numbers."""
     from slung_analysis import text
     s = text.Section("wide", "A wide table")
     header = ["run"] + ["metric_%02d" % k for k in range(n_cols - 2)] + ["_".join(["a_very_long_column_name"] * 3)]
     rows = [[r] + ["%.6f" % (1234.5 + r + k) for k in range(n_cols - 1)] for r in range(n_rows)]
     s.table(header, rows)
-    return s, sum(c.isdigit() for cell in header + [x for row in rows for x in row] for c in str(cell))
+    return s, [v for row in rows for v in row[1:]]
 
 
-def test_a_table_wider_than_the_page_wraps_inside_it(tmp_path):
-    """40 columns of numbers cannot print side by side on 7.5 in: the table wraps inside its
-    cells, at 8 pt, and no word leaves the page (on screen it scrolls: test_report_layout)."""
+def test_a_table_wider_than_the_page_prints_as_several(tmp_path):
+    """40 columns of numbers cannot print side by side on 7.5 in: in print they are several
+    tables of a few columns each, led by the run column, every number whole, no word off the
+    page (on screen the table scrolls in its box: test_report_layout)."""
     from slung_analysis import text
-    s, n_digits = wide_table(40, 5)
+    s, values = wide_table(40, 5)
     page = text.html_page("wide", [s], str(tmp_path))
-    assert "scroll wide" in page
+    assert "print-only" in page
     m = measure(print_pdf(page, "letter", tmp_path, "wide"), tmp_path)
     found = problems(m, "letter")
     assert not found, "\n".join(found)
-    assert digits(m) == n_digits  # every digit of the table is on the page, none cut off at its edge
+    assert missing(m, values) == []
+    words = " ".join(w for pg in m["pages"] for _, w in pg["words"]).split()
+    assert words.count("run") >= 4  # a table per few columns, each with its run column
 
 
 def without_print_rules(page):
@@ -178,10 +183,10 @@ def test_the_check_sees_a_report_printed_without_its_print_rules(report, tmp_pat
     not their own, and a wide table is cut at the page's edge: the checks above say so."""
     out, summary = report
     from slung_analysis import text
-    s, n_digits = wide_table(40, 5)
+    s, values = wide_table(40, 5)
     m = measure(print_pdf(without_print_rules(text.html_page("w", [s], str(tmp_path))), "letter", tmp_path,
                           "bare_wide"), tmp_path)
-    assert digits(m) < n_digits
+    assert missing(m, values)
     m = measure(print_pdf(without_print_rules((out / "report.html").read_text()), "letter", tmp_path, "bare"),
                 tmp_path)
     images = [im for pg in m["pages"] for im in pg["images"]]
