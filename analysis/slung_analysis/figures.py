@@ -20,7 +20,7 @@ from matplotlib.patches import Rectangle  # noqa: E402
 
 from .results import FLIPPED_OK  # noqa: E402
 from .stats import fmt, short  # noqa: E402
-from .style import CATEGORIES, MAX_HEIGHT, STYLE, WIDTH, with_unit  # noqa: E402
+from .style import CATEGORIES, DIMENSIONLESS, MAX_HEIGHT, STYLE, WIDTH, with_unit  # noqa: E402
 
 # pixels per inch of the PNGs: a 7-inch figure is 1400 px, sharp in print and on screen
 DPI = 200
@@ -296,6 +296,13 @@ def distribution(ds, roles, plabel):
     return _one_or_list(figs)
 
 
+def _panel_title(name, value):
+    """"delta = 3", "mass = 0.2 kg": a panel's value of the third parameter, its unit after it."""
+    lab, _, unit = name.rpartition(" (") if name.endswith(")") else (name, "", "")
+    unit = unit[:-1] if unit else ""
+    return "%s = %s%s" % (short(lab or name), value, " " + unit if unit and unit != DIMENSIONLESS else "")
+
+
 @_styled
 def gain_map(cells, names, metric_label, better="low"):
     """Heatmap of the cells' medians, one panel per z value (shared colour
@@ -353,7 +360,7 @@ def gain_map(cells, names, metric_label, better="low"):
             ax.set_xlabel(_wrap(names[0], 45 * (3 - ncol)))
             ax.set_ylabel(_wrap(names[1], int(row_h * 12)))
             if zl is not None:
-                ax.set_title("%s = %s" % (short(names[2]), zl[c]), fontsize=10)
+                ax.set_title(_panel_title(names[2], zl[c]), fontsize=10)
         if im is not None and cells.scale is not None:
             fig.colorbar(im, ax=list(axs), label=_wrap("median " + metric_label, int(row_h * 12)),
                          shrink=0.9)
