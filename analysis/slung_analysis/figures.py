@@ -248,12 +248,13 @@ def failure_rate(fr, plabel):
                 ax.bar(range(len(labels)), h, bottom=bottom, label=kk, color=cause_color(kk))
                 bottom += h
             _tick_labels(ax, labels, kind)
-            ax.set_ylim(0, 1.12)
+            # a label per bar: upright while they fit beside each other, else turned (more room above)
+            turn = len(labels) * 6 > (45 if ncol == 2 else 90)
+            ax.set_ylim(0, 1.4 if turn else 1.12)
+            ax.set_yticks(np.linspace(0, 1, 6))  # a rate: no tick above 1 in the labels' room
             ax.set_xlabel(_wrap(plabel(lab), 45 if ncol == 2 else 90))
             ax.set_ylabel("failure rate (dimensionless)")
             ax.grid(alpha=0.3, axis="y")
-            # a label per bar: upright while they fit beside each other, else turned
-            turn = len(labels) * 6 > (45 if ncol == 2 else 90)
             for b, row in enumerate(rows):
                 ax.text(b, bottom[b] + 0.02, "%d/%d" % (row["n_failed"], row["n"]), ha="center",
                         va="bottom", fontsize=8, rotation=90 if turn else 0)
