@@ -55,14 +55,16 @@ class Report:
         return s
 
     def savefig(self, name, plot, *args):
-        """Saves figures.<plot>(*args) as `name`. Without drawing neither it
-        nor matplotlib runs (most of a report's time) and the name is still
-        returned, so the prose is the same."""
-        if self.draw:
-            from slung_analysis import figures
-            figures.save(getattr(figures, plot)(*args), os.path.join(self.outdir, name))
-            self.summary["figures"].append(name)
-        return name
+        """Saves figures.<plot>(*args) as `name`: `name`, or the list of names
+        where the figure is several (name, name_2.png, ...). Without drawing
+        neither it nor matplotlib runs (most of a report's time) and `name`
+        is returned, so the prose is the same."""
+        if not self.draw:
+            return name
+        from slung_analysis import figures
+        names = figures.save(getattr(figures, plot)(*args), os.path.join(self.outdir, name))
+        self.summary["figures"] += names
+        return names[0] if len(names) == 1 else names
 
     def _numbers(self, s, numbers):
         """The section's numbers with their summary entries added, or None

@@ -8,6 +8,7 @@ import base64
 import html
 import os
 import re
+import struct
 
 from . import columns
 from .stats import fmt
@@ -26,7 +27,11 @@ class Section:
         self.blocks.append(("table", header, rows))
 
     def fig(self, name, caption):
-        self.blocks.append(("fig", name, caption))
+        """One figure, or a list of files: one figure split over several (each captioned)."""
+        names = name if isinstance(name, list) else [name]
+        for k, n in enumerate(names):
+            part = " (part %d of %d)" % (k + 1, len(names)) if len(names) > 1 else ""
+            self.blocks.append(("fig", n, caption + part))
 
     def skip(self, reason):
         self.skipped = reason
@@ -94,8 +99,8 @@ def tuning(s, t, figs):
     s.table(["", "in sample (%d runs)" % int(a["inner_runs"]),
              "out of sample (%d runs)" % int(oos["runs"]) if oos is not None else "out of sample (none)"], rows)
     s.fig(figs["tune_progress"],
-          "Left: objective of each candidate, feasible (o) or not (x), and the best feasible so far. "
-          "Right: the path of the decision variables.")
+          "Top: objective of each candidate, feasible (o) or not (x), and the best feasible so far. "
+          "Bottom: the path of the decision variables.")
     s.fig(figs["tune_candidates"],
           "The objective against the decision variable." if len(t.names) == 1 else
           "The candidates over each pair of decision variables, coloured by the objective (x: infeasible).")
@@ -334,6 +339,14 @@ def _inline(text):
 # 1200 px; figures scale down to it (never up); a table wider than the column scrolls in
 # its own box (.scroll), not the page; headers wrap, even inside a long column name.
 # tests/python/test_report_layout.py measures it in headless Chromium at 1280 and 1920 px.
+# In print each figure takes its own width (--w, from the PNG: at most 7 in, its fonts
+# >= 8 pt there), inside 0.5-in margins of A4 or Letter (7.27 or 7.5 in); a table is at
+# 8 pt and wraps its headers after `_ . / ,` instead of scrolling; a table whose headers
+# cannot fit side by side so (.tight) wraps them anywhere; one whose columns cannot stand
+# side by side prints as several tables of a few columns each (.print-only), each led by
+# the first column, and a column too wide alone (.wide) wraps inside its numbers too; no
+# background, no link bar.
+# tests/python/test_report_print.py prints it to PDF and measures the pages.
 PAGE_CSS = (
     "*,*::before,*::after{box-sizing:border-box}"
     "body{font-family:sans-serif;max-width:1200px;margin:auto;padding:1em;line-height:1.35}"
@@ -344,9 +357,77 @@ PAGE_CSS = (
     "table{border-collapse:collapse;margin:0.5em 0;font-size:0.9em}"
     "td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}"
     "th{background:#eee}.skip{color:#777;font-style:italic}"
-    "nav a{margin-right:1em;display:inline-block}"
-    "@media print{body{max-width:none;padding:0}.scroll{overflow:visible}"
-    "figure,tr{break-inside:avoid}}")
+    "nav a{margin-right:1em;display:inline-block}.print-only{display:none}"
+    "@page{margin:0.5in}"
+    "@media print{body{max-width:none;padding:0;font-size:10pt;background:none;color:#000}"
+    "nav,.screen-only{display:none}.print-only{display:block}img{width:var(--w,100%);max-width:100%}"
+    ".scroll{overflow:visible}table{font-size:8pt;max-width:100%}"
+    "td,th{padding:1px 3px;overflow-wrap:break-word}th{background:none}"
+    ".tight th,.wide td,.wide th{overflow-wrap:anywhere}"
+    "code{overflow-wrap:anywhere}figcaption{font-size:9pt}"
+    "h1,h2{break-after:avoid}figure,tr{break-inside:avoid}}")
+
+
+def png_inches(data):
+    """(width, height) in inches of a PNG from its pHYs chunk (matplotlib writes the dpi
+    there), or None without one."""
+    w, h = struct.unpack(">II", data[16:24])
+    k = data.find(b"pHYs")
+    if k < 0 or data[k + 12] != 1:  # unit 1: pixels per metre
+        return None
+    px, py = struct.unpack(">II", data[k + 4:k + 12])
+    return w / px / 0.0254, h / py / 0.0254
+
+
+# what a table needs side by side in print: 8-pt characters about 4.6 pt wide (5 in bold
+# headers), 8 pt of padding and borders a column; the page's text is 7.27 in (A4) = 523 pt
+PRINT_TABLE_PT = 520
+
+
+# where a cell may wrap: at spaces, and after `_`, `.`, `/`, `,` before a letter (names,
+# not numbers: 0.0123 stays whole)
+_BREAK = re.compile(r"\s+|(?<=[_./,])(?=[A-Za-z{\[])")
+
+
+def _print_needs(header, rows, with_header=True):
+    """Points each column needs in print, wrapped where it may wrap (padding included)."""
+    longest = lambda cells, pt: [pt * max(len(w) for c in col for w in _BREAK.split(c)) for col in cells]
+    need = longest(zip(*[[str(c) for c in row] for row in rows]), 4.6) if rows else [0] * len(header)
+    if with_header:
+        need = [max(a, b) for a, b in zip(need, longest([[str(h)] for h in header], 5.0))]
+    return [w + 8 for w in need]
+
+
+def _print_class(header, rows):
+    if sum(_print_needs(header, rows, with_header=False)) > PRINT_TABLE_PT:
+        return "wide"
+    return "tight" if sum(_print_needs(header, rows)) > PRINT_TABLE_PT else ""
+
+
+def _column_groups(header, rows):
+    """The columns in groups that fit the printed page side by side, each led by the first
+    column (what a row is: the run, the value); one group when they all fit."""
+    need = _print_needs(header, rows)
+    groups, cur, width = [], [], need[0]
+    for j in range(1, len(need)):
+        if cur and width + need[j] > PRINT_TABLE_PT:
+            groups.append([0] + cur)
+            cur, width = [], need[0]
+        cur.append(j)
+        width += need[j]
+    return groups + [[0] + cur] if cur or not groups else groups
+
+
+def _table(header, rows, cls=""):
+    out = ["<table%s><tr>%s</tr>" % (" class='%s'" % cls if cls else "",
+                                     "".join("<th>%s</th>" % _header(h) for h in header))]
+    out += ["<tr>%s</tr>" % "".join("<td>%s</td>" % _cell(c) for c in row) for row in rows]
+    return out + ["</table>"]
+
+
+def _cell(text):
+    """A table cell that may wrap inside a long name (after `_`, `.`, `/`, `,`)."""
+    return re.sub(r"([_./,])(?=[A-Za-z{\[])", r"\1<wbr>", html.escape(str(text)))
 
 
 def _header(text):
@@ -373,15 +454,25 @@ def html_page(title, sections, outdir):
                 out.append("<p>%s</p>" % _inline(b[1]))
             elif b[0] == "fig":
                 with open(os.path.join(outdir, b[1]), "rb") as f:
-                    data = base64.b64encode(f.read()).decode()
-                out.append("<figure><img alt='%s' src='data:image/png;base64,%s'>"
+                    raw = f.read()
+                size = png_inches(raw)
+                width = " style='--w:%.2fin'" % size[0] if size else ""
+                out.append("<figure><img alt='%s'%s src='data:image/png;base64,%s'>"
                            "<figcaption>%s (%s)</figcaption></figure>"
-                           % (html.escape(b[2]), data, _inline(b[2]), html.escape(b[1])))
+                           % (html.escape(b[2]), width, base64.b64encode(raw).decode(), _inline(b[2]),
+                              html.escape(b[1])))
             else:
-                out.append("<div class='scroll'><table><tr>%s</tr>"
-                           % "".join("<th>%s</th>" % _header(h) for h in b[1]))
-                for row in b[2]:
-                    out.append("<tr>%s</tr>" % "".join("<td>%s</td>" % html.escape(str(c)) for c in row))
-                out.append("</table></div>")
+                header, rows = b[1], b[2]
+                groups = _column_groups(header, rows)
+                if len(groups) == 1:
+                    out += ["<div class='scroll'>"] + _table(header, rows, _print_class(header, rows)) + ["</div>"]
+                    continue
+                # too wide for the printed page: on screen it scrolls, in print it is
+                # several tables of a few columns each
+                out += ["<div class='scroll screen-only'>"] + _table(header, rows) + ["</div><div class='print-only'>"]
+                for g in groups:
+                    sub_h, sub_r = [header[j] for j in g], [[row[j] for j in g] for row in rows]
+                    out += _table(sub_h, sub_r, _print_class(sub_h, sub_r))
+                out.append("</div>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
