@@ -5,6 +5,7 @@
 #include <slung/scenario.hpp>
 #include <slung/sweep/checkpoint.hpp>
 #include <slung/sweep/executor.hpp>
+#include <slung/sweep/journaled_run.hpp>
 
 #include <omp.h>
 
@@ -80,68 +81,6 @@ Options optimizer_options(const sweep::TuneSpec& t) {
   if (!algorithm_from_string(t.algorithm, o.algorithm)) throw std::logic_error("unknown algorithm " + t.algorithm);
   return o;
 }
-
-// The runs of one sweep source (inner runs of a candidate, or the
-// out-of-sample runs) through the executor; every finished one journaled.
-class InnerRunner {
- public:
-  InnerRunner(sweep::CheckpointWriter& journal, std::map<std::uint64_t, io::ResultRow>& rows, const TuneOptions& opt,
-              int threads)
-      : journal_(journal), rows_(rows), opt_(opt), threads_(threads) {}
-
-  // Runs journal indices base + j (j < n) that are not in `rows` yet; moves
-  // the rows out of `rows` in order (each is needed once), or throws
-  // Interrupted with `rows` as it was plus the runs done.
-  std::vector<io::ResultRow> run(const sweep::SweepSource& src, const std::string& key, std::uint64_t base,
-                                 std::size_t n, double& seconds, std::size_t& ran) {
-    std::vector<std::size_t> todo;
-    for (std::size_t j = 0; j < n; ++j)
-      if (!rows_.count(base + j)) todo.push_back(j);
-    if (!todo.empty()) {
-      const auto t0 = clock_type::now();
-      sweep::LocalExecutor local;
-      sweep::Executor& ex = opt_.executor ? *opt_.executor : local;
-      sweep::ExecutionContext ctx;
-      ctx.source = &src;
-      ctx.source_key = key;
-      ctx.run = &opt_.run;
-      ctx.threads = threads_;
-      ctx.stop_requested = [] { return sweep::InterruptGuard::requested(); };
-      std::mutex m;
-      std::exception_ptr error;
-      ex.execute(todo, ctx, [&](sweep::OneRun&& r) {
-        std::lock_guard<std::mutex> lk(m);
-        r.row.run += base;
-        try {
-          if (!error) journal_.write_row(r.row, false);
-        } catch (...) {
-          error = std::current_exception();
-        }
-        rows_.emplace(r.row.run, std::move(r.row));
-        ++ran;
-      });
-      if (error) std::rethrow_exception(error);
-      seconds += seconds_since(t0);
-      if (seconds_since(last_sync_) > 2.0) {
-        journal_.sync();
-        last_sync_ = clock_type::now();
-      }
-    }
-    for (std::size_t j = 0; j < n; ++j)
-      if (!rows_.count(base + j)) throw Interrupted{};
-    std::vector<io::ResultRow> out;
-    out.reserve(n);
-    for (std::size_t j = 0; j < n; ++j) out.push_back(std::move(rows_.extract(base + j).mapped()));
-    return out;
-  }
-
- private:
-  sweep::CheckpointWriter& journal_;
-  std::map<std::uint64_t, io::ResultRow>& rows_;
-  const TuneOptions& opt_;
-  int threads_;
-  clock_type::time_point last_sync_ = clock_type::now();
-};
 
 // The /params of a tuning file's rows without resolving every row's
 // scenario (docs/DECISIONS.md "Tuning"): row (c, j) is row (0, j) with
@@ -282,69 +221,51 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   const int n_uav = plan_src.n_uav;
   const io::Columns cols = sweep::columns_for(n_uav);
   const std::size_t n_inner = plan.size();
-  const std::string& out = opt.output;
-  const std::string ckpt = sweep::checkpoint_path(out);
-  const std::string hash = kJournalHashPrefix + plan.hash();
 
   TuneSummary sum;
-  sum.output = out;
+  sum.output = opt.output;
   sum.inner_runs = n_inner;
 
-  // ---- preflight: every refusal before any run
-  sweep::check_threads(opt.threads);
-  std::error_code ec;
-  if (out.empty()) throw InputError("--output", "no output file given");
-  sweep::check_output_kind(out);
-  if (const std::optional<long> pid = sweep::checkpoint_lock_holder(ckpt)) throw sweep::second_writer(out, *pid);
-  const bool out_exists = fs::exists(out, ec), ck_exists = sweep::checkpoint_exists(ckpt);
-  sweep::CheckpointHeader hdr;
-  hdr.spec_hash = hash;
-  hdr.n_runs_total = n_inner;
-  hdr.n_uav = n_uav;
-  hdr.n_metrics = cols.metrics.size();
-  hdr.n_uub = cols.uub.size();
-  std::map<std::uint64_t, io::ResultRow> rows;  // journal index → row, until its candidate is in the file
-  std::optional<sweep::CheckpointWriter> journal;
-  if (opt.resume && ck_exists) {
-    sweep::CheckpointContents c = sweep::read_checkpoint(ckpt);
-    if (c.header.spec_hash != hdr.spec_hash || c.header.n_runs_total != n_inner ||
-        c.header.n_metrics != hdr.n_metrics || c.header.n_uub != hdr.n_uub)
-      throw InputError("--resume", "refusing to resume: " + ckpt + " was not made by `slung tune` of this spec (" +
-                                       c.header.spec_hash + ", this one " + hash + "); use --overwrite to start again");
-    for (io::ResultRow& r : c.rows) rows.emplace(r.run, std::move(r));
-    if (c.torn_tail) log << sweep::dropped_records_note(ckpt, c.valid_end, c.file_size, c.rows.size()) << '\n';
-    journal.emplace(sweep::CheckpointWriter::append(ckpt, c.valid_end));
-  } else if (opt.resume && out_exists) {
-    io::ResultsReader r(out);
-    if (r.info().spec_hash != plan.hash())
-      throw InputError("--resume", "refusing to resume: " + out + " was made by a different spec");
+  // ---- the output, the journal, the resume decision: the engine's (every refusal before any run)
+  sweep::RunnerOptions ro;
+  ro.output = opt.output;
+  ro.threads = opt.threads;
+  ro.resume = opt.resume;
+  ro.overwrite = opt.overwrite;
+  ro.progress = sweep::ProgressMode::none;  // a line per candidate instead
+  ro.run = opt.run;
+  ro.log = opt.log;
+  ro.resume_hint = opt.resume_hint;
+  ro.executor = opt.executor;
+  sweep::JournaledRun engine(sweep::JournalIdentity{kJournalHashPrefix + plan.hash(), plan.hash(), n_inner, n_uav}, ro);
+  if (engine.already_complete()) {
     sum.already_complete = true;
-    log << "slung: " << out << " is already complete; nothing to resume\n";
     return sum;
-  } else {
-    if (!opt.resume && !opt.overwrite) {
-      if (out_exists) throw InputError("--output", out + " exists; use --overwrite to replace it or --resume to finish it");
-      if (ck_exists)
-        throw InputError("--output", "a checkpoint of an unfinished tuning exists: " + ckpt +
-                                         "; use --resume to finish it or --overwrite to start again");
-    }
-    sweep::prepare_output(out, true);
-    journal.emplace(sweep::CheckpointWriter::create(ckpt, hdr));
   }
-  if (!rows.empty()) log << "slung: resuming: " << rows.size() << " inner runs in " << ckpt << '\n';
-
-  const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
-  sum.threads = threads;
-  sweep::InterruptGuard signals;
-  InnerRunner inner(*journal, rows, opt, threads);
+  sum.threads = engine.threads();
   CandidateSources sources(plan);
-  // Rows go to the file as each candidate finishes (the search visits them
-  // in order), so memory holds one candidate's rows, not the tuning's.
-  io::ResultsFileWriter file(out, cols);
-  const auto append = [&](const std::vector<io::ResultRow>& rs) {
+  // One batch: every run of `src`, journaled from `journal_base`, rows
+  // `file_base` + j of the file (the search visits candidates in order, so
+  // memory holds one candidate's rows, not the tuning's). Throws Interrupted
+  // when the batch did not finish.
+  const auto run_batch = [&](const sweep::SweepSource& src, const std::string& key, std::uint64_t journal_base,
+                             std::uint64_t file_base, std::size_t& ran) {
+    sweep::Batch b;
+    b.source = &src;
+    b.key = key;
+    b.journal_base = journal_base;
+    b.file_base = file_base;
+    b.trajectories = false;
+    for (std::size_t j = 0; j < src.size; ++j) b.runs.push_back(j);
+    std::vector<io::ResultRow> rows;
+    rows.reserve(src.size);
     const auto t0 = clock_type::now();
-    for (const io::ResultRow& r : rs) file.append(r);
-    sum.write_seconds += seconds_since(t0);
+    const sweep::BatchResult r = engine.run(b, [&rows](const io::ResultRow& row) { rows.push_back(row); });
+    if (r.ran) sum.run_seconds += seconds_since(t0);
+    ran = r.ran;
+    sum.runs_done += r.ran;
+    if (!r.complete) throw Interrupted{};
+    return rows;
   };
 
   // ---- the search: one problem call per distinct candidate, in NLopt's order
@@ -356,12 +277,10 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
     const std::size_t c = xs.size();
     const auto t0 = clock_type::now();
     xs.push_back(x);
-    const std::size_t ran_before = sum.runs_done;
     const std::string key = CandidateSources::key(x, false);
-    const std::vector<io::ResultRow> cand =
-        inner.run(sources(key), key, c * n_inner, n_inner, sum.run_seconds, sum.runs_done);
-    const bool from_journal = sum.runs_done == ran_before;
-    append(cand);  // numbered c n_inner + j already, as journaled
+    std::size_t ran = 0;
+    const std::vector<io::ResultRow> cand = run_batch(sources(key), key, c * n_inner, c * n_inner, ran);
+    const bool from_journal = ran == 0;
     sum.resumed_candidates += from_journal;
     figures.push_back(evaluate(t, cand, cols));
     const Figures& f = figures.back();
@@ -400,8 +319,7 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
     // NLopt refused the arguments before the first candidate: nothing ran, so
     // bad input (exit 2), and a journal this call made goes again.
     if (!xs.empty()) throw;
-    journal->close();
-    if (!(opt.resume && ck_exists)) fs::remove(ckpt, ec);
+    engine.abandon();
     throw InputError("tune", plan.source() + ": the search cannot start: " + e.what() + "; nothing ran",
                      InputError::Verbatim{});
   }
@@ -410,16 +328,16 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   sum.stop_reason = result.stop_reason;
   // "Interrupted" only after a signal; a search that ends short otherwise is an error, not a pause.
   if (!sweep::InterruptGuard::requested() && (figures.size() < xs.size() || xs.empty())) {
-    journal->close();
+    engine.keep_journal();
     throw std::runtime_error("the search ended after " + std::to_string(figures.size()) +
-                             " candidates with no signal received (NLopt: " + result.stop_reason +
-                             "); the finished inner runs are kept in " + ckpt);
+                             " candidates with no signal received (NLopt: " + result.stop_reason + ")" +
+                             engine.kept_hint());
   }
   if (sweep::InterruptGuard::requested() || figures.size() < xs.size() || xs.empty()) {
-    journal->close();
+    engine.keep_journal();
     sum.interrupted = true;
     sum.wall_seconds = seconds_since(t_start);
-    log << "slung: interrupted after " << figures.size() << " candidates, kept in " << ckpt << '\n';
+    log << "slung: interrupted after " << figures.size() << " candidates, kept in " << engine.checkpoint() << '\n';
     if (!opt.resume_hint.empty()) log << "slung: finish the tuning with: " << opt.resume_hint << '\n';
     return sum;
   }
@@ -429,16 +347,17 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   sum.in_sample = figures[sum.best];
 
   // ---- the out-of-sample check: the best candidate on fresh inner runs
+  const std::size_t n_cand = xs.size(), n_search = n_cand * n_inner;
   std::vector<io::ResultRow> oos_rows;
   if (t.out_of_sample_samples > 0) {
     try {
       const std::string key = CandidateSources::key(sum.best_x, true);
-      const sweep::SweepSource& src = sources(key);
-      oos_rows = inner.run(src, key, kOutOfSampleBase, src.size, sum.run_seconds, sum.runs_done);
+      std::size_t ran = 0;
+      oos_rows = run_batch(sources(key), key, kOutOfSampleBase, n_search, ran);
     } catch (const Interrupted&) {
-      journal->close();
+      engine.keep_journal();
       sum.interrupted = true;
-      log << "slung: interrupted in the out-of-sample check, kept in " << ckpt << '\n';
+      log << "slung: interrupted in the out-of-sample check, kept in " << engine.checkpoint() << '\n';
       if (!opt.resume_hint.empty()) log << "slung: finish the tuning with: " << opt.resume_hint << '\n';
       return sum;
     }
@@ -446,10 +365,8 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
     sum.out_of_sample = evaluate(t, oos_rows, cols);
   }
 
-  // ---- the file: candidates' runs (appended above), then the out-of-sample runs
-  const std::size_t n_cand = xs.size(), n_search = n_cand * n_inner, n_oos = oos_rows.size();
-  for (std::size_t k = 0; k < n_oos; ++k) oos_rows[k].run = n_search + k;  // journaled from kOutOfSampleBase
-  append(oos_rows);
+  // ---- the file: candidates' runs, then the out-of-sample runs (in the file already), /params, /tune
+  const std::size_t n_oos = oos_rows.size();
   const sweep::SweepSource file_src =
       sweep::tuning_source(sources.inner(), xs, sources.out_of_sample(), sum.has_out_of_sample ? &sum.best_x : nullptr);
   std::vector<std::string> decision_paths;
@@ -523,18 +440,11 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
     groups.push_back(go);
   }
 
-  io::FileInfo info = sweep::base_file_info(file_src);
-  info.threads = threads;
-  info.ranks = opt.executor ? opt.executor->ranks() : 1;
   const auto t_write = clock_type::now();
-  journal->sync();
   const FileParams params(file_src, t, n_cand, n_inner);
-  file.finish(info, [&](std::size_t i) { return params.json(i); }, [&](std::size_t i) { return params.leaves(i); },
-               sweep::param_doc, groups);
-  sum.write_seconds += seconds_since(t_write);
-  if (std::remove(ckpt.c_str()) != 0)
-    log << "slung: warning: wrote " << out << " but cannot remove " << ckpt << ": " << std::strerror(errno) << '\n';
-  journal->release();
+  engine.finish(sweep::base_file_info(file_src), [&](std::size_t i) { return params.json(i); },
+                [&](std::size_t i) { return params.leaves(i); }, sweep::param_doc, groups);
+  sum.write_seconds = seconds_since(t_write);
   sum.wall_seconds = seconds_since(t_start);
   return sum;
 }
