@@ -180,7 +180,7 @@ TEST(TuneOptimizer, BudgetStopAndErrors) {
   EXPECT_THROW(minimize({var("x", 0, 1, 0.5)}, 1, wrong, opts(Algorithm::cobyla, 10)), std::logic_error);
 }
 
-// NLopt's own limits (sweep::nlopt_limit_broken) refuse before any point, at
+// NLopt's own limits (tune::nlopt_limit_broken) refuse before any point, at
 // the edge where NLopt itself starts refusing: bobyqa's first step 0.5 runs,
 // just above it is refused; crs2 with n + 1 points runs, with n is refused.
 TEST(TuneOptimizer, NLoptLimitsRefuseBeforeAnyPointAndOnlyBeyondTheEdge) {
@@ -240,7 +240,7 @@ TEST(TuneFigures, StatisticsOverTheInnerRunsAndTheScaledViolation) {
   slung::io::Columns cols;
   cols.metrics = {{"tracking_settled_max", "m", ""}, {"tension_max", "N", ""}};
   cols.uub = {{"conditions_hold", "1", ""}};
-  slung::sweep::TuneSpec t;
+  slung::tune::TuneSpec t;
   t.objective.metric = "tracking_settled_max";
   t.objective.statistic.kind = slung::stats::Statistic::Kind::max;
   t.objective.ok_runs_only = true;

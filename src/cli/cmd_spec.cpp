@@ -1,6 +1,7 @@
 // slung validate / expand / schema: look at a sweep spec without running it.
 #include "cli.hpp"
 #include <slung/sweep/spec.hpp>
+#include <slung/tune/spec.hpp>
 
 #include <algorithm>
 #include <fstream>
@@ -77,13 +78,13 @@ int do_validate(const SpecArgs& a) {
             << "  spec hash:   " << plan.hash() << '\n';
   for (const sweep::Expectation& x : plan.expectations())
     std::cout << "  expect:      " << x.name << ": must be " << x.bound.text() << '\n';
-  if (const sweep::TuneSpec* t = plan.tune()) {  // slung tune: what it searches, and how much it may cost
+  if (const tune::TuneSpec* t = tune::tune_spec(plan)) {  // slung tune: what it searches, and how much it may cost
     std::cout << "  tune:        " << (t->objective.maximize ? "maximize " : "minimize ") << t->objective.name << " by "
               << t->algorithm << ", at most " << t->settings.max_evaluations << " evaluations x " << plan.size()
               << " inner runs";
     if (t->out_of_sample_samples) std::cout << " (+ " << t->out_of_sample_samples << " design rows out of sample)";
     std::cout << '\n';
-    for (const sweep::TuneVariable& v : t->vary)
+    for (const tune::TuneVariable& v : t->vary)
       std::cout << "    vary       " << v.path << " in [" << v.lower << ", " << v.upper << "]"
                 << (v.log_scale ? " log" : "") << (v.integer ? " integer" : "") << ", from " << v.start << '\n';
     for (const sweep::Expectation& c : t->constraints)

@@ -31,7 +31,7 @@ struct PreparedTune {
 std::unique_ptr<PreparedTune> prepare_tune(const TuneOpts& o) {
   sweep::check_threads(o.threads);
   sweep::SweepPlan plan = sweep::SweepPlan::from_file(o.spec);
-  if (!plan.tune())
+  if (!tune::tune_spec(plan))
     throw InputError("tune", o.spec + ": the spec has no `tune` block: nothing to tune (`slung run` runs its design)",
                      InputError::Verbatim{});
   plan.validate_all(false);

@@ -35,62 +35,22 @@ io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultR
 
 }  // namespace
 
+namespace {
+std::vector<FileSourceReader>& file_source_readers() {
+  static std::vector<FileSourceReader> readers;
+  return readers;
+}
+}  // namespace
+
+void register_file_source(FileSourceReader reader) { file_source_readers().push_back(std::move(reader)); }
+
 SweepSource source_from_file(const io::ResultsReader& reader) {
   const std::string& text = reader.info().spec;
   const std::string name = reader.path() + " (stored spec)";
   const SweepPlan plan = SweepPlan::from_json(parse_json_text(text, name), name);
-  if (!plan.tune()) return source_from_plan(plan);
-  std::vector<std::vector<double>> columns;
-  for (const TuneVariable& v : plan.tune()->vary) columns.push_back(reader.numeric_column("/tune/x/" + v.path));
-  std::vector<std::vector<double>> xs(columns.empty() ? 0 : columns[0].size());
-  for (std::size_t c = 0; c < xs.size(); ++c)
-    for (const auto& col : columns) xs[c].push_back(col[c]);
-  const std::vector<double> sample = reader.numeric_column("/tune/sample");
-  const std::vector<double> candidate = reader.numeric_column("/tune/candidate");
-  const auto first_oos = std::find(sample.begin(), sample.end(), 1.0);
-  if (first_oos == sample.end()) return tuning_source(plan, xs);
-  const auto best = static_cast<std::size_t>(candidate.at(static_cast<std::size_t>(first_oos - sample.begin())));
-  return tuning_source(plan, xs, &xs.at(best));
-}
-
-SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
-                          const std::vector<double>* oos_x) {
-  std::shared_ptr<const ExpandedPlan> oos;
-  if (oos_x) oos = std::make_shared<ExpandedPlan>(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
-  return tuning_source(std::make_shared<ExpandedPlan>(plan), xs, oos, oos_x);
-}
-
-ExpandedPlan::ExpandedPlan(const SweepPlan& p) : plan(p) {
-  runs.reserve(plan.size());
-  for (std::size_t i = 0; i < plan.size(); ++i) runs.push_back(plan.run(i));
-}
-
-SweepSource tuning_source(std::shared_ptr<const ExpandedPlan> inner, const std::vector<std::vector<double>>& xs,
-                          std::shared_ptr<const ExpandedPlan> oos, const std::vector<double>* oos_x) {
-  SweepSource s = source_from_plan(inner->plan);
-  const std::size_t n_inner = inner->runs.size(), n_search = n_inner * xs.size();
-  // Row i → (the plan it comes from, its run there, the decision values).
-  struct Rows {
-    std::shared_ptr<const ExpandedPlan> inner, oos;
-    std::vector<std::vector<double>> xs;
-    std::vector<double> oos_x;
-    std::size_t n_inner, n_search;
-    const PlannedRun& planned(std::size_t i) const {
-      return i < n_search ? inner->runs[i % n_inner] : oos->runs.at(i - n_search);
-    }
-    PlannedRun run(std::size_t i) const {
-      return i < n_search ? inner->plan.with_values(planned(i), xs[i / n_inner])
-                          : oos->plan.with_values(planned(i), oos_x);
-    }
-  };
-  if (!oos_x) oos = nullptr;
-  auto rows = std::make_shared<Rows>(Rows{inner, oos, xs, oos_x ? *oos_x : std::vector<double>{}, n_inner, n_search});
-  s.size = n_search + (oos ? oos->runs.size() : 0);
-  s.scenario = [rows](std::size_t i) { return scenario_from_json(rows->run(i).scenario); };
-  s.seed = [rows](std::size_t i) { return rows->planned(i).seed; };
-  s.extra_params = [rows](std::size_t i) { return rows->planned(i).varied_object(); };
-  for (const TuneVariable& v : inner->plan.tune()->vary) s.varied.push_back(v.path);
-  return s;
+  for (const FileSourceReader& r : file_source_readers())
+    if (std::optional<SweepSource> s = r(plan, reader)) return std::move(*s);
+  return source_from_plan(plan);
 }
 
 void write_single_run(const std::string& output, const SweepSource& src, const OneRun& run,

@@ -22,7 +22,6 @@ namespace slung::sweep {
 
 namespace {
 
-constexpr std::size_t kMaxRunsWithoutForce = 1000000;
 // Beyond this even --force refuses: indices and the LHS table must fit.
 constexpr std::size_t kMaxRunsHard = std::size_t(1) << 40;
 
@@ -169,8 +168,7 @@ struct SweepPlan::Impl {
   OutputOptions output;
   bool fail_on_failed = false;
   std::vector<Expectation> expect;
-  std::optional<TuneSpec> tune;
-  std::vector<Param> tune_params;  ///< aligned with tune->vary
+  std::map<std::string, std::shared_ptr<const SpecExtension>> extensions;  ///< by block key
   std::set<std::string> varied;    ///< the paths of grid, zip and random.vary (claim())
   nlohmann::json canonical_json;
   int n_uav = 0;  ///< of the base scenario (metric columns depend on it)
@@ -196,7 +194,6 @@ struct SweepPlan::Impl {
   void parse_zip(const nlohmann::json& z);
   void parse_random(const nlohmann::json& r, bool have_seed);
   void parse_output(const nlohmann::json& o);
-  void parse_tune(const nlohmann::json& t);
   void make_canonical(const nlohmann::json& spec);
   void check_list_indices(const nlohmann::json& spec) const;
   std::size_t design_rows() const { return design ? design->rows() : 1; }
@@ -301,7 +298,7 @@ std::size_t checked_mul(std::size_t a, std::size_t b, const std::string& source)
 // An expectation's or objective's default name: "quantile(q=0.9) of tracking_rms (ok runs)".
 template <class X>
 std::string label(const X& x) {
-  return (x.is_failure_rate() ? x.metric : x.statistic.text() + " of " + x.metric) + (x.ok_runs_only ? " (ok runs)" : "");
+  return SpecContext::label(x.metric, x.statistic, x.is_failure_rate(), x.ok_runs_only);
 }
 
 std::string label(const Expectation& x) {
@@ -443,203 +440,52 @@ Expectation SweepPlan::Impl::parse_expectation(const nlohmann::json& e, const st
   return x;
 }
 
-const std::vector<std::string>& tune_algorithm_names() {
-  static const std::vector<std::string> names{"cobyla", "bobyqa", "sbplx", "isres", "crs2"};
-  return names;
+namespace {
+
+std::map<std::string, SpecBlockParser>& block_parsers() {
+  static std::map<std::string, SpecBlockParser> parsers;
+  return parsers;
 }
 
-std::optional<TuneLimit> nlopt_limit_broken(const std::string& algorithm, std::size_t n_variables,
-                                            const TuneSettings& s) {
-  const auto number = [](double x) {
-    std::ostringstream o;
-    o << x;
-    return o.str();
-  };
-  if (algorithm == "bobyqa" && n_variables < 2)
-    return TuneLimit{"algorithm", "bobyqa needs at least 2 decision variables; use cobyla or sbplx for one"};
-  // NLopt's BOBYQA: "insufficient space between the bounds" when a range is below twice the first step.
-  if (algorithm == "bobyqa" && s.initial_step > 0.5)
-    return TuneLimit{"initial_step", "bobyqa takes a first step of at most 0.5 (half of each variable's range, "
-                                     "so a step each way fits inside the bounds; NLopt refuses more), got " +
-                                         number(s.initial_step)};
-  // NLopt's CRS2 starts from a simplex of the population: at least n + 1 points.
-  if (algorithm == "crs2" && s.population > 0 && s.population < n_variables + 1)
-    return TuneLimit{"population", "crs2 needs a population of at least the number of decision variables + 1 = " +
-                                       std::to_string(n_variables + 1) + " (NLopt refuses fewer), got " +
-                                       std::to_string(s.population)};
-  return std::nullopt;
+}  // namespace
+
+void register_spec_block(const std::string& key, SpecBlockParser parser) { block_parsers()[key] = std::move(parser); }
+
+const std::string& SpecContext::source() const { return m_.source; }
+void SpecContext::fail(const std::string& spec_path, const std::string& message) const { m_.fail(spec_path, message); }
+void SpecContext::check_keys(const nlohmann::json& object, const std::string& spec_path, const std::string& table) const {
+  sweep::check_keys(object, spec_path, table, m_.source);
 }
-
-void SweepPlan::Impl::parse_tune(const nlohmann::json& t) {
-  if (!t.is_object()) fail("tune", std::string("expected an object {vary, objective, ...}, got ") + t.type_name());
-  check_keys(t, "tune", "tune", source);
-  TuneSpec ts;
-  const auto number = [&](const nlohmann::json& obj, const char* key, const std::string& path) {
-    return stats::number_at(obj, key, path, source);
-  };
-  if (!t.contains("vary")) fail("tune.vary", "missing: {scenario path: {bounds: [low, high]}}");
-  const auto& v = t["vary"];
-  if (!v.is_object() || v.empty()) fail("tune.vary", "expected a non-empty object {scenario path: {bounds: [low, high]}}");
-  for (auto it = v.begin(); it != v.end(); ++it) {
-    const std::string sp = "tune.vary." + it.key();
-    const Param p = lookup(it.key(), sp);
-    if (it.key() == "n_uav")
-      fail(sp, "n_uav cannot be a decision variable (the metric columns depend on it); tune one team size per spec");
-    for (const auto& u : varied)
-      if (nested(u, it.key()))
-        fail(sp, quote(it.key()) + " is also varied by the inner design (as " + quote(u) +
-                     "): a decision variable takes one value for all of a candidate's runs");
-    const ParamInfo& info = *p.info;
-    if (info.type != ParamType::number && info.type != ParamType::integer)
-      fail(sp, quote(it.key()) + " is " + info.type_text() + ": a decision variable is a number");
-    const auto& d = it.value();
-    if (!d.is_object()) fail(sp, "expected an object {bounds, scale, integer, start}, got " + json_short(d));
-    check_keys(d, sp, "tune.vary.*", source);
-    TuneVariable tv;
-    tv.path = it.key();
-    if (!d.contains("bounds")) fail(sp + ".bounds", "missing: [low, high]");
-    const auto& b = d["bounds"];
-    if (!b.is_array() || b.size() != 2 || !b[0].is_number() || !b[1].is_number() ||
-        !std::isfinite(b[0].get<double>()) || !std::isfinite(b[1].get<double>()))
-      fail(sp + ".bounds", "expected [low, high], two finite numbers, got " + json_short(b));
-    tv.lower = b[0].get<double>();
-    tv.upper = b[1].get<double>();
-    if (!(tv.lower < tv.upper))
-      fail(sp + ".bounds", "low must be below high, got " + json_short(b) + (tv.lower > tv.upper ? " (reversed?)" : ""));
-    if (d.contains("scale")) {
-      if (d["scale"] != "linear" && d["scale"] != "log")
-        fail(sp + ".scale", "expected \"linear\" or \"log\", got " + json_short(d["scale"]));
-      tv.log_scale = d["scale"] == "log";
-      if (tv.log_scale && !(tv.lower > 0)) fail(sp + ".bounds", "a log scale needs low > 0, got " + json_short(b));
-    }
-    tv.integer = info.type == ParamType::integer;
-    if (d.contains("integer")) {
-      if (!d["integer"].is_boolean()) fail(sp + ".integer", "expected true or false, got " + json_short(d["integer"]));
-      if (tv.integer && !d["integer"].get<bool>())
-        fail(sp + ".integer", quote(it.key()) + " is an integer scenario key: it cannot take fractions");
-      tv.integer = d["integer"].get<bool>();
-    }
-    if (tv.integer && (std::floor(tv.lower) != tv.lower || std::floor(tv.upper) != tv.upper))
-      fail(sp + ".bounds", "an integer variable's bounds are whole numbers, got " + json_short(b));
-    if (d.contains("start")) {
-      tv.start = number(d, "start", sp);
-    } else {
-      const nlohmann::json* base_value = at(resolved_base, it.key());
-      if (!base_value || !base_value->is_number())
-        fail(sp, "the base scenario has no number at " + quote(it.key()) + "; give `start`");
-      tv.start = base_value->get<double>();
-    }
-    if (!(tv.start >= tv.lower && tv.start <= tv.upper))
-      fail(sp + (d.contains("start") ? ".start" : ".bounds"),
-           "the start " + json_short(tv.start) + (d.contains("start") ? "" : " (the base scenario's value)") +
-               " is outside the bounds " + json_short(b) + (d.contains("start") ? "" : "; give `start` or widen them"));
-    if (tv.integer && std::floor(tv.start) != tv.start) fail(sp + ".start", "an integer variable starts at a whole number");
-    // Both ends must make valid scenarios, so no candidate is refused at run time.
-    for (const double end : {tv.lower, tv.upper}) {
-      nlohmann::json trial = base;
-      set(trial, p, tv.integer ? nlohmann::json(static_cast<std::int64_t>(end)) : nlohmann::json(end));
-      try {
-        (void)scenario_from_json(trial);
-      } catch (const InputError& e) {
-        fail(sp + ".bounds", "the scenario with " + it.key() + " = " + json_short(end) + " is invalid: " + e.what());
-      }
-    }
-    ts.vary.push_back(tv);
-    tune_params.push_back(p);
-  }
-
-  if (!t.contains("objective")) fail("tune.objective", "missing: {metric, statistic, sense}");
-  const auto& o = t["objective"];
-  if (!o.is_object()) fail("tune.objective", "expected an object {metric, statistic, sense}, got " + json_short(o));
-  check_keys(o, "tune.objective", "tune.objective", source);
-  TuneObjective& obj = ts.objective;
-  obj.metric = parse_metric(o, "tune.objective");
-  obj.statistic = parse_statistic(o, "tune.objective", obj.is_failure_rate());
-  if (o.contains("sense")) {
-    if (o["sense"] != "minimize" && o["sense"] != "maximize")
-      fail("tune.objective.sense", "expected \"minimize\" (default) or \"maximize\", got " + json_short(o["sense"]));
-    obj.maximize = o["sense"] == "maximize";
-  }
-  if (o.contains("runs")) {
-    if (o["runs"] != "all" && o["runs"] != "ok")
-      fail("tune.objective.runs", "expected \"all\" (default) or \"ok\", got " + json_short(o["runs"]));
-    obj.ok_runs_only = o["runs"] == "ok";
-  }
-  obj.name = label(obj);
-
-  if (t.contains("constraints")) {
-    const auto& c = t["constraints"];
-    if (!c.is_array()) fail("tune.constraints", std::string("expected a list of constraints, got ") + c.type_name());
-    for (std::size_t k = 0; k < c.size(); ++k) {
-      const std::string sp = "tune.constraints." + std::to_string(k);
-      if (c[k].is_object() && c[k].contains("where"))
-        fail(sp + ".where", "a constraint bounds a statistic over all of a candidate's inner runs: no `where`");
-      ts.constraints.push_back(parse_expectation(c[k], sp));
-    }
-  }
-
-  if (t.contains("algorithm")) {
-    const auto& names = tune_algorithm_names();
-    const auto& a = t["algorithm"];
-    if (!a.is_string() || std::find(names.begin(), names.end(), a.get<std::string>()) == names.end()) {
-      const std::string near = a.is_string() ? nearest_key(a.get<std::string>(), names) : "";
-      fail("tune.algorithm", "expected one of cobyla, bobyqa, sbplx, isres, crs2, got " + json_short(a) +
-                                 (near.empty() ? std::string() : "; did you mean " + quote(near) + "?"));
-    }
-    ts.algorithm = a.get<std::string>();
-  }
-  if (t.contains("max_evaluations")) {
-    ts.settings.max_evaluations = get_uint(t["max_evaluations"], "tune.max_evaluations", source, 1, 1000000);
-  }
-  if (t.contains("max_seconds")) {
-    ts.settings.max_seconds = number(t, "max_seconds", "tune");
-    if (!(ts.settings.max_seconds > 0)) fail("tune.max_seconds", "must be > 0, got " + t["max_seconds"].dump());
-  }
-  if (t.contains("seed")) ts.settings.seed = get_uint(t["seed"], "tune.seed", source, 0);
-  const auto positive = [&](const char* key, double& out, bool zero_ok) {
-    if (!t.contains(key)) return;
-    out = number(t, key, "tune");
-    if (zero_ok ? out < 0 : !(out > 0))
-      fail("tune." + std::string(key), std::string("must be ") + (zero_ok ? "≥ 0" : "> 0") + ", got " + t[key].dump());
-  };
-  positive("xtol", ts.settings.xtol, false);
-  positive("initial_step", ts.settings.initial_step, false);
-  positive("penalty", ts.settings.penalty, true);
-  if (ts.settings.initial_step > 1) fail("tune.initial_step", "a step in unit coordinates is at most 1, got " + t["initial_step"].dump());
-  if (t.contains("refine")) {
-    if (!t["refine"].is_boolean()) fail("tune.refine", "expected true or false");
-    ts.settings.refine = t["refine"].get<bool>();
-  }
-  if (t.contains("global_share")) {
-    ts.settings.global_share = number(t, "global_share", "tune");
-    if (!(ts.settings.global_share > 0 && ts.settings.global_share <= 1))
-      fail("tune.global_share", "must be in (0, 1], got " + t["global_share"].dump());
-  }
-  // NLopt keeps population × variables doubles; far above its default (20 (n + 1)) nothing is gained.
-  if (t.contains("population"))
-    ts.settings.population = get_uint(t["population"], "tune.population", source, 1, 100000);
-  if (const std::optional<TuneLimit> l = nlopt_limit_broken(ts.algorithm, ts.vary.size(), ts.settings))
-    fail("tune." + l->key, l->message);
-  if (t.contains("out_of_sample")) {
-    const auto& s = t["out_of_sample"];
-    if (!s.is_object()) fail("tune.out_of_sample", "expected an object {samples, seed}, got " + json_short(s));
-    check_keys(s, "tune.out_of_sample", "tune.out_of_sample", source);
-    if (!design) fail("tune.out_of_sample", "needs a `random` design to draw fresh inner runs from");
-    if (!s.contains("samples")) fail("tune.out_of_sample.samples", "missing: how many fresh design rows");
-    if (!s.contains("seed")) fail("tune.out_of_sample.seed", "missing: the fresh sample's seed (not the spec's)");
-    ts.out_of_sample_samples = get_uint(s["samples"], "tune.out_of_sample.samples", source, 1, 1000000);
-    // The check runs the whole design with the fresh sample: grid, zip and replicates multiply it.
-    const double check_runs = double(size) / double(design->samples()) * double(ts.out_of_sample_samples);
-    if (check_runs > double(kMaxRunsWithoutForce))
-      fail("tune.out_of_sample.samples", "the check would run " + json_short(nlohmann::json(check_runs)) +
-                                             " runs (the design's other factors x samples), more than " +
-                                             std::to_string(kMaxRunsWithoutForce));
-    ts.out_of_sample_seed = get_uint(s["seed"], "tune.out_of_sample.seed", source, 0);
-    if (ts.out_of_sample_seed == seed)
-      fail("tune.out_of_sample.seed", "is the spec's seed: the check needs runs the search has not seen");
-  }
-  tune = std::move(ts);
+std::uint64_t SpecContext::whole_number(const nlohmann::json& j, const std::string& spec_path, std::uint64_t min,
+                                        std::uint64_t max) const {
+  return get_uint(j, spec_path, m_.source, min, max);
 }
+ScenarioKey SpecContext::key(const std::string& path, const std::string& spec_path) const {
+  const Param p = m_.lookup(path, spec_path);
+  return ScenarioKey{p.path, p.info};
+}
+void SpecContext::set(nlohmann::json& scenario, const ScenarioKey& key, const nlohmann::json& value) const {
+  m_.set(scenario, Param{key.path, key.info}, value);
+}
+const nlohmann::json& SpecContext::base() const { return m_.base; }
+const nlohmann::json& SpecContext::resolved_base() const { return m_.resolved_base; }
+std::vector<std::string> SpecContext::varied() const { return {m_.varied.begin(), m_.varied.end()}; }
+Expectation SpecContext::expectation(const nlohmann::json& e, const std::string& spec_path) const {
+  return m_.parse_expectation(e, spec_path);
+}
+std::string SpecContext::metric(const nlohmann::json& e, const std::string& spec_path) const {
+  return m_.parse_metric(e, spec_path);
+}
+stats::Statistic SpecContext::statistic(const nlohmann::json& e, const std::string& spec_path, bool failure_rate) const {
+  return m_.parse_statistic(e, spec_path, failure_rate);
+}
+std::string SpecContext::label(const std::string& metric, const stats::Statistic& statistic, bool failure_rate,
+                               bool ok_runs_only) {
+  return (failure_rate ? metric : statistic.text() + " of " + metric) + (ok_runs_only ? " (ok runs)" : "");
+}
+std::size_t SpecContext::size() const { return m_.size; }
+std::uint64_t SpecContext::seed() const { return m_.seed; }
+std::size_t SpecContext::design_samples() const { return m_.design ? m_.design->samples() : 0; }
 
 // One spelling per path, and new entries of an object list (obstacles) take
 // the next indices: `obstacles.K` with K past the base's entries needs K-1
@@ -932,14 +778,15 @@ void SweepPlan::Impl::make_canonical(const nlohmann::json& spec) {
   c["output"] = {{"file", output.file}, {"trajectories", traj}};
   c["fail_on_failed_runs"] = fail_on_failed;
   if (spec.contains("expect")) c["expect"] = spec["expect"];  // absent: the text (and hash) of older specs
-  if (spec.contains("tune")) c["tune"] = spec["tune"];
+  for (const auto& [key, parsed] : extensions) c[key] = spec[key];  // verbatim: the block's parser reads it again
   canonical_json = c;
   canonical = c.dump(2);
   hash = hex_fnv1a64(canonical);
 }
 
 // The blocks in the order their checks depend on: base before paths, the
-// design before the size, the size before listed runs, all before tune.
+// design before the size, the size before listed runs, all before the
+// blocks of other layers (register_spec_block).
 SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& source_name,
                                const std::string& base_dir) {
   auto impl = std::make_shared<Impl>();
@@ -970,7 +817,13 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
     if (!e.is_array()) m.fail("expect", std::string("expected a list of expectations, got ") + e.type_name());
     for (std::size_t k = 0; k < e.size(); ++k) m.expect.push_back(m.parse_expectation(e[k], "expect." + std::to_string(k)));
   }
-  if (spec.contains("tune")) m.parse_tune(spec["tune"]);
+  for (const auto& [key, parse] : block_parsers())
+    if (spec.contains(key)) m.extensions[key] = parse(spec[key], SpecContext(m));
+  static const std::set<std::string> own{"$schema", "name", "description", "base", "base_file", "seed", "grid",
+                                         "zip", "random", "replicates", "output", "fail_on_failed_runs", "expect"};
+  for (auto it = spec.begin(); it != spec.end(); ++it)  // a block of another layer that this program lacks
+    if (!own.count(it.key()) && !m.extensions.count(it.key()))
+      m.fail(it.key(), "this program cannot read this block (no reader of it is linked in)");
   m.make_canonical(spec);
 
   SweepPlan plan;
@@ -1071,32 +924,17 @@ const std::string& SweepPlan::source() const { return impl_->source; }
 const std::string& SweepPlan::description() const { return impl_->description; }
 bool SweepPlan::fail_on_failed_runs() const { return impl_->fail_on_failed; }
 const std::vector<Expectation>& SweepPlan::expectations() const { return impl_->expect; }
-const TuneSpec* SweepPlan::tune() const { return impl_->tune ? &*impl_->tune : nullptr; }
-
-PlannedRun SweepPlan::run_with(std::size_t index, const std::vector<double>& values) const {
-  return with_values(run(index), values);
+const SpecExtension* SweepPlan::extension(const std::string& key) const {
+  const auto it = impl_->extensions.find(key);
+  return it == impl_->extensions.end() ? nullptr : it->second.get();
 }
+const nlohmann::json& SweepPlan::canonical_json() const { return impl_->canonical_json; }
 
-PlannedRun SweepPlan::with_values(PlannedRun r, const std::vector<double>& values) const {
-  const Impl& m = *impl_;
-  if (!m.tune || values.size() != m.tune->vary.size()) throw std::logic_error("run_with: not one value per decision variable");
-  for (std::size_t k = 0; k < values.size(); ++k)
-    m.set(r.scenario, m.tune_params[k],
-          m.tune->vary[k].integer ? nlohmann::json(std::llround(values[k])) : nlohmann::json(values[k]));
+PlannedRun SweepPlan::with_values(PlannedRun r, const std::vector<std::pair<ScenarioKey, nlohmann::json>>& values) const {
+  for (const auto& [key, value] : values) impl_->set(r.scenario, Param{key.path, key.info}, value);
   return r;
 }
 
-nlohmann::json SweepPlan::out_of_sample_spec() const {
-  const Impl& m = *impl_;
-  if (!m.tune || m.tune->out_of_sample_samples == 0) throw std::logic_error("out_of_sample_spec: no out_of_sample");
-  nlohmann::json c = m.canonical_json;
-  c["tune"].erase("out_of_sample");  // the rest decides how the best candidate's runs are set up
-  c.erase("expect");
-  c["seed"] = m.tune->out_of_sample_seed;
-  c["random"]["samples"] = m.tune->out_of_sample_samples;
-  c["name"] = m.name + "_out_of_sample";
-  return c;
-}
 std::size_t SweepPlan::grid_size() const { return impl_->grid_size; }
 std::size_t SweepPlan::zip_size() const { return impl_->zip_rows; }
 std::size_t SweepPlan::design_rows() const { return impl_->design_rows(); }

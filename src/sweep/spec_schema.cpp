@@ -245,7 +245,8 @@ void add_tune(Table& t) {
                           {"items", {{"allOf", json::array({{{"$ref", "#/$defs/expectation"}},
                                                             {{"not", {{"required", json::array({"where"})}}}}})}}},
                           {"description", "bounds every feasible candidate meets (expectations without `where`)"}}},
-         {"algorithm", {{"enum", tune_algorithm_names()}, {"default", "cobyla"},
+         // tune::tune_algorithm_names() (test SpecTune.SchemaNamesTheAlgorithmsTheParserTakes)
+         {"algorithm", {{"enum", json::array({"cobyla", "bobyqa", "sbplx", "isres", "crs2"})}, {"default", "cobyla"},
                         {"description", "cobyla: local, constraints; bobyqa, sbplx: local, constraints as a penalty; "
                                         "isres (constraints), crs2 (penalty): global, then COBYLA (refine)"}}},
          {"max_evaluations", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}, {"default", 100}}},

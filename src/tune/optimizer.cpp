@@ -191,7 +191,7 @@ void check(const std::vector<Variable>& vars, const Options& o) {
     if (!(v.start >= v.lower && v.start <= v.upper)) throw std::invalid_argument(v.path + ": start outside the bounds");
   }
   if (o.max_evaluations < 1) throw std::invalid_argument("max_evaluations must be at least 1");
-  if (const std::optional<sweep::TuneLimit> l = sweep::nlopt_limit_broken(to_string(o.algorithm), vars.size(), o))
+  if (const std::optional<TuneLimit> l = nlopt_limit_broken(to_string(o.algorithm), vars.size(), o))
     throw std::invalid_argument("tune." + l->key + ": " + l->message);
   if (!(o.xtol > 0) || !(o.initial_step > 0) || !(o.penalty >= 0) || !(o.global_share > 0 && o.global_share <= 1))
     throw std::invalid_argument("bad optimiser options");

@@ -69,15 +69,15 @@ double statistic_of(const std::string& metric, const stats::Statistic& st, bool 
   return st(column(metric, rows, cols, ok_only));
 }
 
-std::string point_text(const sweep::TuneSpec& t, const std::vector<double>& x) {
+std::string point_text(const TuneSpec& t, const std::vector<double>& x) {
   std::string s;
   for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + t.vary[i].path + " = " + number(x[i]);
   return s;
 }
 
-Options optimizer_options(const sweep::TuneSpec& t) {
+Options optimizer_options(const TuneSpec& t) {
   Options o;
-  static_cast<sweep::TuneSettings&>(o) = t.settings;
+  static_cast<TuneSettings&>(o) = t.settings;
   if (!algorithm_from_string(t.algorithm, o.algorithm)) throw std::logic_error("unknown algorithm " + t.algorithm);
   return o;
 }
@@ -93,10 +93,10 @@ class FileParams {
  public:
   using Leaves = std::vector<std::pair<std::string, nlohmann::json>>;
 
-  FileParams(const sweep::SweepSource& file, const sweep::TuneSpec& t, std::size_t n_cand, std::size_t n_inner)
+  FileParams(const sweep::SweepSource& file, const TuneSpec& t, std::size_t n_cand, std::size_t n_inner)
       : file_(file), n_search_(n_cand * n_inner), n_inner_(n_inner) {
     bool independent = true;
-    for (const sweep::TuneVariable& v : t.vary) {
+    for (const TuneVariable& v : t.vary) {
       independent = independent && resolves_independently(v.path);
       keys_.push_back(v.path);
     }
@@ -168,7 +168,7 @@ class FileParams {
 
 }  // namespace
 
-CandidateSources::CandidateSources(const sweep::SweepPlan& plan) : inner_(std::make_shared<sweep::ExpandedPlan>(plan)) {}
+CandidateSources::CandidateSources(const sweep::SweepPlan& plan) : inner_(std::make_shared<ExpandedPlan>(plan)) {}
 
 std::string CandidateSources::key(const std::vector<double>& x, bool out_of_sample) {
   std::string k(1, out_of_sample ? 'o' : 'c');
@@ -179,14 +179,14 @@ std::string CandidateSources::key(const std::vector<double>& x, bool out_of_samp
 const sweep::SweepSource& CandidateSources::operator()(const std::string& key) {
   if (key == key_ && !key_.empty()) return source_;
   const sweep::SweepPlan& plan = inner_->plan;
-  const std::size_t dims = plan.tune() ? plan.tune()->vary.size() : 0;
+  const std::size_t dims = tune_spec(plan) ? tune_spec(plan)->vary.size() : 0;
   if (key.size() != 1 + dims * sizeof(double) || (key[0] != 'c' && key[0] != 'o'))
     throw std::invalid_argument("not a tuning candidate's key");
   std::vector<double> x(dims);
   std::memcpy(x.data(), key.data() + 1, dims * sizeof(double));
   if (key[0] == 'o' && !oos_)
-    oos_ = std::make_shared<sweep::ExpandedPlan>(sweep::SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
-  source_ = sweep::tuning_source(key[0] == 'o' ? oos_ : inner_, {x});
+    oos_ = std::make_shared<ExpandedPlan>(sweep::SweepPlan::from_json(out_of_sample_spec(plan), plan.source()));
+  source_ = tuning_source(key[0] == 'o' ? oos_ : inner_, {x});
   key_ = key;
   return source_;
 }
@@ -198,7 +198,7 @@ double scaled_violation(const stats::Bound& bound, double value) {
   return std::isnan(value) ? value : v;
 }
 
-Figures evaluate(const sweep::TuneSpec& t, const std::vector<io::ResultRow>& rows, const io::Columns& cols) {
+Figures evaluate(const TuneSpec& t, const std::vector<io::ResultRow>& rows, const io::Columns& cols) {
   Figures f;
   f.runs = rows.size();
   for (const io::ResultRow& r : rows) f.not_ok += r.status != RunStatus::ok;
@@ -213,9 +213,9 @@ Figures evaluate(const sweep::TuneSpec& t, const std::vector<io::ResultRow>& row
 
 TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   const auto t_start = clock_type::now();
-  const sweep::TuneSpec* tp = plan.tune();
+  const TuneSpec* tp = tune_spec(plan);
   if (!tp) throw InputError("tune", plan.source() + ": the spec has no `tune` block: nothing to tune (slung run runs it)");
-  const sweep::TuneSpec& t = *tp;
+  const TuneSpec& t = *tp;
   std::ostream& log = opt.log ? *opt.log : std::cerr;
   const sweep::SweepSource plan_src = sweep::source_from_plan(plan);
   const int n_uav = plan_src.n_uav;
@@ -368,9 +368,9 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
   // ---- the file: candidates' runs, then the out-of-sample runs (in the file already), /params, /tune
   const std::size_t n_oos = oos_rows.size();
   const sweep::SweepSource file_src =
-      sweep::tuning_source(sources.inner(), xs, sources.out_of_sample(), sum.has_out_of_sample ? &sum.best_x : nullptr);
+      tuning_source(sources.inner(), xs, sources.out_of_sample(), sum.has_out_of_sample ? &sum.best_x : nullptr);
   std::vector<std::string> decision_paths;
-  for (const sweep::TuneVariable& v : t.vary) decision_paths.push_back(v.path);
+  for (const TuneVariable& v : t.vary) decision_paths.push_back(v.path);
 
   std::vector<io::ExtraGroup> groups;
   io::ExtraGroup g{"tune", {}, {}, {}};
@@ -501,7 +501,7 @@ bool print_tuning_file(std::ostream& os, const io::ResultsReader& reader) {
 }
 
 void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSummary& s) {
-  const sweep::TuneSpec& t = *plan.tune();
+  const TuneSpec& t = *tune_spec(plan);
   os << "slung: tuned " << s.candidates << " candidates x " << s.inner_runs << " inner runs";
   if (s.resumed_candidates) os << " (" << s.resumed_candidates << " from the checkpoint)";
   os << " in " << number(s.wall_seconds) << " s (" << number(s.run_seconds) << " s running, " << number(s.write_seconds)

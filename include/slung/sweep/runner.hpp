@@ -19,6 +19,7 @@
 #include <functional>
 #include <iosfwd>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -186,30 +187,16 @@ struct ReplayResult {
 };
 ReplayResult replay_run(const std::string& file, std::size_t run, int every = 1, const RunFunction& fn = {});
 
-/// The SweepSource of a file's stored spec (of a tuning file: tuning_source
-/// with the file's candidates, so replay finds every row's scenario).
+/// The SweepSource of a file's stored spec: its plan's rows, unless a layer
+/// that owns a block of the spec (register_spec_block) rebuilds the rows of
+/// its files (register_file_source; a tuning file's rows: tune/source.hpp).
 SweepSource source_from_file(const io::ResultsReader& reader);
 
-/// The rows of a `slung tune` file (docs/FILE_FORMAT.md "Tuning files"):
-/// candidate c's inner runs are rows c·R + j (the plan's run j with the
-/// decision values xs[c] set, SweepPlan::run_with), then, with `oos_x`, the
-/// out-of-sample runs (SweepPlan::out_of_sample_spec) with those values. The
-/// decision variables are appended to `varied`.
-SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
-                          const std::vector<double>* oos_x = nullptr);
-
-/// A plan with its runs expanded once (SweepPlan::run): the sources of a
-/// tuning's candidates share it, so no candidate or row expands a run again
-/// (docs/DECISIONS.md "Tuning").
-struct ExpandedPlan {
-  explicit ExpandedPlan(const SweepPlan& p);
-  SweepPlan plan;
-  std::vector<PlannedRun> runs;
-};
-/// tuning_source over expanded plans: `oos` is the out-of-sample plan
-/// (SweepPlan::out_of_sample_spec), needed with `oos_x`.
-SweepSource tuning_source(std::shared_ptr<const ExpandedPlan> inner, const std::vector<std::vector<double>>& xs,
-                          std::shared_ptr<const ExpandedPlan> oos = nullptr, const std::vector<double>* oos_x = nullptr);
+/// The rows of a file whose spec has a block of another layer: the
+/// SweepSource of every row, or nothing when the plan is not its.
+using FileSourceReader = std::function<std::optional<SweepSource>(const SweepPlan&, const io::ResultsReader&)>;
+/// Registers a reader (before any file is read); source_from_file asks each in turn.
+void register_file_source(FileSourceReader reader);
 
 /// Writes the single-row file of one run (`slung sim`, `slung replay`). `replay_of`: the results file
 /// the run was replayed from (attributes replay_of and replay_run; docs/FILE_FORMAT.md), "" for sim.

@@ -4,11 +4,13 @@
 /// into runs. Expansion is pure and random-access: run i's scenario and
 /// seed depend only on (spec, i), never on the thread, shard or resume.
 #include <slung/scenario.hpp>
+#include <slung/scenario_schema.hpp>
 #include <slung/sweep/statistics.hpp>
 
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -61,77 +63,6 @@ struct Expectation {
   bool is_failure_rate() const { return metric == "failure_rate"; }
 };
 
-/// One decision variable of a spec's `tune.vary`: a numeric scenario path
-/// that takes one value per candidate (docs/DECISIONS.md "Tuning").
-struct TuneVariable {
-  std::string path;                 ///< dotted scenario path (the variable's name)
-  double lower = 0.0, upper = 0.0;  ///< `bounds`, lower < upper
-  bool log_scale = false;           ///< `scale`: "linear" (default) or "log"
-  bool integer = false;             ///< `integer`, or an integer scenario key
-  double start = 0.0;               ///< `start`; default: the base scenario's value
-};
-
-/// The search's budget and knobs (`tune.max_evaluations`, ...); what the
-/// NLopt wrapper takes (tune/optimizer.hpp), in unit-cube coordinates.
-struct TuneSettings {
-  std::size_t max_evaluations = 100;  ///< NLopt's calls (≥ 1), repeated points included
-  double max_seconds = 0.0;           ///< wall-time budget; 0 = none (a budget in time is nondeterministic)
-  std::uint64_t seed = 1;             ///< NLopt's random seed (the optimiser's, not the inner runs')
-  double xtol = 1e-4;                 ///< stop when a step moves every unit coordinate less than this
-  double initial_step = 0.2;          ///< local methods' first step
-  double penalty = 1e3;               ///< weight of the violation for methods without constraints
-  bool refine = true;                 ///< global methods: COBYLA from the best point after
-  double global_share = 0.6;          ///< global methods with refine: their share of the calls
-  std::size_t population = 0;         ///< global methods; 0 = NLopt's default
-};
-
-/// The objective of `tune.objective`: a statistic of a metric column over the
-/// inner runs, minimised or maximised.
-struct TuneObjective {
-  std::string metric;  ///< as Expectation::metric
-  stats::Statistic statistic;
-  bool maximize = false;
-  bool ok_runs_only = false;  ///< `"runs": "ok"`
-  std::string name;           ///< "quantile(q=0.9) of tracking_settled_max"
-  bool is_failure_rate() const { return metric == "failure_rate"; }
-};
-
-/// A spec's `tune` block: the search over decision variables whose every
-/// candidate runs the spec's whole design (the inner runs, same seeds).
-struct TuneSpec {
-  std::vector<TuneVariable> vary;  ///< in the spec's (sorted) key order
-  TuneObjective objective;
-  /// `tune.constraints`: each as an expectation (metric, statistic, bound,
-  /// `runs`), spec_path `tune.constraints.K`; no `where`.
-  std::vector<Expectation> constraints;
-  std::string algorithm = "cobyla";  ///< one of tune_algorithm_names()
-  TuneSettings settings;
-  /// `out_of_sample`: the best candidate re-run on `samples` fresh design
-  /// rows drawn with `seed` (0 samples: no check). Needs a `random` design.
-  std::size_t out_of_sample_samples = 0;
-  std::uint64_t out_of_sample_seed = 0;
-};
-
-/// The names `tune.algorithm` takes.
-const std::vector<std::string>& tune_algorithm_names();
-
-/// A limit of NLopt's on a tuning's settings (NLopt would refuse to start):
-/// `key` is the setting's key under `tune` ("algorithm", "initial_step",
-/// "population"), `message` what the limit is and what was given.
-struct TuneLimit {
-  std::string key, message;
-};
-/// The first of NLopt's limits that `algorithm` (a name of
-/// tune_algorithm_names()) with `n_variables` decision variables and
-/// `settings` breaks, or nothing. Checked when a spec is read (`slung
-/// validate`) and again before the search starts (tune/optimizer.hpp):
-/// - bobyqa needs at least 2 variables, and its first step (the trust
-///   region's radius, in unit coordinates) at most 0.5: a step each way
-///   must fit between the bounds;
-/// - crs2's `population` is at least n_variables + 1 (a simplex).
-std::optional<TuneLimit> nlopt_limit_broken(const std::string& algorithm, std::size_t n_variables,
-                                            const TuneSettings& settings);
-
 /// One planned run: the user-level scenario JSON (base with this run's
 /// overrides applied; not yet resolved) and the values of the varied paths.
 /// `varied` lists varied_paths() in order; for a saltelli design it ends with
@@ -150,6 +81,33 @@ struct PlannedRun {
     return out;
   }
 };
+
+/// More runs than this need `--force` (SweepPlan::validate_all).
+inline constexpr std::size_t kMaxRunsWithoutForce = 1000000;
+
+/// What a block's parser makes of a spec block another layer owns (see
+/// register_spec_block); the plan keeps it (SweepPlan::extension).
+class SpecExtension {
+ public:
+  virtual ~SpecExtension() = default;
+};
+
+/// A scenario key a plan can set in a run's scenario (SpecContext::key).
+struct ScenarioKey {
+  std::string path;
+  const ParamInfo* info = nullptr;  ///< its scenario registry entry
+};
+
+class SpecContext;
+/// Reads a block (`block`, the spec's JSON under the block's key) of a spec
+/// whose other blocks are parsed; bad input fails through `plan`.
+using SpecBlockParser =
+    std::function<std::shared_ptr<const SpecExtension>(const nlohmann::json& block, const SpecContext& plan)>;
+/// Registers the parser of the top-level spec key `key` (`tune`: tune/spec.hpp),
+/// before any spec is read. A spec with a registered block keeps it in its
+/// canonical text (so in its hash) and calls its parser after every other
+/// block; one with a key nobody registered is refused naming it.
+void register_spec_block(const std::string& key, SpecBlockParser parser);
 
 class SweepPlan {
  public:
@@ -181,17 +139,14 @@ class SweepPlan {
   /// Spec `expect` (empty without one); metric names and parameter paths
   /// were checked against the columns and scenario keys when parsing.
   const std::vector<Expectation>& expectations() const;
-  /// Spec `tune`, or nullptr without one.
-  const TuneSpec* tune() const;
-  /// Run `index` with `values` set at the tune block's paths (one a variable).
-  PlannedRun run_with(std::size_t index, const std::vector<double>& values) const;
-  /// `r`, a run of this plan, with `values` set as run_with sets them (a
-  /// tuning expands its inner runs once, not once per candidate).
-  PlannedRun with_values(PlannedRun r, const std::vector<double>& values) const;
-  /// The spec text of the out-of-sample check: this spec with the samples and
-  /// seed of `tune.out_of_sample` (and without it, or `expect`).
-  /// Throws std::logic_error without a tune block or out_of_sample.
-  nlohmann::json out_of_sample_spec() const;
+  /// What the parser of block `key` made of it (register_spec_block), or
+  /// nullptr when the spec has no such block.
+  const SpecExtension* extension(const std::string& key) const;
+  /// The normalised spec (canonical_text() as JSON).
+  const nlohmann::json& canonical_json() const;
+  /// `r`, a run of this plan, with each key set to its value as the design
+  /// sets a varied path.
+  PlannedRun with_values(PlannedRun r, const std::vector<std::pair<ScenarioKey, nlohmann::json>>& values) const;
 
   /// Run index order (outermost first): grid point g (row-major over the
   /// grid's paths in sorted order, first path slowest), zip row z, design
@@ -213,5 +168,42 @@ class SweepPlan {
 /// (scenario_json_schema()) under `$defs.scenario` for `base`. `slung schema`
 /// writes it; sweeps/schema.json is its committed output.
 nlohmann::json sweep_spec_json_schema();
+
+/// What a block's parser (SpecBlockParser) may use of the plan around it:
+/// failures in the spec's words (file, JSON path), the key table, scenario
+/// keys, and the other blocks as parsed.
+class SpecContext {
+ public:
+  explicit SpecContext(const SweepPlan::Impl& plan) : m_(plan) {}
+  const std::string& source() const;
+  /// Throws InputError "FILE: `spec_path`: message".
+  [[noreturn]] void fail(const std::string& spec_path, const std::string& message) const;
+  /// Refuses a key of `object` (at `spec_path`) that the key table's block `table` lacks (spec_keys.hpp).
+  void check_keys(const nlohmann::json& object, const std::string& spec_path, const std::string& table) const;
+  /// A whole number in [min, max] (max 0: no limit).
+  std::uint64_t whole_number(const nlohmann::json& j, const std::string& spec_path, std::uint64_t min,
+                             std::uint64_t max = 0) const;
+  /// The scenario key `path` (refused at `spec_path` as a grid path would be).
+  ScenarioKey key(const std::string& path, const std::string& spec_path) const;
+  /// Sets `key` in a user-level scenario as the design does.
+  void set(nlohmann::json& scenario, const ScenarioKey& key, const nlohmann::json& value) const;
+  const nlohmann::json& base() const;           ///< user-level base scenario
+  const nlohmann::json& resolved_base() const;  ///< scenario_to_json of the resolved base
+  /// The paths of grid, zip and random.vary.
+  std::vector<std::string> varied() const;
+  /// An expectation (as an `expect` entry), a metric and a statistic (as
+  /// in one), and the default name of a metric's statistic.
+  Expectation expectation(const nlohmann::json& e, const std::string& spec_path) const;
+  std::string metric(const nlohmann::json& e, const std::string& spec_path) const;
+  stats::Statistic statistic(const nlohmann::json& e, const std::string& spec_path, bool failure_rate) const;
+  static std::string label(const std::string& metric, const stats::Statistic& statistic, bool failure_rate,
+                           bool ok_runs_only);
+  std::size_t size() const;            ///< runs
+  std::uint64_t seed() const;          ///< the spec's
+  std::size_t design_samples() const;  ///< `random.samples`; 0 without a random design
+
+ private:
+  const SweepPlan::Impl& m_;
+};
 
 }  // namespace slung::sweep

@@ -8,7 +8,7 @@
 /// a deterministic problem gives a deterministic sequence of candidates: the
 /// same seed, the same candidates, whoever computes the values (a resume
 /// replays the sequence with stored values).
-#include <slung/sweep/spec.hpp>
+#include <slung/tune/spec.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -18,8 +18,6 @@
 
 namespace slung::tune {
 
-using slung::sweep::TuneSettings;
-using slung::sweep::TuneVariable;
 
 /// A decision variable: bounds, scale, integer, start (spec.hpp).
 using Variable = TuneVariable;
@@ -82,7 +80,7 @@ using Problem = std::function<Evaluation(const std::vector<double>& x)>;
 /// stop_reason "stopped". An exception from `problem` ends the search and
 /// is rethrown after NLopt has returned. Throws std::invalid_argument for
 /// bad variables or options (checked before NLopt is called, NLopt's own
-/// limits with sweep::nlopt_limit_broken), and when NLopt refuses its
+/// limits with nlopt_limit_broken), and when NLopt refuses its
 /// arguments before the first point (a limit that check does not know).
 Result minimize(const std::vector<Variable>& variables, std::size_t n_constraints, const Problem& problem,
                 const Options& options, const std::function<bool()>& stop = {});

@@ -14,6 +14,8 @@
 #include <slung/io/results.hpp>
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
+#include <slung/tune/source.hpp>
+#include <slung/tune/spec.hpp>
 
 #include <cstddef>
 #include <iosfwd>
@@ -56,7 +58,7 @@ struct Figures {
 
 /// The objective and constraints of `tune` over `rows` (metric and uub
 /// values aligned with `columns`).
-Figures evaluate(const sweep::TuneSpec& tune, const std::vector<io::ResultRow>& rows, const io::Columns& columns);
+Figures evaluate(const TuneSpec& tune, const std::vector<io::ResultRow>& rows, const io::Columns& columns);
 
 /// What the optimiser minimises as constraint k (feasible ≤ 0): the bound's
 /// excess over the statistic, scaled by max(1, |bound|).
@@ -103,16 +105,16 @@ class CandidateSources {
   const sweep::SweepSource& operator()(const std::string& key);
   /// The expanded plans: the search's, and the out-of-sample check's once a
   /// key asked for it (else nullptr).
-  std::shared_ptr<const sweep::ExpandedPlan> inner() const { return inner_; }
-  std::shared_ptr<const sweep::ExpandedPlan> out_of_sample() const { return oos_; }
+  std::shared_ptr<const ExpandedPlan> inner() const { return inner_; }
+  std::shared_ptr<const ExpandedPlan> out_of_sample() const { return oos_; }
 
  private:
-  std::shared_ptr<const sweep::ExpandedPlan> inner_, oos_;  // oos_: once needed
+  std::shared_ptr<const ExpandedPlan> inner_, oos_;  // oos_: once needed
   std::string key_;
   sweep::SweepSource source_;
 };
 
-/// Runs the search of `plan.tune()` and writes `options.output`. Throws
+/// Runs the search of `tune_spec(plan)` and writes `options.output`. Throws
 /// InputError (exit 2) before any run for a plan without a tune block, an
 /// existing output without --overwrite/--resume, a journal without
 /// --resume, or resuming another spec's journal.
