@@ -69,8 +69,8 @@ std::shared_ptr<const sweep::SpecExtension> parse_tune(const nlohmann::json& t, 
   const std::string& source = plan.source();
   if (!t.is_object()) plan.fail("tune", std::string("expected an object {vary, objective, ...}, got ") + t.type_name());
   plan.check_keys(t, "tune", "tune");
-  auto out = std::make_shared<TuneSpec>();
-  TuneSpec& ts = *out;
+  auto parsed = std::make_shared<TuneSpec>();
+  TuneSpec& ts = *parsed;
   const auto number = [&](const nlohmann::json& obj, const char* key, const std::string& path) {
     return stats::number_at(obj, key, path, source);
   };
@@ -235,7 +235,7 @@ std::shared_ptr<const sweep::SpecExtension> parse_tune(const nlohmann::json& t, 
     if (ts.out_of_sample_seed == plan.seed())
       plan.fail("tune.out_of_sample.seed", "is the spec's seed: the check needs runs the search has not seen");
   }
-  return out;
+  return parsed;
 }
 
 // The `tune` block and the rows of tuning files are this layer's: registered

@@ -1,7 +1,7 @@
 #pragma once
 /// \file executor.hpp
-/// Who runs a sweep's runs: the runner (runner.hpp) owns the checkpoint, the
-/// reorder window and the HDF5 file; an Executor only runs run indices and
+/// Who runs a sweep's runs: the journaled-run engine (journaled_run.hpp) owns
+/// the checkpoint, the reorder window and the HDF5 file; an Executor only runs run indices and
 /// hands back each finished run, in any order, from any thread. The local
 /// executor runs them over this process's threads, one at a time each; an
 /// MPI executor hands chunks of indices to other ranks. A run's row depends

@@ -1,6 +1,8 @@
 #pragma once
 /// \file runner.hpp
-/// The sweep runner (docs/DECISIONS.md "Runner and HDF5"). An executor
+/// The sweep runner (docs/DECISIONS.md "Runner and HDF5"), a design of the
+/// journaled-run engine (journaled_run.hpp) that asks for its shard's runs in
+/// one batch. An executor
 /// (executor.hpp: OpenMP threads, or MPI ranks) runs the runs of this shard,
 /// each with its own scenario and workspace (in simulate()); one writer
 /// thread appends finished runs to the checkpoint journal (checkpoint.hpp),
@@ -205,6 +207,8 @@ void write_single_run(const std::string& output, const SweepSource& source, cons
 
 }  // namespace slung::sweep
 
+// Preparing an output: the journaled-run engine's (journaled_run.cpp), so
+// every command refuses an output in the same words.
 namespace slung::sweep {
 class OutputLock;  // checkpoint.hpp
 
