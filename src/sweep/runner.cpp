@@ -2,36 +2,21 @@
 #include <slung/sweep/runner.hpp>
 
 #include <slung/scenario_schema.hpp>
-#include <slung/sweep/checkpoint.hpp>
 #include <slung/sweep/executor.hpp>
 #include <slung/sweep/journaled_run.hpp>
 #include <slung/sweep/statistics.hpp>
 #include <slung/version.hpp>
 
-#include <omp.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
-#include <cstring>
-#include <map>
 #include <csignal>
 #include <cstdio>
-#include <deque>
-#include <filesystem>
 #include <iostream>
 #include <limits>
-#include <mutex>
-#include <optional>
-#include <set>
 #include <sstream>
-#include <thread>
 
 namespace slung::sweep {
-
-namespace fs = std::filesystem;
 
 namespace {
 

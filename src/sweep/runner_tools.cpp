@@ -6,10 +6,6 @@
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/checkpoint.hpp>
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <optional>
 #include <cmath>

@@ -819,11 +819,6 @@ SweepPlan SweepPlan::from_json(const nlohmann::json& spec, const std::string& so
   }
   for (const auto& [key, parse] : block_parsers())
     if (spec.contains(key)) m.extensions[key] = parse(spec[key], SpecContext(m));
-  static const std::set<std::string> own{"$schema", "name", "description", "base", "base_file", "seed", "grid",
-                                         "zip", "random", "replicates", "output", "fail_on_failed_runs", "expect"};
-  for (auto it = spec.begin(); it != spec.end(); ++it)  // a block of another layer that this program lacks
-    if (!own.count(it.key()) && !m.extensions.count(it.key()))
-      m.fail(it.key(), "this program cannot read this block (no reader of it is linked in)");
   m.make_canonical(spec);
 
   SweepPlan plan;

@@ -83,25 +83,13 @@ json distribution_schema() {
                                                     {"minItems", 1}})})}};
 }
 
-json path_ref() { return {{"$ref", "#/$defs/parameter_path"}}; }
+json path_ref() { return SpecTable::path_ref(); }
+using Table = SpecTable;
 
-// The table, children before parents: a parent's key takes its child's object_schema().
-struct Table {
-  std::vector<SpecBlock> blocks;
-  void add(std::string path, json schema, std::vector<SpecKey> keys) {
-    blocks.push_back({std::move(path), std::move(schema), std::move(keys)});
-  }
-  const SpecBlock& block(std::string_view path) const {
-    for (const SpecBlock& b : blocks)
-      if (b.path == path) return b;
-    throw std::logic_error("sweep spec table: no block `" + std::string(path) + "`");
-  }
-  const SpecKey& key(std::string_view path, std::string_view name) const {
-    for (const SpecKey& k : block(path).keys)
-      if (k.name == name) return k;
-    throw std::logic_error("sweep spec table: no key `" + std::string(name) + "` in `" + std::string(path) + "`");
-  }
-};
+std::vector<std::pair<std::string, std::function<void(SpecTable&)>>>& layer_tables() {
+  static std::vector<std::pair<std::string, std::function<void(SpecTable&)>>> tables;
+  return tables;
+}
 
 void add_output(Table& t) {
   t.add("output.trajectories", {{"description", "Which runs keep their trajectory in /trajectories/<run>/"}},
@@ -210,60 +198,6 @@ void add_expectation(Table& t) {
                    {"description", "ok: only runs with status ok (failures are then failure_rate's business)"}}}});
 }
 
-void add_tune(Table& t) {
-  t.add("tune.vary.*", {{"required", json::array({"bounds"})}},
-        {{"bounds", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2},
-                     {"description", "[low, high], low < high (whole numbers for an integer variable)"}}},
-         {"scale", {{"enum", json::array({"linear", "log"})}, {"default", "linear"},
-                    {"description", "how the optimiser's unit coordinate maps to the bounds (log: low > 0)"}}},
-         {"integer", {{"type", "boolean"},
-                      {"description", "round to whole numbers (default: whether the scenario key is an integer)"}}},
-         {"start", {{"type", "number"}, {"description", "first candidate (default: the base scenario's value)"}}}});
-  // The objective: an expectation's metric and statistic, a sense instead of a bound.
-  json objective = t.block("expect.*").schema;
-  objective["description"] = "What the search optimises: a statistic of a metric over a candidate's inner runs.";
-  objective.erase("anyOf");
-  const auto from_expect = [&](const char* k) { return t.key("expect.*", k); };
-  t.add("tune.objective", objective,
-        {from_expect("metric"), from_expect("statistic"), from_expect("q"), from_expect("alpha"),
-         {"sense", {{"enum", json::array({"minimize", "maximize"})}, {"default", "minimize"}}}, from_expect("runs")});
-  t.add("tune.out_of_sample",
-        {{"required", json::array({"samples", "seed"})},
-         {"description", "the best candidate re-run on fresh design rows (needs `random`)"}},
-        {{"samples", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}}},
-         {"seed", {{"type", "integer"}, {"minimum", 0}}}});
-  t.add("tune",
-        {{"description",
-          "`slung tune`: decision variables searched by NLopt; every candidate runs the spec's whole design (the "
-          "inner runs, same seeds for every candidate)."},
-         {"required", json::array({"vary", "objective"})}},
-        {{"vary", {{"type", "object"}, {"minProperties", 1}, {"propertyNames", path_ref()},
-                   {"additionalProperties", t.block("tune.vary.*").object_schema()},
-                   {"description", "scenario path → decision variable (not also varied by grid, zip or random)"}}},
-         {"objective", t.block("tune.objective").object_schema()},
-         {"constraints", {{"type", "array"},
-                          {"items", {{"allOf", json::array({{{"$ref", "#/$defs/expectation"}},
-                                                            {{"not", {{"required", json::array({"where"})}}}}})}}},
-                          {"description", "bounds every feasible candidate meets (expectations without `where`)"}}},
-         // tune::tune_algorithm_names() (test SpecTune.SchemaNamesTheAlgorithmsTheParserTakes)
-         {"algorithm", {{"enum", json::array({"cobyla", "bobyqa", "sbplx", "isres", "crs2"})}, {"default", "cobyla"},
-                        {"description", "cobyla: local, constraints; bobyqa, sbplx: local, constraints as a penalty; "
-                                        "isres (constraints), crs2 (penalty): global, then COBYLA (refine)"}}},
-         {"max_evaluations", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}, {"default", 100}}},
-         {"max_seconds", {{"type", "number"}, {"exclusiveMinimum", 0},
-                          {"description", "wall-time budget (the result then depends on the machine's speed)"}}},
-         {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}, {"description", "the optimiser's seed"}}},
-         {"xtol", {{"type", "number"}, {"exclusiveMinimum", 0}}},
-         {"initial_step", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.2},
-                           {"description", "local methods' first step in unit coordinates; bobyqa: at most 0.5"}}},
-         {"penalty", {{"type", "number"}, {"minimum", 0}, {"default", 1000}}},
-         {"refine", {{"type", "boolean"}, {"default", true}}},
-         {"global_share", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.6}}},
-         {"population", {{"type", "integer"}, {"minimum", 1}, {"maximum", 100000},
-                         {"description", "global methods (default NLopt's); crs2: at least the variables + 1"}}},
-         {"out_of_sample", t.block("tune.out_of_sample").object_schema()}});
-}
-
 void add_spec(Table& t) {
   const json values_map = {
       {"type", "object"},
@@ -275,8 +209,7 @@ void add_spec(Table& t) {
       "first is the slowest-varying in the run index.";
   json zip = values_map;
   zip["description"] = "Lists of equal length varied together: row k takes the k-th value of every list.";
-  t.add("", json::object(),
-        {{"$schema", {{"type", "string"}, {"description", "this schema, for editors"}}},
+  std::vector<SpecKey> keys{{"$schema", {{"type", "string"}, {"description", "this schema, for editors"}}},
          {"name", {{"type", "string"}, {"minLength", 1},
                    {"description", "sweep name (default: the spec file's stem); default output results/<name>.h5"}}},
          {"description", {{"type", "string"}, {"description", "free text"}}},
@@ -296,8 +229,9 @@ void add_spec(Table& t) {
                                   {"description", "exit 1 when any run fails (default: failed runs are rows, exit 0)"}}},
          {"expect", {{"type", "array"},
                      {"items", {{"$ref", "#/$defs/expectation"}}},
-                     {"description", "CI gate: bounds the finished sweep must meet (exit 3 otherwise)"}}},
-         {"tune", {{"$ref", "#/$defs/tune"}}}});
+                     {"description", "CI gate: bounds the finished sweep must meet (exit 3 otherwise)"}}}};
+  for (const auto& [key, add] : layer_tables()) keys.push_back({key, {{"$ref", "#/$defs/" + key}}});
+  t.add("", json::object(), std::move(keys));
 }
 
 const Table& table() {
@@ -307,7 +241,7 @@ const Table& table() {
     add_distributions(b);
     add_random(b);
     add_expectation(b);
-    add_tune(b);
+    for (const auto& [key, add] : layer_tables()) add(b);
     add_spec(b);
     return b;
   }();
@@ -315,6 +249,25 @@ const Table& table() {
 }
 
 }  // namespace
+
+void SpecTable::add(std::string path, json schema, std::vector<SpecKey> keys) {
+  blocks.push_back({std::move(path), std::move(schema), std::move(keys)});
+}
+const SpecBlock& SpecTable::block(std::string_view path) const {
+  for (const SpecBlock& b : blocks)
+    if (b.path == path) return b;
+  throw std::logic_error("sweep spec table: no block `" + std::string(path) + "`");
+}
+const SpecKey& SpecTable::key(std::string_view path, std::string_view name) const {
+  for (const SpecKey& k : block(path).keys)
+    if (k.name == name) return k;
+  throw std::logic_error("sweep spec table: no key `" + std::string(name) + "` in `" + std::string(path) + "`");
+}
+json SpecTable::path_ref() { return {{"$ref", "#/$defs/parameter_path"}}; }
+
+void register_spec_table(const std::string& key, std::function<void(SpecTable&)> add_blocks) {
+  layer_tables().emplace_back(key, std::move(add_blocks));
+}
 
 std::vector<std::string> SpecBlock::names() const {
   std::vector<std::string> out;
@@ -346,8 +299,8 @@ nlohmann::json sweep_spec_json_schema() {
   s["$defs"] = {{"scenario", scenario},
                 {"distribution", distribution_schema()},
                 {"expectation", sweep_spec_block("expect.*").object_schema()},
-                {"tune", sweep_spec_block("tune").object_schema()},
                 {"parameter_path", parameter_path_schema()}};
+  for (const auto& [key, add] : layer_tables()) s["$defs"][key] = sweep_spec_block(key).object_schema();
   return s;
 }
 

@@ -5,6 +5,7 @@
 
 #include <slung/json_input.hpp>
 #include <slung/scenario_schema.hpp>
+#include <slung/sweep/spec_keys.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -238,11 +239,69 @@ std::shared_ptr<const sweep::SpecExtension> parse_tune(const nlohmann::json& t, 
   return parsed;
 }
 
+// The `tune` objects of the spec's key table (sweep/spec_keys.hpp): what the
+// parser above accepts and `slung schema` writes.
+void add_table(sweep::SpecTable& t) {
+  using nlohmann::json;
+  const json path_ref = sweep::SpecTable::path_ref();
+  t.add("tune.vary.*", {{"required", json::array({"bounds"})}},
+        {{"bounds", {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2},
+                     {"description", "[low, high], low < high (whole numbers for an integer variable)"}}},
+         {"scale", {{"enum", json::array({"linear", "log"})}, {"default", "linear"},
+                    {"description", "how the optimiser's unit coordinate maps to the bounds (log: low > 0)"}}},
+         {"integer", {{"type", "boolean"},
+                      {"description", "round to whole numbers (default: whether the scenario key is an integer)"}}},
+         {"start", {{"type", "number"}, {"description", "first candidate (default: the base scenario's value)"}}}});
+  // The objective: an expectation's metric and statistic, a sense instead of a bound.
+  json objective = t.block("expect.*").schema;
+  objective["description"] = "What the search optimises: a statistic of a metric over a candidate's inner runs.";
+  objective.erase("anyOf");
+  const auto from_expect = [&](const char* k) { return t.key("expect.*", k); };
+  t.add("tune.objective", objective,
+        {from_expect("metric"), from_expect("statistic"), from_expect("q"), from_expect("alpha"),
+         {"sense", {{"enum", json::array({"minimize", "maximize"})}, {"default", "minimize"}}}, from_expect("runs")});
+  t.add("tune.out_of_sample",
+        {{"required", json::array({"samples", "seed"})},
+         {"description", "the best candidate re-run on fresh design rows (needs `random`)"}},
+        {{"samples", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}}},
+         {"seed", {{"type", "integer"}, {"minimum", 0}}}});
+  t.add("tune",
+        {{"description",
+          "`slung tune`: decision variables searched by NLopt; every candidate runs the spec's whole design (the "
+          "inner runs, same seeds for every candidate)."},
+         {"required", json::array({"vary", "objective"})}},
+        {{"vary", {{"type", "object"}, {"minProperties", 1}, {"propertyNames", path_ref},
+                   {"additionalProperties", t.block("tune.vary.*").object_schema()},
+                   {"description", "scenario path → decision variable (not also varied by grid, zip or random)"}}},
+         {"objective", t.block("tune.objective").object_schema()},
+         {"constraints", {{"type", "array"},
+                          {"items", {{"allOf", json::array({{{"$ref", "#/$defs/expectation"}},
+                                                            {{"not", {{"required", json::array({"where"})}}}}})}}},
+                          {"description", "bounds every feasible candidate meets (expectations without `where`)"}}},
+         {"algorithm", {{"enum", tune_algorithm_names()}, {"default", "cobyla"},
+                        {"description", "cobyla: local, constraints; bobyqa, sbplx: local, constraints as a penalty; "
+                                        "isres (constraints), crs2 (penalty): global, then COBYLA (refine)"}}},
+         {"max_evaluations", {{"type", "integer"}, {"minimum", 1}, {"maximum", 1000000}, {"default", 100}}},
+         {"max_seconds", {{"type", "number"}, {"exclusiveMinimum", 0},
+                          {"description", "wall-time budget (the result then depends on the machine's speed)"}}},
+         {"seed", {{"type", "integer"}, {"minimum", 0}, {"default", 1}, {"description", "the optimiser's seed"}}},
+         {"xtol", {{"type", "number"}, {"exclusiveMinimum", 0}}},
+         {"initial_step", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.2},
+                           {"description", "local methods' first step in unit coordinates; bobyqa: at most 0.5"}}},
+         {"penalty", {{"type", "number"}, {"minimum", 0}, {"default", 1000}}},
+         {"refine", {{"type", "boolean"}, {"default", true}}},
+         {"global_share", {{"type", "number"}, {"exclusiveMinimum", 0}, {"maximum", 1}, {"default", 0.6}}},
+         {"population", {{"type", "integer"}, {"minimum", 1}, {"maximum", 100000},
+                         {"description", "global methods (default NLopt's); crs2: at least the variables + 1"}}},
+         {"out_of_sample", t.block("tune.out_of_sample").object_schema()}});
+}
+
 // The `tune` block and the rows of tuning files are this layer's: registered
 // before main() runs. Every reader of a tune block calls tune_spec() (below),
 // so the linker keeps this file.
 const bool registered = [] {
   sweep::register_spec_block("tune", parse_tune);
+  sweep::register_spec_table("tune", add_table);
   sweep::register_file_source(tuning_file_source);
   return true;
 }();

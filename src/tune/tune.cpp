@@ -3,11 +3,8 @@
 #include <slung/tune/tune.hpp>
 
 #include <slung/scenario.hpp>
-#include <slung/sweep/checkpoint.hpp>
 #include <slung/sweep/executor.hpp>
 #include <slung/sweep/journaled_run.hpp>
-
-#include <omp.h>
 
 #include <algorithm>
 #include <limits>
@@ -15,16 +12,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <iostream>
-#include <map>
-#include <mutex>
 #include <optional>
 #include <sstream>
 
 namespace slung::tune {
 
-namespace fs = std::filesystem;
 using clock_type = std::chrono::steady_clock;
 
 namespace {

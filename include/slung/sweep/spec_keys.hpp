@@ -8,6 +8,7 @@
 /// in the schema (docs/DECISIONS.md "Sweep spec").
 #include <nlohmann/json.hpp>
 
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -23,7 +24,7 @@ struct SpecKey {
 /// One object of a spec whose keys the parser checks.
 struct SpecBlock {
   /// Spec path of the object; `*` is any list index or map key:
-  /// "" (the spec), "output.trajectories", "expect.*", "tune.vary.*".
+  /// "" (the spec), "output.trajectories", "expect.*", "random.vary.*.normal".
   std::string path;
   /// The object's schema less "type", "properties" and "additionalProperties".
   nlohmann::json schema;
@@ -35,6 +36,24 @@ struct SpecBlock {
   /// "additionalProperties": false (the parser rejects every other key).
   nlohmann::json object_schema() const;
 };
+
+/// The key table while it is built, children before parents (a parent's key
+/// takes its child's object_schema()).
+class SpecTable {
+ public:
+  void add(std::string path, nlohmann::json schema, std::vector<SpecKey> keys);
+  /// std::logic_error when the table has no such block or key.
+  const SpecBlock& block(std::string_view path) const;
+  const SpecKey& key(std::string_view path, std::string_view name) const;
+  /// The schema of a scenario path (a `$ref` to the spec schema's definition).
+  static nlohmann::json path_ref();
+  std::vector<SpecBlock> blocks;
+};
+
+/// Adds the objects of a block another layer owns (sweep::register_spec_block)
+/// to the table, the block itself at path `key`, a top-level key of the spec
+/// (the schema's `$defs.<key>`). Call before any spec is read.
+void register_spec_table(const std::string& key, std::function<void(SpecTable&)> add_blocks);
 
 /// Every checked object of a spec, children before parents.
 const std::vector<SpecBlock>& sweep_spec_blocks();
