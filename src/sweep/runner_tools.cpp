@@ -6,10 +6,6 @@
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/checkpoint.hpp>
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <optional>
 #include <cmath>
@@ -35,62 +31,22 @@ io::WriteInput write_input(const SweepSource& src, const std::vector<io::ResultR
 
 }  // namespace
 
+namespace {
+std::vector<FileSourceReader>& file_source_readers() {
+  static std::vector<FileSourceReader> readers;
+  return readers;
+}
+}  // namespace
+
+void register_file_source(FileSourceReader reader) { file_source_readers().push_back(std::move(reader)); }
+
 SweepSource source_from_file(const io::ResultsReader& reader) {
   const std::string& text = reader.info().spec;
   const std::string name = reader.path() + " (stored spec)";
   const SweepPlan plan = SweepPlan::from_json(parse_json_text(text, name), name);
-  if (!plan.tune()) return source_from_plan(plan);
-  std::vector<std::vector<double>> columns;
-  for (const TuneVariable& v : plan.tune()->vary) columns.push_back(reader.numeric_column("/tune/x/" + v.path));
-  std::vector<std::vector<double>> xs(columns.empty() ? 0 : columns[0].size());
-  for (std::size_t c = 0; c < xs.size(); ++c)
-    for (const auto& col : columns) xs[c].push_back(col[c]);
-  const std::vector<double> sample = reader.numeric_column("/tune/sample");
-  const std::vector<double> candidate = reader.numeric_column("/tune/candidate");
-  const auto first_oos = std::find(sample.begin(), sample.end(), 1.0);
-  if (first_oos == sample.end()) return tuning_source(plan, xs);
-  const auto best = static_cast<std::size_t>(candidate.at(static_cast<std::size_t>(first_oos - sample.begin())));
-  return tuning_source(plan, xs, &xs.at(best));
-}
-
-SweepSource tuning_source(const SweepPlan& plan, const std::vector<std::vector<double>>& xs,
-                          const std::vector<double>* oos_x) {
-  std::shared_ptr<const ExpandedPlan> oos;
-  if (oos_x) oos = std::make_shared<ExpandedPlan>(SweepPlan::from_json(plan.out_of_sample_spec(), plan.source()));
-  return tuning_source(std::make_shared<ExpandedPlan>(plan), xs, oos, oos_x);
-}
-
-ExpandedPlan::ExpandedPlan(const SweepPlan& p) : plan(p) {
-  runs.reserve(plan.size());
-  for (std::size_t i = 0; i < plan.size(); ++i) runs.push_back(plan.run(i));
-}
-
-SweepSource tuning_source(std::shared_ptr<const ExpandedPlan> inner, const std::vector<std::vector<double>>& xs,
-                          std::shared_ptr<const ExpandedPlan> oos, const std::vector<double>* oos_x) {
-  SweepSource s = source_from_plan(inner->plan);
-  const std::size_t n_inner = inner->runs.size(), n_search = n_inner * xs.size();
-  // Row i → (the plan it comes from, its run there, the decision values).
-  struct Rows {
-    std::shared_ptr<const ExpandedPlan> inner, oos;
-    std::vector<std::vector<double>> xs;
-    std::vector<double> oos_x;
-    std::size_t n_inner, n_search;
-    const PlannedRun& planned(std::size_t i) const {
-      return i < n_search ? inner->runs[i % n_inner] : oos->runs.at(i - n_search);
-    }
-    PlannedRun run(std::size_t i) const {
-      return i < n_search ? inner->plan.with_values(planned(i), xs[i / n_inner])
-                          : oos->plan.with_values(planned(i), oos_x);
-    }
-  };
-  if (!oos_x) oos = nullptr;
-  auto rows = std::make_shared<Rows>(Rows{inner, oos, xs, oos_x ? *oos_x : std::vector<double>{}, n_inner, n_search});
-  s.size = n_search + (oos ? oos->runs.size() : 0);
-  s.scenario = [rows](std::size_t i) { return scenario_from_json(rows->run(i).scenario); };
-  s.seed = [rows](std::size_t i) { return rows->planned(i).seed; };
-  s.extra_params = [rows](std::size_t i) { return rows->planned(i).varied_object(); };
-  for (const TuneVariable& v : inner->plan.tune()->vary) s.varied.push_back(v.path);
-  return s;
+  for (const FileSourceReader& r : file_source_readers())
+    if (std::optional<SweepSource> s = r(plan, reader)) return std::move(*s);
+  return source_from_plan(plan);
 }
 
 void write_single_run(const std::string& output, const SweepSource& src, const OneRun& run,
@@ -215,97 +171,6 @@ ReplayResult replay_run(const std::string& file, std::size_t run, int every, con
   if (a.seed != b.seed) res.differences.push_back("seed");
   res.identical = res.differences.empty();
   return res;
-}
-
-}  // namespace slung::sweep
-
-#include <cerrno>
-#include <fcntl.h>
-#include <unistd.h>
-
-namespace slung::sweep {
-
-std::string output_file(const std::string& given, const std::string& default_name) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (given.empty()) throw InputError("--output", "no output file given");
-  if (given.back() == '/') return given + default_name;
-  if (fs::is_directory(given, ec))
-    throw InputError("--output", "cannot write output " + given + ": it is a directory (write " + given +
-                                     "/ to put " + default_name + " in it)");
-  return given;
-}
-
-namespace {
-
-// What `path` is when it exists and is not a regular file ("" otherwise; lstat: a link is not followed),
-// and what to do instead.
-struct NotRegular {
-  std::string kind, advice;
-};
-NotRegular not_regular(const std::string& path) {
-  struct stat st {};
-  if (::lstat(path.c_str(), &st) != 0 || S_ISREG(st.st_mode)) return {};
-  const std::string only = "slung writes only regular files, with any flags";
-  if (S_ISDIR(st.st_mode)) return {"a directory", ""};
-  if (S_ISCHR(st.st_mode)) return {"a character device", only};
-  if (S_ISBLK(st.st_mode)) return {"a block device", only};
-  if (S_ISFIFO(st.st_mode)) return {"a FIFO (named pipe)", only};
-  if (S_ISSOCK(st.st_mode)) return {"a socket", only};
-  if (S_ISLNK(st.st_mode)) {
-    std::error_code ec;
-    const std::filesystem::path to = std::filesystem::read_symlink(path, ec);
-    return {"a symbolic link" + (ec ? std::string() : " (to " + shorten(to.string(), 160) + ")"),
-            "slung does not follow it: the new file is renamed over this path, which would replace the link, not "
-            "write where it points; give the path it points to"};
-  }
-  return {"not a regular file", only};
-}
-
-void create_parent(const std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  const fs::path parent = fs::path(path).parent_path();
-  if (!parent.empty() && !fs::exists(parent, ec)) {
-    fs::create_directories(parent, ec);
-    if (ec) throw InputError("--output", "cannot write output " + path + ": cannot create " + parent.string() + ": " + ec.message());
-  }
-}
-
-}  // namespace
-
-void check_output_kind(const std::string& path) {
-  if (path.empty()) throw InputError("--output", "no output file given");
-  if (const NotRegular n = not_regular(path); !n.kind.empty())
-    throw InputError("--output", "cannot write output " + path + ": it is " + n.kind +
-                                     (n.advice.empty() ? "" : "; " + n.advice));
-  for (const std::string& beside : {checkpoint_path(path), path + ".tmp"})
-    if (const NotRegular n = not_regular(beside); !n.kind.empty())
-      throw InputError("--output", "cannot write output " + path + ": " + beside + ", which slung writes beside it, is " +
-                                       n.kind + "; remove it first");
-}
-
-OutputLock lock_and_prepare_output(const std::string& path, bool overwrite) {
-  check_output_kind(path);
-  if (path.back() == '/') throw InputError("--output", "cannot write output " + path + ": it is a directory");
-  create_parent(path);
-  OutputLock lock(path);
-  prepare_output(path, overwrite);
-  return lock;
-}
-
-void prepare_output(const std::string& path, bool overwrite) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  check_output_kind(path);
-  if (path.back() == '/') throw InputError("--output", "cannot write output " + path + ": it is a directory");
-  if (!overwrite && fs::exists(path, ec)) throw InputError("--output", path + " exists; use --overwrite to replace it");
-  create_parent(path);
-  const std::string probe = path + ".tmp";
-  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError("--output", "cannot write output " + path + ": " + std::strerror(errno));
-  ::close(fd);
-  ::unlink(probe.c_str());
 }
 
 }  // namespace slung::sweep
