@@ -57,11 +57,27 @@ H5::FileAccPropList file_access_props() {
   H5::FileAccPropList p;
   // No raw-data chunk cache: every chunk is written once, whole, so caching
   // it (1 MiB per dataset by default) would only hold the last 1 MiB of each
-  // of hundreds of columns in memory.
+  // of hundreds of columns in memory. Metadata in 64 KiB blocks (2 KiB by
+  // default): with thousands of columns, the blocks freed as the `run`
+  // scale's list of attached datasets grows are reused inside them, where
+  // 2 KiB blocks left them as holes (docs/FILE_FORMAT.md "Size").
   if (H5Pset_libver_bounds(p.getId(), H5F_LIBVER_V110, H5F_LIBVER_LATEST) < 0 ||
-      H5Pset_fclose_degree(p.getId(), H5F_CLOSE_STRONG) < 0 || H5Pset_cache(p.getId(), 0, 0, 0, 0.75) < 0)
+      H5Pset_fclose_degree(p.getId(), H5F_CLOSE_STRONG) < 0 || H5Pset_cache(p.getId(), 0, 0, 0, 0.75) < 0 ||
+      H5Pset_meta_block_size(p.getId(), 64 * 1024) < 0)
     throw std::runtime_error("HDF5: cannot set file access properties");
   return p;
+}
+
+std::vector<std::string> child_names(const H5::Group& g) {
+  std::vector<std::string> names;
+  hsize_t index = 0;
+  auto add = [](hid_t, const char* name, const H5L_info_t*, void* out) -> herr_t {
+    static_cast<std::vector<std::string>*>(out)->emplace_back(name);
+    return 0;
+  };
+  if (H5Literate(g.getId(), H5_INDEX_NAME, H5_ITER_INC, &index, add, &names) < 0)
+    throw std::runtime_error("HDF5: cannot list the group's members");
+  return names;
 }
 
 namespace {

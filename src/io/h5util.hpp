@@ -99,5 +99,9 @@ void write_strings(H5::DataSet& ds, const std::vector<std::string>& values, std:
 void extend_rows(H5::DataSet& ds, hsize_t rows);
 
 std::vector<hsize_t> dims_of(const H5::DataSet& ds);
+/// The names of a group's links in name order, in one pass (H5Literate):
+/// access by index sorts the whole link table at every call, O(n² log n)
+/// for the 10,000 /params columns of a scenario with 5,000 obstacles.
+std::vector<std::string> child_names(const H5::Group& g);
 
 }  // namespace slung::io::h5

@@ -27,7 +27,7 @@ std::vector<ColumnInfo> read_column_infos(const H5::Group& g) {
   if (!order.empty()) {
     names = nlohmann::json::parse(order).get<std::vector<std::string>>();
   } else {
-    for (hsize_t i = 0; i < g.getNumObjs(); ++i) names.push_back(g.getObjnameByIdx(i));
+    names = h5::child_names(g);
   }
   std::vector<ColumnInfo> out;
   for (const std::string& n : names) {
@@ -243,8 +243,7 @@ std::vector<std::string> ResultsReader::param_names() const {
     std::vector<std::string> out;
     if (!impl_->file.nameExists("params")) return out;
     const H5::Group g = impl_->file.openGroup("params");
-    for (hsize_t i = 0; i < g.getNumObjs(); ++i) out.push_back(g.getObjnameByIdx(i));
-    std::sort(out.begin(), out.end());
+    out = h5::child_names(g);
     return out;
   });
 }
@@ -286,7 +285,7 @@ std::vector<std::uint64_t> ResultsReader::trajectory_runs() const {
     std::vector<std::uint64_t> out;
     if (!impl_->file.nameExists("trajectories")) return out;
     const H5::Group g = impl_->file.openGroup("trajectories");
-    for (hsize_t i = 0; i < g.getNumObjs(); ++i) out.push_back(std::stoull(g.getObjnameByIdx(i)));
+    for (const std::string& name : h5::child_names(g)) out.push_back(std::stoull(name));
     std::sort(out.begin(), out.end());
     return out;
   });
@@ -302,7 +301,7 @@ Trajectory ResultsReader::trajectory(std::uint64_t run) const {
     const std::string order = h5::read_attr_str(g, "series", "");
     if (!order.empty()) names = nlohmann::json::parse(order).get<std::vector<std::string>>();
     else
-      for (hsize_t i = 0; i < g.getNumObjs(); ++i) names.push_back(g.getObjnameByIdx(i));
+      names = h5::child_names(g);
     Trajectory tr;
     tr.t = read_doubles(g.openDataSet("t"));
     for (const std::string& n : names) {

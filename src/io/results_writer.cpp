@@ -150,13 +150,18 @@ void describe(const H5::H5Object& obj, const std::string& unit, const std::strin
   h5::attr_str(obj, "description", description);
 }
 
-// A per-run dataset with the `run` dimension scale attached: extendible
+// Per-run datasets with the `run` dimension scale attached: extendible
 // (rows appended block by block) or of `n` rows (written at the end).
+// attach_all() attaches the scale to every dataset made since, in one pass
+// after they exist: each attach rewrites the scale's list of attached
+// datasets, and with other objects allocated between two rewrites the
+// freed lists could not be reused (a 64-UAV file of 1 MB of data was
+// 130 MB; docs/FILE_FORMAT.md "Size").
 class PerRun {
  public:
   explicit PerRun(const H5::DataSet& run) : run_(run) {}
   H5::DataSet make(const H5::Group& g, const std::string& name, const H5::DataType& type, std::size_t width = 0,
-                   std::optional<hsize_t> fixed_rows = std::nullopt) const {
+                   std::optional<hsize_t> fixed_rows = std::nullopt) {
     std::vector<hsize_t> dims{fixed_rows.value_or(0)};
     if (width > 0) dims.push_back(width);
     std::vector<hsize_t> max_dims = dims;
@@ -164,13 +169,19 @@ class PerRun {
     H5::DataSpace space(static_cast<int>(dims.size()), dims.data(), max_dims.data());
     const bool vlen = H5Tis_variable_str(type.getId()) > 0;
     H5::DataSet ds = g.createDataSet(name, type, space, h5::dataset_props(dims, kRowBlock, !fixed_rows, vlen));
-    if (H5DSattach_scale(ds.getId(), run_.getId(), 0) < 0)
-      throw std::runtime_error("HDF5: cannot attach the run scale to " + name + ": " + h5::error_cause());
+    pending_.emplace_back(ds, name);
     return ds;
+  }
+  void attach_all() {
+    for (const auto& [ds, name] : pending_)
+      if (H5DSattach_scale(ds.getId(), run_.getId(), 0) < 0)
+        throw std::runtime_error("HDF5: cannot attach the run scale to " + name + ": " + h5::error_cause());
+    pending_.clear();
   }
 
  private:
   H5::DataSet run_;
+  std::vector<std::pair<H5::DataSet, std::string>> pending_;
 };
 
 using ParamsOf = std::function<nlohmann::json(std::size_t row)>;
@@ -203,7 +214,7 @@ std::vector<Leaves> flatten_block(const LeavesOf& leaves, std::size_t first, std
   return out;
 }
 
-void write_params(const PerRun& pr, const H5::Group& g, const LeavesOf& params, const ParamDocs& param_docs,
+void write_params(PerRun& pr, const H5::Group& g, const LeavesOf& params, const ParamDocs& param_docs,
                   std::size_t n, const std::function<void(std::uint64_t bytes)>& reserve) {
   std::map<std::string, ParamColumn> cols;  // by path: the datasets' order
   {
@@ -232,6 +243,7 @@ void write_params(const PerRun& pr, const H5::Group& g, const LeavesOf& params, 
     if (doc.second.empty()) doc.second = "scenario key " + path + " (resolved)";
     describe(c.ds, doc.first, doc.second);
   }
+  pr.attach_all();
   std::unordered_map<std::string, ParamColumn*> index;
   for (auto& [path, c] : cols) index.emplace(path, &c);
   for (std::size_t r0 = 0; r0 < n; r0 += kParamBlock) {
@@ -709,7 +721,7 @@ void ResultsFileWriter::create() {
     }
     describe(w.run, "", "run index in the sweep (dimension scale)");
     if (H5DSset_scale(w.run.getId(), "run") < 0) throw std::runtime_error("HDF5: cannot make /run a scale");
-    const PerRun pr(w.run);
+    PerRun pr(w.run);
     w.status = pr.make(root, "status", h5::status_enum());
     describe(w.status, "", "run status (MODEL.md §8)");
     w.message = pr.make(root, "status_message", h5::vlen_str());
@@ -731,6 +743,7 @@ void ResultsFileWriter::create() {
     };
     make_columns("metrics", w.columns.metrics, w.metric_ds);
     make_columns("uub", w.columns.uub, w.uub_ds);
+    pr.attach_all();
     w.trajectories = h5::make_group(root, "trajectories");
   });
   w.reserve(0);
@@ -819,7 +832,8 @@ void ResultsFileWriter::finish(const FileInfo& in, const ParamsOf& params, const
     h5::attr_str(w.message, "checksum", w.message_checksum.text());
     const H5::Group group = h5::make_group(root, "params");
     if (params) {
-      write_params(PerRun(w.run), group, leaves, param_docs, w.n, [&w](std::uint64_t b) { w.reserve(b); });
+      PerRun pr(w.run);
+      write_params(pr, group, leaves, param_docs, w.n, [&w](std::uint64_t b) { w.reserve(b); });
       // A one-run file (sim, replay) also keeps its resolved scenario as one JSON text: `slung sim` takes it
       // back, so without the design's bookkeeping columns (`_saltelli.*`), which are no scenario keys.
       if (w.n == 1) {
