@@ -6,6 +6,7 @@
 #include <slung/sim/run.hpp>
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
+#include <slung/tune/spec.hpp>
 #include <slung/version.hpp>
 
 #include <pybind11/numpy.h>
@@ -148,6 +149,10 @@ std::string run_plan(const slung::sweep::SweepPlan& plan, const std::string& out
 
 PYBIND11_MODULE(_slung, m) {
   m.doc() = "slung's library: one closed-loop run, and sweeps into HDF5 files (use the package slung)";
+  // The tune layer registers its spec block when its object is linked in: a spec with a `tune`
+  // block then runs its design, as `slung run` does, instead of being refused as an unknown key.
+  static void* volatile tune_layer = reinterpret_cast<void*>(&slung::tune::tune_spec);
+  (void)tune_layer;
   m.attr("__version__") = slung::kVersion;
   m.attr("git_sha") = slung::kGitSha;
   py::register_exception<slung::InputError>(m, "InputError", PyExc_ValueError);

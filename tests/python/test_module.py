@@ -128,7 +128,7 @@ def test_simulate_releases_the_gil():
 
     def work():
         window["t0"] = time.perf_counter()
-        slung.simulate({"integration": {"t_end": 120}}, trajectory=False)
+        slung.simulate({"integration": {"t_end": 600}}, trajectory=False)  # ≈ 0.1 s: 120 s took < 20 ms
         window["t1"] = time.perf_counter()
 
     worker = threading.Thread(target=work)
@@ -150,6 +150,21 @@ def test_run_without_output_writes_the_specs_file(tmp_path, monkeypatch):
     path = slung.run(spec)
     assert os.path.samefile(path, tmp_path / "out" / "here.h5")
     assert len(slung.load(path)) == 1
+
+
+def test_run_of_a_tuning_spec_runs_its_design_as_the_cli_does(tmp_path):
+    # the tune layer is linked into the module: its block is known, and `run` runs the inner design
+    spec = {"name": "with_tune", "base": SHORT, "grid": {"plant.load.mass": MASSES[:2]},
+            "tune": {"vary": {"control.nngdac.k": {"bounds": [2, 16]}},
+                     "objective": {"metric": "tracking_rms", "statistic": "mean"}, "max_evaluations": 2}}
+    (tmp_path / "with_tune.json").write_text(json.dumps(spec))
+    path = slung.run(spec, output=tmp_path / "module.h5")
+    cli = subprocess.run([os.environ["SLUNG_BINARY"], "run", tmp_path / "with_tune.json", "-o", tmp_path / "cli.h5"],
+                         capture_output=True, text=True, timeout=300)
+    assert cli.returncode == 0, cli.stdout + cli.stderr
+    with h5py.File(path, "r") as a, h5py.File(tmp_path / "cli.h5", "r") as b:
+        assert a["status"].shape == b["status"].shape == (2,)
+        np.testing.assert_array_equal(a["metrics/tracking_rms"][()], b["metrics/tracking_rms"][()])
 
 
 @pytest.fixture(scope="module")
