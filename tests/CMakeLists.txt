@@ -128,6 +128,10 @@ endif()
 set_tests_properties(mpi_executor mpi_executor_instant PROPERTIES LABELS mpi TIMEOUT ${_mpi_timeout} SKIP_RETURN_CODE 77
   ENVIRONMENT "${SLUNG_MPI_TEST_ENV};${SLUNG_SANITIZER_MPI_ENV}")
 set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES LABELS mpi)
+# The tests that render whole reports, print them in Chromium or animate (a third of the
+# suite's time): in the full suite, not in the quick preset's everyday loop.
+set_tests_properties(py_test_report_print py_test_figures_print py_test_report_layout py_test_animate
+                     PROPERTIES LABELS render)
 
 # A one-node Slurm started by the test itself (root only; skipped otherwise).
 add_test(NAME cluster_slurm_e2e
