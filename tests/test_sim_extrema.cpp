@@ -44,6 +44,7 @@ Scenario obstacle_scenario(StepperKind stepper, double stiffness_scale, double d
   if (stepper == StepperKind::rk4) s.integration.dt = 1e-3;
   s.integration.abs_tol = s.integration.rel_tol = std::numeric_limits<double>::quiet_NaN();  // the stepper's "auto"
   s.integration = slung::with_default_tolerances(s.integration);
+  s.integration.max_wall_seconds = 0;  // no per-run budget: a 0.1 ms grid under the sanitizers takes minutes
   return s;
 }
 
