@@ -11,6 +11,7 @@
 #include <slung/sweep/spec.hpp>
 #include <slung/sweep/statistics.hpp>
 #include <slung/tune/tune.hpp>
+#include <slung/boundary/boundary.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -67,6 +68,15 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
     std::fprintf(stderr, "slung: no spec given: running the default sweep (%s, %zu runs)\n", spec_name.c_str(),
                  plan.size());
   plan.validate_all(o.force);
+  const boundary::BoundarySpec* search = boundary::boundary_spec(plan);
+  if (search && shard.count > 1)
+    throw InputError("--shard", spec_name + ": a boundary search chooses each round's runs from the last round's: it "
+                                "cannot be split into shards; spread it over MPI ranks (mpirun/srun) instead",
+                     InputError::Verbatim{});
+  if (search && tune::tune_spec(plan))
+    throw InputError("boundary", spec_name + ": `boundary` and `tune` in one spec: a search inside a tuning is not "
+                                 "supported; tune first, then search the boundary of the tuned gains",
+                     InputError::Verbatim{});
   if (!o.junit.empty()) {  // refused now, not after the sweep
     const bool existed = fs::exists(o.junit);
     if (!std::ofstream(o.junit, std::ios::app))
@@ -82,7 +92,12 @@ std::optional<PreparedRun> prepare_run(const RunOpts& o, bool speak) {
   if (o.dry_run) {
     if (!speak) return std::nullopt;
     std::printf("spec %s (%s), hash %s\n", plan.name().c_str(), spec_name.c_str(), plan.hash().c_str());
-    std::printf("runs: %zu", src.size);
+    if (search)
+      std::printf("boundary search of %s in [%g, %g] to %g: at most %zu runs (%zu points x (a scan of %zu + up to %zu "
+                  "x %zu bisection steps)); the first runs below are the points, each scanned along the axis\n",
+                  search->axis.path.c_str(), search->lo, search->hi, search->tolerance, boundary::max_runs(plan),
+                  src.size, search->scan, search->scan - 1, search->bisection_steps());
+    std::printf("%s: %zu", search ? "points" : "runs", src.size);
     if (shard.count > 1) std::printf(" (shard %s: %zu of them)", shard.text().c_str(), mine);
     std::printf(", n_uav %d, all valid\n", src.n_uav);
     std::printf("varied: ");
@@ -187,6 +202,24 @@ int run_over_mpi(const std::function<bool(bool root)>& prepare, const std::funct
 
 namespace {
 
+// A spec with a `boundary` block: the search (boundary.hpp) instead of one batch of the plan's runs.
+int lead_boundary(const RunOpts& o, const PreparedRun& p, sweep::Executor* executor) {
+  boundary::BoundaryOptions bo;
+  bo.output = p.ro.output;
+  bo.threads = p.ro.threads;
+  bo.resume = p.ro.resume;
+  bo.overwrite = p.ro.overwrite;
+  bo.resume_hint = p.ro.resume_hint;
+  bo.executor = executor;
+  std::ostringstream quiet;
+  if (o.quiet) bo.log = &quiet;
+  const boundary::BoundarySummary s = boundary::run_boundary(p.plan, bo);
+  if (s.interrupted) return 130;
+  if (!s.already_complete && !o.quiet) boundary::print_summary(std::cerr, p.plan, s);
+  if (p.plan.expectations().empty() && o.junit.empty()) return 0;
+  return file_verdict(p.plan, io::ResultsReader(p.ro.output), o.junit, true);
+}
+
 #ifdef SLUNG_HAVE_MPI
 int cmd_run_mpi(const RunOpts& o) {
   std::optional<PreparedRun> p;
@@ -196,10 +229,19 @@ int cmd_run_mpi(const RunOpts& o) {
         return p.has_value();  // not for --dry-run
       },
       [&](sweep::Executor* executor) {
+        if (boundary::boundary_spec(p->plan)) return lead_boundary(o, *p, executor);
         p->ro.executor = executor;
         return report_run(o, *p, sweep::run_sweep(p->src, p->ro));
       },
-      [&](const sweep::mpi::Session& mpi) { return sweep::mpi::serve(mpi, p->src, {}, o.threads); });
+      [&](const sweep::mpi::Session& mpi) {
+        if (boundary::boundary_spec(p->plan)) {
+          boundary::RoundSources rounds(p->plan);
+          return sweep::mpi::serve(
+              mpi, [&rounds](const std::string& key) -> const sweep::SweepSource& { return rounds(key); }, {},
+              o.threads);
+        }
+        return sweep::mpi::serve(mpi, p->src, {}, o.threads);
+      });
 }
 #endif
 
@@ -211,6 +253,7 @@ int cmd_run(const RunOpts& o) {
                          "file; rebuild with libopenmpi-dev installed, or run one task");
 #endif
   const std::optional<PreparedRun> p = prepare_run(o, true);
+  if (p && boundary::boundary_spec(p->plan)) return lead_boundary(o, *p, nullptr);
   return p ? report_run(o, *p, sweep::run_sweep(p->src, p->ro)) : 0;
 }
 
@@ -274,7 +317,13 @@ int info_checkpoint(const std::string& path) {
   std::vector<std::size_t> counts(all_statuses().size(), 0);
   for (const io::ResultRow& r : c.rows) ++counts[static_cast<std::size_t>(r.status)];
   const bool tuning = tune::is_tuning_journal(c.header.spec_hash);
-  if (tuning) {
+  const bool search = c.header.spec_hash.rfind(boundary::kJournalHashPrefix, 0) == 0;
+  if (search) {
+    std::printf("%s: checkpoint of an unfinished boundary search (spec hash %s)\n", path.c_str(),
+                c.header.spec_hash.c_str() + sizeof boundary::kJournalHashPrefix - 1);
+    std::printf("runs done: %zu of at most %llu%s\n", c.rows.size(), (unsigned long long)c.header.n_runs_total,
+                c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
+  } else if (tuning) {
     const std::size_t inner = std::max<std::size_t>(1, c.header.n_runs_total);
     std::size_t search_runs = 0;
     for (const io::ResultRow& r : c.rows) search_runs += r.run < tune::kOutOfSampleBase;
@@ -388,6 +437,7 @@ int cmd_info(const std::string& file) {
               rd.columns().metrics.size(), rd.columns().uub.size(), file.c_str());
   std::fflush(stdout);
   tune::print_tuning_file(std::cout, rd);  // a tuning file: its best candidate and verdict
+  boundary::print_boundary_file(std::cout, rd);  // a boundary search: its brackets
   return 0;
 }
 

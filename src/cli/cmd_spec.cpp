@@ -2,6 +2,7 @@
 #include "cli.hpp"
 #include <slung/sweep/spec.hpp>
 #include <slung/tune/spec.hpp>
+#include <slung/boundary/boundary.hpp>
 
 #include <algorithm>
 #include <fstream>
@@ -90,6 +91,12 @@ int do_validate(const SpecArgs& a) {
     for (const sweep::Expectation& c : t->constraints)
       std::cout << "    subject to " << c.name << " " << c.bound.text() << '\n';
   }
+  if (const boundary::BoundarySpec* b = boundary::boundary_spec(plan))  // slung run: a search, at most this many runs
+    std::cout << "  boundary:    " << b->axis.path << " in [" << b->lo << ", " << b->hi << "] to " << b->tolerance
+              << " at each of the " << plan.size() << " runs above (the points): a scan of " << b->scan
+              << " values, then up to " << b->bisection_steps() << " bisection steps per change; at most "
+              << boundary::max_runs(plan) << " runs\n"
+              << "    fails      " << b->fails.text() << '\n';
   return 0;
 }
 
@@ -102,6 +109,10 @@ std::string csv_escape(const std::string& s) {
 
 int do_expand(const SpecArgs& a) {
   const sweep::SweepPlan plan = sweep::SweepPlan::from_file(a.spec);
+  if (const boundary::BoundarySpec* b = boundary::boundary_spec(plan))
+    std::cerr << "slung: a boundary search along " << b->axis.path << ": these " << plan.size()
+              << " rows are its points, each searched along the axis; at most " << boundary::max_runs(plan)
+              << " runs in all\n";
   const std::size_t n = a.head_set ? std::min(a.head, plan.size()) : plan.size();
   if (a.format == "json") {
     std::cout << "[";

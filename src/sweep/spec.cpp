@@ -486,6 +486,8 @@ std::string SpecContext::label(const std::string& metric, const stats::Statistic
 std::size_t SpecContext::size() const { return m_.size; }
 std::uint64_t SpecContext::seed() const { return m_.seed; }
 std::size_t SpecContext::design_samples() const { return m_.design ? m_.design->samples() : 0; }
+const std::vector<Expectation>& SpecContext::expectations() const { return m_.expect; }
+bool SpecContext::fail_on_failed_runs() const { return m_.fail_on_failed; }
 
 // One spelling per path, and new entries of an object list (obstacles) take
 // the next indices: `obstacles.K` with K past the base's entries needs K-1

@@ -201,6 +201,8 @@ class SpecContext {
   std::size_t size() const;            ///< runs
   std::uint64_t seed() const;          ///< the spec's
   std::size_t design_samples() const;  ///< `random.samples`; 0 without a random design
+  const std::vector<Expectation>& expectations() const;  ///< the spec's `expect`, parsed
+  bool fail_on_failed_runs() const;
 
  private:
   const SweepPlan::Impl& m_;
