@@ -7,6 +7,9 @@
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
 #include <slung/tune/spec.hpp>
+#include <slung/boundary/boundary.hpp>
+
+#include <sstream>
 #include <slung/version.hpp>
 
 #include <pybind11/numpy.h>
@@ -132,12 +135,22 @@ std::string run_plan(const slung::sweep::SweepPlan& plan, const std::string& out
   options.overwrite = overwrite;
   options.resume = resume;
   options.progress = slung::sweep::ProgressMode::none;
-  slung::sweep::SweepSummary summary;
-  {
+  bool interrupted = false;
+  if (slung::boundary::boundary_spec(plan)) {  // the search, as `slung run` runs it
+    slung::boundary::BoundaryOptions bo;
+    bo.output = options.output;
+    bo.threads = threads;
+    bo.overwrite = overwrite;
+    bo.resume = resume;
+    std::ostringstream quiet;
+    bo.log = &quiet;
     py::gil_scoped_release release;
-    summary = slung::sweep::run_sweep(source, options);
+    interrupted = slung::boundary::run_boundary(plan, bo).interrupted;
+  } else {
+    py::gil_scoped_release release;
+    interrupted = slung::sweep::run_sweep(source, options).interrupted;
   }
-  if (summary.interrupted) {
+  if (interrupted) {
     PyErr_SetString(PyExc_KeyboardInterrupt, ("interrupted; the finished runs are kept: run again with resume=True to "
                                               "finish " + options.output).c_str());
     throw py::error_already_set();

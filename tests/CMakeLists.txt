@@ -114,7 +114,7 @@ if(SLUNG_HAVE_MPI)
   add_test(NAME mpi_executor_instant
     COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} 2 $<TARGET_FILE:test_mpi_executor>
             --instant --gtest_filter=MpiExecutorInstant.*)
-  set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES TIMEOUT ${_py_mpi_timeout} ENVIRONMENT
+  set_tests_properties(py_test_mpi py_test_mpi_tune py_test_mpi_boundary PROPERTIES TIMEOUT ${_py_mpi_timeout} ENVIRONMENT
     "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR};SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE};SLUNG_TEST_TIME_SCALE=${SLUNG_TEST_MPI_TIME_SCALE};${SLUNG_MPI_TEST_ENV};${SLUNG_SANITIZER_MPI_ENV}")
   # With MPI, several tasks of `slung tune` work: the refusal is tested only without it.
   set_property(TEST py_test_tune APPEND PROPERTY ENVIRONMENT "SLUNG_MPIEXEC=${MPIEXEC_EXECUTABLE}")
@@ -122,12 +122,12 @@ else()
   foreach(_t mpi_executor mpi_executor_instant)
     add_test(NAME ${_t} COMMAND sh -c "echo 'skipped: slung was built without MPI (SLUNG_WITH_MPI=OFF or MPI not found)'; exit 77")
   endforeach()
-  set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped in"
+  set_tests_properties(py_test_mpi py_test_mpi_tune py_test_mpi_boundary PROPERTIES SKIP_REGULAR_EXPRESSION "[0-9]+ skipped in"
     ENVIRONMENT "SLUNG_BINARY=$<TARGET_FILE:slung>;SLUNG_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endif()
 set_tests_properties(mpi_executor mpi_executor_instant PROPERTIES LABELS mpi TIMEOUT ${_mpi_timeout} SKIP_RETURN_CODE 77
   ENVIRONMENT "${SLUNG_MPI_TEST_ENV};${SLUNG_SANITIZER_MPI_ENV}")
-set_tests_properties(py_test_mpi py_test_mpi_tune PROPERTIES LABELS mpi)
+set_tests_properties(py_test_mpi py_test_mpi_tune py_test_mpi_boundary PROPERTIES LABELS mpi)
 # The tests that render whole reports, print them in Chromium or animate (a third of the
 # suite's time): in the full suite, not in the quick preset's everyday loop.
 set_tests_properties(py_test_report_print py_test_figures_print py_test_report_layout py_test_animate

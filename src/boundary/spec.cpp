@@ -72,7 +72,8 @@ std::shared_ptr<const sweep::SpecExtension> parse_boundary(const nlohmann::json&
   if (!b["axis"].is_string()) plan.fail("boundary.axis", "expected a scenario path (a string), got " + json_short(b["axis"]));
   const std::string axis = b["axis"].get<std::string>();
   s.axis = plan.key(axis, "boundary.axis");
-  if (s.axis.info->type != ParamType::number)
+  const ParamType type = s.axis.info->type;
+  if (type != ParamType::number && type != ParamType::null_or_number && type != ParamType::auto_or_number)
     plan.fail("boundary.axis", quote(axis) + " is " + s.axis.info->type_text() + ": the axis is a real number");
   for (const std::string& u : plan.varied())
     if (nested(u, axis))
