@@ -34,7 +34,7 @@ slung::Scenario scenario(int n, int m) {
 }
 
 // Integrates the closed loop with RK4 at 1 ms from 0 to t0 (s).
-slung::State state_at(const slung::ClosedLoop& cl, double t0) {
+slung::State state_at(slung::ClosedLoop& cl, double t0) {
   slung::State x = cl.initial_state();
   const std::size_t d = x.size();
   slung::State k1(d), k2(d), k3(d), k4(d), y(d);
@@ -58,7 +58,7 @@ slung::State state_at(const slung::ClosedLoop& cl, double t0) {
 void BM_Rhs(benchmark::State& st) {
   const int n = static_cast<int>(st.range(0)), m = static_cast<int>(st.range(1));
   const double t0 = static_cast<double>(st.range(2));
-  const slung::ClosedLoop cl(scenario(n, m));
+  slung::ClosedLoop cl(scenario(n, m));
   const slung::State x = state_at(cl, t0);
   slung::State dx(x.size());
   for (auto _ : st) {
@@ -77,7 +77,7 @@ BENCHMARK(BM_Rhs)->ArgNames({"N", "m", "t"})
 // The observer's evaluation with diagnostics (one per dt_out sample), as
 // the run's observer calls it: without ẋ.
 void BM_RhsDiagnostics(benchmark::State& st) {
-  const slung::ClosedLoop cl(scenario(static_cast<int>(st.range(0)), static_cast<int>(st.range(1))));
+  slung::ClosedLoop cl(scenario(static_cast<int>(st.range(0)), static_cast<int>(st.range(1))));
   const slung::State x = state_at(cl, 10.0);
   slung::Diagnostics diag = cl.make_diagnostics();
   for (auto _ : st) {

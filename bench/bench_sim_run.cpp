@@ -127,7 +127,7 @@ const Recorded& recorded() {
   static const Recorded rec = [] {
     Recorded r;
     const slung::Scenario s = paper_obstacle("dopri5");
-    const slung::ClosedLoop cl(s);
+    slung::ClosedLoop cl(s);
     auto sys = [&](const slung::State& x, slung::State& dx, double t) {
       r.xs.push_back(x);
       r.ts.push_back(t);
@@ -155,7 +155,7 @@ const Recorded& recorded() {
 // Every RHS evaluation of one default run, replayed through the RHS alone.
 void BM_ReplayRunRhs(benchmark::State& st) {
   const Recorded& rec = recorded();
-  const slung::ClosedLoop cl(paper_obstacle());
+  slung::ClosedLoop cl(paper_obstacle());
   slung::State dx(rec.xs[0].size());
   for (auto _ : st) {
     for (std::size_t k = 0; k < rec.xs.size(); ++k) {
@@ -173,7 +173,7 @@ BENCHMARK(BM_ReplayRunRhs)->Unit(benchmark::kMillisecond);
 // as the run's observer calls them: without ẋ.
 void BM_ReplayRunObserverEvals(benchmark::State& st) {
   const Recorded& rec = recorded();
-  const slung::ClosedLoop cl(paper_obstacle());
+  slung::ClosedLoop cl(paper_obstacle());
   slung::Diagnostics diag = cl.make_diagnostics();
   for (auto _ : st) {
     for (std::size_t k = 0; k < rec.samples.size(); ++k) {

@@ -50,8 +50,8 @@ foreach(src ${test_srcs})
     SLUNG_SOURCE_DIR="${CMAKE_SOURCE_DIR}" SLUNG_BINARY="$<TARGET_FILE:slung>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${_gtest_timeout})
 endforeach()
-# The spec's key table holds the `tune` blocks, which the tune layer parses.
-target_link_libraries(test_sweep_spec PRIVATE slung_tune)
+# The spec's key table holds the `tune` and `boundary` blocks, which their layers parse.
+target_link_libraries(test_sweep_spec PRIVATE slung_tune slung_boundary)
 
 # The kernels' narrower paths on a CPU that has the wider ones: SLUNG_SIMD
 # caps the level (vmath.hpp), so AVX2 and the portable code stay tested on an

@@ -47,15 +47,40 @@ Scenario busy_scenario(LoadModel model) {
 
 TEST(DynamicsAlloc, OperatorAllocatesNothing) {
   for (LoadModel model : {LoadModel::dynamic, LoadModel::quasi_static}) {
-    const ClosedLoop cl(busy_scenario(model));
+    ClosedLoop cl(busy_scenario(model));
     const State x = busy_state(cl);
     State dxdt(x.size());
     cl(x, dxdt, 1.0);  // warm-up
     const long before = g_allocations;
     for (int k = 0; k < 1000; ++k) cl(x, dxdt, 1.0 + 1e-3 * k);
     EXPECT_EQ(g_allocations - before, 0) << "model " << static_cast<int>(model);
-    EXPECT_EQ(cl.evaluations(), 1001);
   }
+}
+
+// One model, two workspaces (two threads' ClosedLoops): evaluating one leaves
+// the other's last outputs as a loop of its own would have them.
+TEST(DynamicsAlloc, OneModelServesTwoWorkspaces) {
+  auto model = std::make_shared<const ClosedLoopModel>(busy_scenario(LoadModel::dynamic));
+  ClosedLoop a(model), b(model), alone(busy_scenario(LoadModel::dynamic));
+  ClosedLoop copy = a;
+  EXPECT_EQ(&copy.model(), model.get());  // copies share the model
+  const State x = busy_state(a);
+  State y = x;
+  for (double& v : y) v *= 1.01;
+  State da(x.size()), db(x.size()), dalone(x.size());
+  a(x, da, 1.0);
+  b(y, db, 2.0);  // another workspace: a's scratch is untouched
+  alone(x, dalone, 1.0);
+  EXPECT_EQ(da, dalone);
+  Diagnostics from_a = a.make_diagnostics(), from_alone = alone.make_diagnostics();
+  a.last_outputs(from_a);
+  alone.last_outputs(from_alone);
+  for (int i = 0; i < a.layout().n_uav; ++i) {
+    EXPECT_EQ(from_a.u_cmd[i], from_alone.u_cmd[i]);
+    EXPECT_EQ(from_a.u_applied[i], from_alone.u_applied[i]);
+  }
+  EXPECT_EQ(from_a.ref.p, from_alone.ref.p);
+  EXPECT_NE(db, da);
 }
 
 TEST(DynamicsAlloc, CountingOperatorNewWorks) {  // the test above could fail
@@ -66,7 +91,7 @@ TEST(DynamicsAlloc, CountingOperatorNewWorks) {  // the test above could fail
 }
 
 TEST(DynamicsAlloc, PureFunctionAndSameCodePathAsEvaluate) {
-  const ClosedLoop cl(busy_scenario(LoadModel::dynamic));
+  ClosedLoop cl(busy_scenario(LoadModel::dynamic));
   const State x = busy_state(cl);
   State other = cl.initial_state(), a(x.size()), b(x.size()), c(x.size()), junk(x.size());
   cl(x, a, 2.0);
@@ -79,7 +104,7 @@ TEST(DynamicsAlloc, PureFunctionAndSameCodePathAsEvaluate) {
     EXPECT_EQ(a[k], c[k]) << k;
   }
   // A copy evaluates the same.
-  const ClosedLoop copy = cl;
+  ClosedLoop copy = cl;
   State d(x.size());
   copy(x, d, 2.0);
   for (std::size_t k = 0; k < x.size(); ++k) EXPECT_EQ(a[k], d[k]) << k;
@@ -93,7 +118,7 @@ TEST(DynamicsAlloc, PureFunctionAndSameCodePathAsEvaluate) {
 // be the same bits as with it.
 TEST(DynamicsAlloc, DiagnosticsAloneEqualThoseWithTheDerivative) {
   for (LoadModel model : {LoadModel::dynamic, LoadModel::quasi_static}) {
-    const ClosedLoop cl(busy_scenario(model));
+    ClosedLoop cl(busy_scenario(model));
     const State x = busy_state(cl);
     State dxdt(x.size());
     Diagnostics with = cl.make_diagnostics(), alone = cl.make_diagnostics();
@@ -135,7 +160,7 @@ TEST(DynamicsAlloc, ReportEvaluationCost) {
   Scenario s = test::hover_scenario();
   s.reference.start = Vec3::Zero();
   s.reference.goal = Vec3(15, 15, 15);
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state(), dxdt(x.size());
   std::vector<State> xs;
   std::vector<double> ts;
@@ -145,7 +170,7 @@ TEST(DynamicsAlloc, ReportEvaluationCost) {
       xs.push_back(x);
       ts.push_back(k * 1e-3);
     }
-    stepper.do_step(std::cref(cl), x, k * 1e-3, 1e-3);
+    stepper.do_step(std::ref(cl), x, k * 1e-3, 1e-3);
   }
   const int n = 200000;
   double sink = 0.0;

@@ -27,14 +27,14 @@ double settled_error_in_wind(bool with_nn, double* weight_norm = nullptr) {
     s.control.rbf.neurons = 0;
     s.control.rbf.bias = false;
   }
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   odeint::runge_kutta4<State> stepper;
   const double dt = 1e-3;
   double sum = 0.0;
   int count = 0;
   for (int k = 0; k < 25000; ++k) {
-    stepper.do_step(std::cref(cl), x, k * dt, dt);
+    stepper.do_step(std::ref(cl), x, k * dt, dt);
     if (k >= 20000) {
       sum += (view(cl.layout(), x).uav_position(0) - Vec3(0, 0, 5)).norm();
       ++count;
@@ -62,7 +62,7 @@ TEST(Nngdac, CommandAndWeightLawAsWritten) {
   s.reference.kind = ReferenceKind::circle;  // v_r ≠ 0
   s.graph.adjacency(1, 0) = 1.5;
   s.graph.pinning[1] = 0.5;
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   auto xv = view(cl.layout(), x);
   xv.uav_position(0) += Vec3(0.1, -0.2, 0.05);
@@ -169,7 +169,7 @@ TEST(Afbl, TracksStepWithInertiaMismatchAndLearnsLumpedTerm) {
   // Attitude step.
   loop.command = [](double) { return Vec3(0.2, -0.15, 0.3); };
   State x(15, 0.0);
-  for (int k = 0; k < 3000; ++k) stepper.do_step(std::cref(loop), x, k * dt, dt);
+  for (int k = 0; k < 3000; ++k) stepper.do_step(std::ref(loop), x, k * dt, dt);
   EXPECT_LT((Eigen::Map<const Vec3>(&x[0]) - Vec3(0.2, -0.15, 0.3)).norm(), 1e-3);
   EXPECT_LT(Eigen::Map<const Vec3>(&x[3]).norm(), 1e-2);
 
@@ -178,7 +178,7 @@ TEST(Afbl, TracksStepWithInertiaMismatchAndLearnsLumpedTerm) {
   // lumped term χ_ψ = 0.2 f_ψ. χ̂ converges to it.
   loop.command = [](double t) { return Vec3(2.0 * t, 2.0 * t, 0.0); };
   State y(15, 0.0);
-  for (int k = 0; k < 40000; ++k) stepper.do_step(std::cref(loop), y, k * dt, dt);
+  for (int k = 0; k < 40000; ++k) stepper.do_step(std::ref(loop), y, k * dt, dt);
   const Vec3 chi = loop.lumped(y, 40.0, nominal);
   const Vec3 chi_hat(y[12], y[13], y[14]);
   const double expected = 0.2 * nominal.coupling[2] * 4.0;  // 0.2 (Ix−Iy)/Iz φ̇ θ̇
@@ -239,7 +239,7 @@ TEST(Apf, RepulsionAndTangentialVirtualForce) {
 TEST(Apf, SumVersusOwnSharing) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 5));
   s.obstacles.push_back(Obstacle{Vec3(-1.5, 0, 5), 0.0});  // 1.5 m from UAV 1, 2.5 m from UAV 2
-  const ClosedLoop sum(s);
+  ClosedLoop sum(s);
   Diagnostics d = sum.make_diagnostics();
   sum.evaluate(sum.initial_state(), 0.0, nullptr, d);
   const Vec3 goal1 = Vec3(0, 0, 5), goal2 = Vec3(1, 0, 5);
@@ -248,7 +248,7 @@ TEST(Apf, SumVersusOwnSharing) {
   EXPECT_LT((d.a_obs[0] - (E1 + E2)).norm(), 1e-12);
   EXPECT_LT((d.a_obs[1] - (E1 + E2)).norm(), 1e-12);
   s.control.apf.share = ApfShare::own;
-  const ClosedLoop own(s);
+  ClosedLoop own(s);
   own.evaluate(own.initial_state(), 0.0, nullptr, d);
   EXPECT_LT((d.a_obs[0] - E1).norm(), 1e-12);
   EXPECT_LT((d.a_obs[1] - E2).norm(), 1e-12);

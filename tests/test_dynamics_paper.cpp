@@ -21,7 +21,7 @@ struct PaperRun {
 };
 
 PaperRun run_paper(const Scenario& s) {
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   Diagnostics d = cl.make_diagnostics();
   odeint::runge_kutta4<State> stepper;
@@ -49,7 +49,7 @@ PaperRun run_paper(const Scenario& s) {
         ++r.settled_samples;
       }
     }
-    if (k < steps) stepper.do_step(std::cref(cl), x, t, dt);
+    if (k < steps) stepper.do_step(std::ref(cl), x, t, dt);
   }
   r.d_settled /= r.settled_samples;
   r.beta_settled /= r.settled_samples;
@@ -92,7 +92,7 @@ TEST(PaperScenario, ScenarioFromJsonResolvesLikeTheTestHelper) {
   EXPECT_EQ(j.graph.adjacency, c.graph.adjacency);
   EXPECT_EQ(j.graph.pinning, c.graph.pinning);
   EXPECT_EQ(j.formation.offsets, c.formation.offsets);
-  const ClosedLoop a(j), b(c);
+  ClosedLoop a(j), b(c);
   const State x = a.initial_state();
   EXPECT_EQ(x, b.initial_state());
   State da(x.size()), db(x.size());
@@ -133,7 +133,7 @@ TEST(PaperScenario, QuasiStaticLoadModelFlies) {
   Scenario s;
   test::resolve(s);
   s.plant.load.model = LoadModel::quasi_static;
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   Diagnostics d = cl.make_diagnostics();
   boost::numeric::odeint::runge_kutta4<State> stepper;
@@ -147,7 +147,7 @@ TEST(PaperScenario, QuasiStaticLoadModelFlies) {
       d_min = std::min(d_min, (xv.uav_position(1) - xv.uav_position(0)).norm());
       ASSERT_FALSE(d.cable_overstretched) << t;
     }
-    stepper.do_step(std::cref(cl), x, t, 1e-3);
+    stepper.do_step(std::ref(cl), x, t, 1e-3);
   }
   cl.evaluate(x, 40.0, nullptr, d);
   const auto xv = view(cl.layout(), x);

@@ -41,7 +41,7 @@ TEST_P(HoverEquilibrium, TensionsEqualLamiInBothLoadModels) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 5));
   s.formation.offsets[1] = geo.offset2;
   s.plant.load.cable_length = {geo.l1, geo.l2};
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   const State x = cl.initial_state();
   Diagnostics d = cl.make_diagnostics();
   State dxdt(x.size());
@@ -62,7 +62,7 @@ TEST_P(HoverEquilibrium, TensionsEqualLamiInBothLoadModels) {
   // Quasi-static model (rigid cables): the same tensions up to the 1 mm stretch.
   Scenario q = s;
   q.plant.load.model = LoadModel::quasi_static;
-  const ClosedLoop clq(q);
+  ClosedLoop clq(q);
   const State xq = clq.initial_state();
   Diagnostics dq = clq.make_diagnostics();
   clq.evaluate(xq, 0.0, nullptr, dq);
@@ -85,7 +85,7 @@ INSTANTIATE_TEST_SUITE_P(Geometries, HoverEquilibrium,
                                            Geometry{1.2, 0.9, Vec3(0.6, 0.8, -0.2)}));
 
 TEST(HoverEquilibrium, PaperValue) {  // β = 30°: T = m_l g sin30 / sin60 (MODEL.md §10: 1.13 N)
-  const ClosedLoop cl(test::hover_scenario());
+  ClosedLoop cl(test::hover_scenario());
   Diagnostics d = cl.make_diagnostics();
   cl.evaluate(cl.initial_state(), 0.0, nullptr, d);
   EXPECT_NEAR(d.tension[0], 0.2 * g * 0.5 / std::sin(M_PI / 3), 2e-3);
@@ -95,7 +95,7 @@ TEST(HoverEquilibrium, PaperValue) {  // β = 30°: T = m_l g sin30 / sin60 (MOD
 TEST(HoverEquilibrium, ThreeUavTriangle) {
   // N = 3, regular triangle of side 1 m: by symmetry T = m_l g / (3 cos β),
   // sin β = R / ℓ with R = 0.5 / sin 60° the circumradius.
-  const ClosedLoop cl(test::hover_scenario(3, Vec3(0, 0, 5)));
+  ClosedLoop cl(test::hover_scenario(3, Vec3(0, 0, 5)));
   const State x = cl.initial_state();
   Diagnostics d = cl.make_diagnostics();
   State dx(x.size());
@@ -114,7 +114,7 @@ TEST(HoverEquilibrium, ThreeUavTriangle) {
 
 TEST(InitialState, LoadOnTheGroundWhenItWouldHangBelowZero) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 0));
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   const State x = cl.initial_state();
   const auto xv = view(cl.layout(), x);
   EXPECT_EQ(xv.load_position(), Vec3(0.5, 0, 0));
@@ -140,7 +140,7 @@ TEST(InitialState, LoadOnTheGroundWhenItWouldHangBelowZero) {
 
 TEST(Ground, LoadRestsAtThePenaltyDepth) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 0));
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   auto xv = view(cl.layout(), x);
   const double m = s.plant.load.mass, k_g = 2e4 * m, c_t = 5.0 * m;
@@ -154,7 +154,7 @@ TEST(Ground, LoadRestsAtThePenaltyDepth) {
   cl.evaluate(x, 0.0, &dx, d);
   EXPECT_LT((view(cl.layout(), dx).load_velocity() - Vec3(-c_t * 0.4, c_t * 0.2, 0) / m).norm(), 1e-9);
   s.plant.ground.enabled = false;  // no ground: it falls
-  const ClosedLoop off(s);
+  ClosedLoop off(s);
   off.evaluate(x, 0.0, &dx, d);
   EXPECT_NEAR(view(off.layout(), dx).load_velocity()[2], -g, 1e-12);
   EXPECT_FALSE(d.load_on_ground);
@@ -162,13 +162,13 @@ TEST(Ground, LoadRestsAtThePenaltyDepth) {
 
 TEST(Air, LinearDragAgainstWindWithGust) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 5));
-  const ClosedLoop calm(s);
+  ClosedLoop calm(s);
   s.plant.air.wind = Vec3(2, -1, 0);
   s.plant.air.gust_amplitude = Vec3(0.5, 0, 0.3);
   s.plant.air.gust_frequency = 0.7;
   s.plant.air.drag_uav = 0.08;
   s.plant.air.drag_load = 0.03;
-  const ClosedLoop windy(s);
+  ClosedLoop windy(s);
   State x = calm.initial_state();
   auto xv = view(calm.layout(), x);
   xv.uav_velocity(1) = Vec3(0.3, 0.1, -0.2);
@@ -190,7 +190,7 @@ TEST(Pendulum, SmallSwingPeriodUnderHeavyUavHeldStill) {
   s.plant.ground.enabled = false;
   const double l = 1.3;
   s.plant.load.cable_length = {l};
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   const Plant& plant = cl.plant();
   State x = cl.initial_state();
   auto xv = view(cl.layout(), x);
@@ -241,7 +241,7 @@ double energy_drift(double dt, double c_c, std::vector<double>* trace = nullptr)
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 5));
   s.plant.ground.enabled = false;
   s.plant.load.cable_damping = c_c;
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = moving_state(cl);
   // No thrust (it would do work); torques and Ω on, which conserve ½ Σ I ξ̇².
   test::PlantSystem sys{&cl.plant(), std::vector<UavInput>(2)};
@@ -297,7 +297,7 @@ TEST(Rotation, PlantMatchesWrittenOutEquationsOfMotion) {
   s.plant.ground.enabled = false;
   s.plant.inertia_scale = 1.3;
   s.plant.mass_scale = 0.9;
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   auto xv = view(cl.layout(), x);
   xv.load_position() = xv.uav_position(0) - Vec3(0, 0, 0.5);  // slack
@@ -331,7 +331,7 @@ TEST(Rotation, PlantMatchesWrittenOutEquationsOfMotion) {
 
 TEST(CableModel, TensionOnlyWithDamping) {
   Scenario s = test::hover_scenario(1, Vec3(0, 0, 5));
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   const double k = s.plant.load.cable_stiffness, c = s.plant.load.cable_damping;
   State x = cl.initial_state();
   auto xv = view(cl.layout(), x);
@@ -356,10 +356,10 @@ TEST(CableModel, TensionOnlyWithDamping) {
 // UAV's acceleration feels the ground iff its g = −z > 0.
 TEST(Switching, FunctionsMatchThePlantsModes) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 0.5));
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   Scenario no_ground = s;
   no_ground.plant.ground.enabled = false;
-  const ClosedLoop off(no_ground);
+  ClosedLoop off(no_ground);
   const Plant& plant = cl.plant();
   ASSERT_EQ(plant.switching_count(), 5);  // 2 cables, 2 UAVs, the load
   EXPECT_EQ(off.plant().switching_count(), 2);
@@ -395,7 +395,7 @@ TEST(Switching, FunctionsMatchThePlantsModes) {
   // Quasi-static: the UAVs' ground contact, then the load's lift-off (the hanging point's height).
   Scenario qs = s;
   qs.plant.load.model = LoadModel::quasi_static;
-  const ClosedLoop quasi(qs);
+  ClosedLoop quasi(qs);
   ASSERT_EQ(quasi.plant().switching_count(), 3);
   EXPECT_TRUE(quasi.plant().switch_jumps_off(2));
   Diagnostics dq = quasi.make_diagnostics();
@@ -449,7 +449,7 @@ TEST(QuasiStatic, StackedUavs) {
 TEST(QuasiStatic, OverstretchedIsFlagged) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 5));
   s.plant.load.model = LoadModel::quasi_static;
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   view(cl.layout(), x).uav_position(1) = Vec3(2.01, 0, 5);
   Diagnostics d = cl.make_diagnostics();
@@ -484,7 +484,7 @@ TEST(QuasiStatic, RestsOnTheGroundUntilLifted) {
 TEST(QuasiStatic, LoadVelocityIsTheHangingPointsRate) {
   Scenario s = test::hover_scenario(2, Vec3(0, 0, 5));
   s.plant.load.model = LoadModel::quasi_static;
-  const ClosedLoop cl(s);
+  ClosedLoop cl(s);
   State x = cl.initial_state();
   view(cl.layout(), x).uav_velocity(1) = Vec3(0.3, 0, 0.1);
   Diagnostics d0 = cl.make_diagnostics(), d1 = cl.make_diagnostics();

@@ -41,7 +41,7 @@ Scenario obstacle_scenario(StepperKind stepper, double stiffness_scale, double d
   auto& load = s.plant.load;
   load.cable_stiffness *= stiffness_scale;  // the damping ratio with the load mass stays 0.5
   load.cable_damping *= std::sqrt(stiffness_scale);
-  if (stepper == StepperKind::rk4) s.integration.dt = 1e-3;
+  if (stepper == StepperKind::rk4) s.integration.dt = 1e-4;  // at most the finer dt_out, as every scenario's
   s.integration.abs_tol = s.integration.rel_tol = std::numeric_limits<double>::quiet_NaN();  // the stepper's "auto"
   s.integration = slung::with_default_tolerances(s.integration);
   s.integration.max_wall_seconds = 0;  // no per-run budget: a 0.1 ms grid under the sanitizers takes minutes
@@ -231,7 +231,7 @@ SnatchRun snatch_run(const Snatch& sn, double t_end, bool keep) {
   s.integration.t_end = t_end;
   s.integration.dt_out = t_end / 2000;
   s.integration.abs_tol = s.integration.rel_tol = 1e-9;
-  const slung::ClosedLoop cl(s);
+  slung::ClosedLoop cl(s);
   slung::State x = cl.initial_state();
   auto xv = slung::view(cl.layout(), x);
   const double gap = 1e-6;

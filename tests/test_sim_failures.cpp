@@ -2,6 +2,7 @@
 // never throws, and keeps the metrics gathered up to the failure.
 #include "test_sim_common.hpp"
 
+#include <slung/dynamics/closed_loop.hpp>
 #include <slung/dynamics/reference.hpp>
 
 #include <gtest/gtest.h>
@@ -213,11 +214,21 @@ TEST(SimFailures, TooManyStepsSaysWhichStepperWhereAndWhatToTry) {
     EXPECT_NE(r.message.find(part), std::string::npos) << part << " in: " << r.message;
 }
 
+// Cables that cannot both reach the load in the formation are bad input, in
+// code as in JSON (validate_scenario); UAVs farther apart than the cables'
+// reach in flight (here from the start) overstretch them.
 TEST(SimFailures, QuasiStaticCablesTooShortAreOverstretched) {
   Scenario s = paper();
   s.plant.load.model = slung::LoadModel::quasi_static;
   s.formation.offsets[1] = slung::Vec3(2.5, 0, 0);  // 2.5 m apart, two 1 m cables
-  const RunResult r = slung::simulate(s);
+  EXPECT_THROW(slung::simulate(s), slung::InputError);
+  s = paper();
+  s.plant.load.model = slung::LoadModel::quasi_static;
+  // UAV 2 starts 2.2 m from UAV 1, past the two 1 m cables' reach.
+  slung::ClosedLoop cl(s);
+  slung::State x0 = cl.initial_state();
+  slung::view(cl.layout(), x0).uav_position(1)[0] += 1.2;
+  const RunResult r = slung::simulate(s, slung::RunOptions{false, 1, x0});
   EXPECT_EQ(r.status, RunStatus::cable_overstretched) << r.message;
   ASSERT_EQ(r.metrics.size(), slung::metric_columns(2).size());
   EXPECT_GE(metric(r, 2, "samples"), 1.0);

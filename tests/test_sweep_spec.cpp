@@ -4,6 +4,7 @@
 #include <slung/sweep/spec.hpp>
 #include <slung/sweep/spec_keys.hpp>
 #include <slung/tune/spec.hpp>
+#include <slung/boundary/boundary.hpp>
 
 #include <gtest/gtest.h>
 
@@ -23,10 +24,15 @@ using slung::sweep::SweepPlan;
 
 namespace {
 
-// The key table holds the blocks of `tune` too, which the tune layer reads
-// (tune/spec.hpp): a call into it links its parser in for every block's check.
+// The key table holds the blocks of `tune` and `boundary` too, which their
+// layers read (tune/spec.hpp, boundary/boundary.hpp): a call into each links
+// its parser in for every block's check.
 struct LinkTuneParser : testing::Environment {
-  void SetUp() override { EXPECT_EQ(slung::tune::tune_spec(SweepPlan::from_json(json::object(), "link")), nullptr); }
+  void SetUp() override {
+    const SweepPlan plan = SweepPlan::from_json(json::object(), "link");
+    EXPECT_EQ(slung::tune::tune_spec(plan), nullptr);
+    EXPECT_EQ(slung::boundary::boundary_spec(plan), nullptr);
+  }
 };
 [[maybe_unused]] testing::Environment* const kLinkTune = testing::AddGlobalTestEnvironment(new LinkTuneParser);
 
@@ -397,6 +403,9 @@ const json& schema_at(const json& schema, const std::string& path) {
     cur = &cur->at("properties").at(t);
   }
   deref();
+  if (!cur->contains("properties") && cur->contains("oneOf"))  // a string or an object: the object
+    for (const json& alt : cur->at("oneOf"))
+      if (alt.contains("properties")) return alt;
   return *cur;
 }
 
@@ -417,7 +426,10 @@ const std::map<std::string, std::string>& block_fixtures() {
       {"tune", R"({"tune": {}})"},
       {"tune.vary.*", R"({"tune": {"vary": {"control.nngdac.k": {}}}})"},
       {"tune.objective", R"({"tune": {)" + vary + R"(, "objective": {}}})"},
-      {"tune.out_of_sample", R"({"tune": {)" + vary + ", " + objective + R"(, "out_of_sample": {}}})"}};
+      {"tune.out_of_sample", R"({"tune": {)" + vary + ", " + objective + R"(, "out_of_sample": {}}})"},
+      {"boundary", R"({"boundary": {}})"},
+      {"boundary.fails",
+       R"({"boundary": {"axis": "plant.load.mass", "range": [0.1, 0.5], "tolerance": 0.01, "fails": {}}})"}};
   return f;
 }
 

@@ -273,6 +273,17 @@ struct Scenario {
 bool operator==(const Scenario& a, const Scenario& b);
 inline bool operator!=(const Scenario& a, const Scenario& b) { return !(a == b); }
 
+/// The one validation of a resolved scenario, for one parsed from JSON
+/// (scenario_from_json calls it) and one built in code (simulate() calls
+/// it): sizes per UAV, the values the dynamics need (n_uav ≥ 1, a cable
+/// stiffness > 0, RBF width > 0, 0 ≤ ω_min ≤ ω_max, positive integration
+/// steps and tolerances — "auto" ones as default_tolerance gives them), and
+/// the rules between keys (a graph that reaches every UAV from a pinned one,
+/// quasi_static for n_uav ≤ 2, cables that reach the load, ρ_obs above the
+/// formation distance, the run's size limits). Throws InputError naming the
+/// JSON path.
+void validate_scenario(const Scenario& s);
+
 /// Parse a user scenario (any subset of keys) into a resolved, validated
 /// Scenario. Throws InputError naming the JSON path: unknown keys (with the
 /// nearest known key), wrong types, out-of-range values, an unreachable

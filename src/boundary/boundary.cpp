@@ -3,6 +3,7 @@
 #include <slung/boundary/boundary.hpp>
 
 #include <slung/scenario.hpp>
+#include <slung/number_text.hpp>
 #include <slung/sweep/journaled_run.hpp>
 
 #include <algorithm>
@@ -20,12 +21,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 using clock_type = std::chrono::steady_clock;
-
-std::string number(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", x);
-  return buf;
-}
 
 struct Interrupted {};
 
@@ -170,7 +165,7 @@ BoundarySummary run_boundary(const sweep::SweepPlan& plan, const BoundaryOptions
     log << "boundary: round " << sum.rounds << (sum.rounds == 0 ? " (scan)" : " (bisection)") << ": " << probes.size()
         << " runs, " << n_failed << " failed";
     if (r.ran == 0) log << " | from the checkpoint";
-    else log << " | " << number(std::chrono::duration<double>(clock_type::now() - t0).count()) << " s";
+    else log << " | " << format_number(std::chrono::duration<double>(clock_type::now() - t0).count()) << " s";
     log << '\n' << std::flush;
     ++sum.rounds;
   }
@@ -296,12 +291,12 @@ void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const Boundar
   (void)registered;
   const BoundarySpec& b = *boundary_spec(plan);
   const double dense = double(s.points.size()) * (std::floor((b.hi - b.lo) / b.tolerance) + 1);
-  os << "slung: boundary of " << b.axis.path << " in [" << number(b.lo) << ", " << number(b.hi) << "] to "
-     << number(b.tolerance) << " at " << s.points.size() << " point" << (s.points.size() == 1 ? "" : "s") << ": "
+  os << "slung: boundary of " << b.axis.path << " in [" << format_number(b.lo) << ", " << format_number(b.hi) << "] to "
+     << format_number(b.tolerance) << " at " << s.points.size() << " point" << (s.points.size() == 1 ? "" : "s") << ": "
      << s.runs << " runs in " << s.rounds << " rounds";
   if (s.resumed) os << " (" << s.resumed << " from the checkpoint)";
-  os << ", " << number(s.wall_seconds) << " s, " << s.threads << " threads (a grid of that resolution: "
-     << number(dense) << " runs)\n  fails: " << b.fails.text() << "; scan step " << number((b.hi - b.lo) / double(b.scan - 1))
+  os << ", " << format_number(s.wall_seconds) << " s, " << s.threads << " threads (a grid of that resolution: "
+     << format_number(dense) << " runs)\n  fails: " << b.fails.text() << "; scan step " << format_number((b.hi - b.lo) / double(b.scan - 1))
      << " (changes closer than that are not seen)\n";
   const std::vector<std::string> outer = plan.varied_paths();
   const std::size_t shown = std::min<std::size_t>(s.points.size(), 20);
@@ -310,15 +305,15 @@ void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const Boundar
     os << "  point " << p;
     const sweep::PlannedRun run = plan.run(p);
     for (const auto& [path, value] : run.varied)
-      if (path.rfind('_', 0) != 0) os << " " << path << "=" << (value.is_number() ? number(value.get<double>()) : value.dump());
+      if (path.rfind('_', 0) != 0) os << " " << path << "=" << (value.is_number() ? format_number(value.get<double>()) : value.dump());
     os << ": ";
     if (std::isnan(r.first_failed)) os << "no failure in range";
-    else if (std::isnan(r.last_ok)) os << "fails from the range's low end " << number(b.lo);
-    else os << "ok at " << number(r.last_ok) << ", failed at " << number(r.first_failed);
+    else if (std::isnan(r.last_ok)) os << "fails from the range's low end " << format_number(b.lo);
+    else os << "ok at " << format_number(r.last_ok) << ", failed at " << format_number(r.first_failed);
     if (!r.monotone()) {
       os << "; NOT MONOTONE, " << r.changes << " changes:";
       for (const Bracket& k : r.brackets)
-        os << " [" << number(k.lo) << ", " << number(k.hi) << "]" << (k.direction > 0 ? "↑" : "↓");
+        os << " [" << format_number(k.lo) << ", " << format_number(k.hi) << "]" << (k.direction > 0 ? "↑" : "↓");
     }
     os << " (" << r.runs << " runs)\n";
   }
@@ -344,13 +339,13 @@ bool print_boundary_file(std::ostream& os, const io::ResultsReader& reader) {
   const std::vector<double> last_ok = reader.numeric_column("/boundary/last_ok");
   const std::vector<double> first_failed = reader.numeric_column("/boundary/first_failed");
   const std::vector<double> monotone = reader.numeric_column("/boundary/monotone");
-  os << "boundary: " << text("axis") << " in [" << number(num("range_lo")) << ", " << number(num("range_hi")) << "] "
-     << text("axis_units") << " to " << number(num("tolerance")) << ", scan step " << number(num("scan_step"))
-     << "; fails: " << text("fails") << "\n  " << number(num("n_points")) << " points, "
-     << number(num("n_nonmonotone")) << " not monotone; " << reader.info().n_runs << " runs (a grid of that resolution: "
-     << number(num("dense_grid_runs")) << ")\n";
+  os << "boundary: " << text("axis") << " in [" << format_number(num("range_lo")) << ", " << format_number(num("range_hi")) << "] "
+     << text("axis_units") << " to " << format_number(num("tolerance")) << ", scan step " << format_number(num("scan_step"))
+     << "; fails: " << text("fails") << "\n  " << format_number(num("n_points")) << " points, "
+     << format_number(num("n_nonmonotone")) << " not monotone; " << reader.info().n_runs << " runs (a grid of that resolution: "
+     << format_number(num("dense_grid_runs")) << ")\n";
   for (std::size_t p = 0; p < last_ok.size() && p < 10; ++p)
-    os << "  point " << p << ": last ok " << number(last_ok[p]) << ", first failed " << number(first_failed[p])
+    os << "  point " << p << ": last ok " << format_number(last_ok[p]) << ", first failed " << format_number(first_failed[p])
        << (p < monotone.size() && monotone[p] == 0.0 ? " (not monotone)" : "") << '\n';
   if (last_ok.size() > 10) os << "  ... " << last_ok.size() - 10 << " more in /boundary\n";
   return true;

@@ -4,6 +4,7 @@
 #include <slung/boundary/boundary.hpp>
 
 #include <slung/json_input.hpp>
+#include <slung/number_text.hpp>
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/spec_keys.hpp>
 
@@ -25,12 +26,6 @@ constexpr std::size_t kMaxScan = 10000;
 
 std::string quote(const std::string& s) { return "`" + shorten(s) + "`"; }
 std::string json_short(const nlohmann::json& v) { return shorten(v.dump(), 60); }
-std::string number(double x) {
-  std::ostringstream o;
-  o << x;
-  return o.str();
-}
-
 // Whether one dotted path is the other or inside it (`a` and `a.b`).
 bool nested(const std::string& u, const std::string& path) {
   const auto& a = u.size() < path.size() ? u : path;
@@ -58,7 +53,7 @@ FailCondition parse_fails(const nlohmann::json& f, const sweep::SpecContext& pla
   if (!c.has_above && !c.has_below)
     plan.fail("boundary.fails", "give `above` (the run fails when the metric is above it) or `below`");
   if (c.has_above && c.has_below && !(c.below < c.above))
-    plan.fail("boundary.fails", "`below` " + number(c.below) + " must be less than `above` " + number(c.above) +
+    plan.fail("boundary.fails", "`below` " + format_number(c.below) + " must be less than `above` " + format_number(c.above) +
                                     " (else every run fails)");
   return c;
 }
@@ -92,7 +87,7 @@ std::shared_ptr<const sweep::SpecExtension> parse_boundary(const nlohmann::json&
   if (!b.contains("tolerance")) plan.fail("boundary.tolerance", "missing: the widest bracket the answer may have, in the axis' units");
   s.tolerance = stats::number_at(b, "tolerance", "boundary", plan.source());
   if (!(s.tolerance > 0) || !(s.tolerance < s.hi - s.lo))
-    plan.fail("boundary.tolerance", "must be > 0 and below the range's width " + number(s.hi - s.lo) + ", got " +
+    plan.fail("boundary.tolerance", "must be > 0 and below the range's width " + format_number(s.hi - s.lo) + ", got " +
                                         json_short(b["tolerance"]));
   // Default scan: 21 values, or as many as the tolerance allows if fewer.
   const double intervals = std::floor((s.hi - s.lo) / s.tolerance);
@@ -107,7 +102,7 @@ std::shared_ptr<const sweep::SpecExtension> parse_boundary(const nlohmann::json&
     try {
       (void)scenario_from_json(trial);
     } catch (const InputError& e) {
-      plan.fail("boundary.range", "the scenario with " + axis + " = " + number(end) + " is invalid: " + e.what());
+      plan.fail("boundary.range", "the scenario with " + axis + " = " + format_number(end) + " is invalid: " + e.what());
     }
   }
   // The runs are chosen to straddle failures: a share of failed runs among them says nothing.
@@ -120,7 +115,7 @@ std::shared_ptr<const sweep::SpecExtension> parse_boundary(const nlohmann::json&
                              "means nothing (run the design without `boundary` to bound it)");
   const double most = double(plan.size()) * (double(s.scan) + double(s.scan - 1) * double(s.bisection_steps()));
   if (most > double(sweep::kMaxRunsWithoutForce))
-    plan.fail("boundary.scan", "the search could take " + number(most) + " runs (points x (scan + (scan - 1) x " +
+    plan.fail("boundary.scan", "the search could take " + format_number(most) + " runs (points x (scan + (scan - 1) x " +
                                    std::to_string(s.bisection_steps()) + " bisection steps)), more than " +
                                    std::to_string(sweep::kMaxRunsWithoutForce));
   return parsed;
@@ -147,7 +142,7 @@ void add_table(sweep::SpecTable& t) {
          {"scan", {{"type", "integer"}, {"minimum", 2}, {"maximum", kMaxScan},
                    {"description", "evenly spaced scan values, both ends included (default 21, fewer when the "
                                    "tolerance is coarser); changes between scan values closer than this are not seen"}}},
-         {"fails", {{"anyOf", json::array({{{"const", "status"}}, t.block("boundary.fails").object_schema()})},
+         {"fails", {{"oneOf", json::array({{{"const", "status"}}, t.block("boundary.fails").object_schema()})},
                     {"default", "status"}}}});
 }
 
@@ -161,8 +156,8 @@ const bool registered = [] {
 
 std::string FailCondition::text() const {
   std::string s = "status not ok";
-  if (has_above) s += " or " + metric + " > " + number(above);
-  if (has_below) s += " or " + metric + " < " + number(below);
+  if (has_above) s += " or " + metric + " > " + format_number(above);
+  if (has_below) s += " or " + metric + " < " + format_number(below);
   if (!metric.empty()) s += " (or not a number)";
   return s;
 }

@@ -2,6 +2,7 @@
 // results file as a CI gate (exit 3 when an expectation or tolerance is not
 // met), with JUnit XML and Markdown reports.
 #include "cli.hpp"
+#include <slung/number_text.hpp>
 #include <slung/io/results.hpp>
 #include <slung/sweep/gate.hpp>
 #include <slung/sweep/spec.hpp>
@@ -17,12 +18,6 @@
 namespace slung::cli {
 
 namespace {
-
-std::string num(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", x);
-  return buf;
-}
 
 // ---------------------------------------------------------------- JUnit
 struct TestCase {
@@ -90,7 +85,7 @@ int report_expectations(const std::vector<sweep::ExpectationResult>& results, co
   for (const sweep::ExpectationResult& r : results) {
     const sweep::Expectation& x = r.expectation;
     failed += !r.passed;
-    std::printf("  %-6s %12s  %-20s %6zu  %s\n", r.passed ? "pass" : "FAIL", num(r.value).c_str(),
+    std::printf("  %-6s %12s  %-20s %6zu  %s\n", r.passed ? "pass" : "FAIL", format_number(r.value).c_str(),
                 x.bound.text().c_str(), r.runs, x.name.c_str());
     // Every failure rate with its interval (two-sided 95% Clopper–Pearson).
     const std::string rate = x.is_failure_rate() && r.runs > 0
@@ -99,7 +94,7 @@ int report_expectations(const std::vector<sweep::ExpectationResult>& results, co
                                  : "";
     if (!rate.empty() && r.message.empty()) std::printf("  %-6s %s\n", "", rate.c_str());
     if (!r.message.empty()) std::printf("  %-6s %s\n", "", r.message.c_str());
-    const std::string details = x.spec_path + ": " + x.name + " = " + num(r.value) + " over " +
+    const std::string details = x.spec_path + ": " + x.name + " = " + format_number(r.value) + " over " +
                                 std::to_string(r.runs) + " runs; bound " + x.bound.text() +
                                 (rate.empty() ? "" : "; " + rate) + (x.note.empty() ? "" : "\n" + x.note);
     cases.push_back({x.name, r.passed ? "" : x.name + ": " + r.message, details});
@@ -171,7 +166,7 @@ std::string runs_text(const std::vector<std::uint64_t>& runs, std::size_t shown 
   return runs.size() > shown ? s + ", ..." : s;
 }
 
-std::string shift(double before, double after) { return num(before) + " -> " + num(after); }
+std::string shift(double before, double after) { return format_number(before) + " -> " + format_number(after); }
 
 int cmd_compare(const CompareOpts& o) {
   const io::ResultsReader now(o.now), base(o.baseline);
@@ -184,10 +179,10 @@ int cmd_compare(const CompareOpts& o) {
   const std::string verdict = c.within() ? (changed == 0 && c.status_changed_runs.empty() ? "identical" : "within tolerance")
                                          : "BEYOND tolerance";
   std::printf("%s vs baseline %s: %zu runs (same %s), rtol %s, atol %s\n", o.now.c_str(), o.baseline.c_str(), c.runs,
-              c.matched_by.c_str(), num(o.c.rtol).c_str(), num(o.c.atol).c_str());
+              c.matched_by.c_str(), format_number(o.c.rtol).c_str(), format_number(o.c.atol).c_str());
   std::ostringstream md;
   md << "### slung compare: `" << o.now << "` vs baseline `" << o.baseline << "`\n\n"
-     << c.runs << " runs (same " << c.matched_by << "), rtol " << num(o.c.rtol) << ", atol " << num(o.c.atol)
+     << c.runs << " runs (same " << c.matched_by << "), rtol " << format_number(o.c.rtol) << ", atol " << format_number(o.c.atol)
      << ": **" << verdict << "**; " << c.status_changed_runs.size() << " status change(s), " << changed << " of "
      << c.metrics.size() << " metrics changed, " << beyond << " beyond tolerance.\n\n";
   std::vector<TestCase> cases;
@@ -209,8 +204,8 @@ int cmd_compare(const CompareOpts& o) {
                                  std::to_string(c.status_changed_runs.size()) + " runs: " + status_text,
                    c.status_changed_runs.empty() ? "" : "runs " + runs_text(c.status_changed_runs, 50)});
   for (const auto& m : c.metrics) {
-    const std::string detail = "max |abs| " + num(m.max_abs) + " (run " + std::to_string(m.max_abs_run) +
-                               "), max rel " + num(m.max_rel) + " (run " + std::to_string(m.max_rel_run) +
+    const std::string detail = "max |abs| " + format_number(m.max_abs) + " (run " + std::to_string(m.max_abs_run) +
+                               "), max rel " + format_number(m.max_rel) + " (run " + std::to_string(m.max_rel_run) +
                                "); median " + shift(m.median_before, m.median_after) + ", p95 " +
                                shift(m.p95_before, m.p95_after);
     cases.push_back({m.metric,
@@ -246,11 +241,11 @@ int cmd_compare(const CompareOpts& o) {
        << "after | runs beyond tolerance |\n|---|---:|---:|---:|---:|---:|\n";
     for (const sweep::MetricComparison* p : rows) {
       const sweep::MetricComparison& m = *p;
-      std::printf("%-28s %11s %6llu %11s %6llu  %-25s %-25s %zu%s\n", m.metric.c_str(), num(m.max_abs).c_str(),
-                  (unsigned long long)m.max_abs_run, num(m.max_rel).c_str(), (unsigned long long)m.max_rel_run,
+      std::printf("%-28s %11s %6llu %11s %6llu  %-25s %-25s %zu%s\n", m.metric.c_str(), format_number(m.max_abs).c_str(),
+                  (unsigned long long)m.max_abs_run, format_number(m.max_rel).c_str(), (unsigned long long)m.max_rel_run,
                   shift(m.median_before, m.median_after).c_str(), shift(m.p95_before, m.p95_after).c_str(),
                   m.beyond.size(), m.beyond.empty() ? "" : (" (" + runs_text(m.beyond, 5) + ")").c_str());
-      md << "| `" << m.metric << "` | " << num(m.max_abs) << " (" << m.max_abs_run << ") | " << num(m.max_rel)
+      md << "| `" << m.metric << "` | " << format_number(m.max_abs) << " (" << m.max_abs_run << ") | " << format_number(m.max_rel)
          << " (" << m.max_rel_run << ") | " << shift(m.median_before, m.median_after) << " | "
          << shift(m.p95_before, m.p95_after) << " | " << m.beyond.size()
          << (m.beyond.empty() ? "" : " (" + runs_text(m.beyond, 5) + ")") << " |\n";

@@ -9,7 +9,7 @@
 
 namespace slung {
 
-struct ClosedLoop::Impl {
+struct ClosedLoopModel::Impl {
   struct Edge {
     int j;     // neighbour (0-based)
     double a;  // a_ij
@@ -30,27 +30,29 @@ struct ClosedLoop::Impl {
   double k = 0, rho = 0, delta = 0, eta = 0, inv_se = 0, inv_sv = 0, yaw = 0;
   bool apf_on = false;
 
-  // Workspace: scratch only, nothing carried between evaluations.
-  mutable std::vector<double> phi;  // φ of every UAV, n × (m + bias)
-  mutable std::vector<Vec3> e1s, e2s, rs, us, xi_dess;
-  mutable std::vector<double> u1s;
-  mutable std::vector<Vector6d> zs;
-  mutable std::vector<Vec3> e_apf;
-  mutable std::vector<UavInput> inputs;
-  mutable std::vector<char> saturated;  // the last evaluation's mixer clamps (last_outputs)
-  mutable std::vector<Eigen::Vector4d> w_wanted;  // the mixer's w before clamping
-  mutable ReferenceSample ref_last;  // the last evaluation's reference and APF sum (last_outputs)
-  mutable Vec3 e_sum_last = Vec3::Zero();
-  mutable long evals = 0;
-
   explicit Impl(const Scenario& s);
   // rates = false (diagnostics only, dxdt unused): the work that only ẋ needs
   // is skipped. A template, so that the stepper's path has no test for it.
   template <bool rates>
-  void eval(const double* x, double t, double* dxdt, Diagnostics* diag) const;
+  void eval(const double* x, double t, double* dxdt, Diagnostics* diag, ClosedLoopWorkspace::Scratch& ws) const;
 };
 
-ClosedLoop::Impl::Impl(const Scenario& s)
+// Scratch only: nothing carried between evaluations but what last_outputs reads.
+struct ClosedLoopWorkspace::Scratch {
+  explicit Scratch(const ClosedLoopModel::Impl& m);
+  std::vector<double> phi;  // φ of every UAV, n × (m + bias)
+  std::vector<Vec3> e1s, e2s, rs, us, xi_dess;
+  std::vector<double> u1s;
+  std::vector<Vector6d> zs;
+  std::vector<Vec3> e_apf;
+  std::vector<UavInput> inputs;
+  std::vector<char> saturated;  // the last evaluation's mixer clamps (last_outputs)
+  std::vector<Eigen::Vector4d> w_wanted;  // the mixer's w before clamping
+  ReferenceSample ref_last;  // the last evaluation's reference and APF sum (last_outputs)
+  Vec3 e_sum_last = Vec3::Zero();
+};
+
+ClosedLoopModel::Impl::Impl(const Scenario& s)
     : sc(s),
       layout(s.n_uav, s.control.rbf.neurons + (s.control.rbf.bias ? 1 : 0),
              s.plant.load.model == LoadModel::dynamic),
@@ -64,13 +66,7 @@ ClosedLoop::Impl::Impl(const Scenario& s)
       filter(s.control.afbl),
       afbl(s.control.afbl, RotationalModel(s.nominal.uav.inertia, s.nominal.uav.arm_length,
                                            s.nominal.uav.rotor_inertia)) {
-  const int n = s.n_uav;
-  if (s.graph.adjacency.rows() != n || s.graph.adjacency.cols() != n)
-    throw InputError("graph.adjacency", "must be " + std::to_string(n) + "x" + std::to_string(n));
-  if (s.graph.pinning.size() != n)
-    throw InputError("graph.pinning", "needs " + std::to_string(n) + " entries");
-  if (static_cast<int>(s.formation.offsets.size()) != n)
-    throw InputError("formation.offsets", "needs " + std::to_string(n) + " entries");
+  const int n = s.n_uav;  // a validated scenario (validate_scenario): sizes and the graph hold
   edge_begin.push_back(0);
   for (int i = 0; i < n; ++i) {
     double deg = 0.0;
@@ -84,9 +80,6 @@ ClosedLoop::Impl::Impl(const Scenario& s)
     edge_begin.push_back(static_cast<int>(edges.size()));
     pin.push_back(s.graph.pinning[i]);
     deg_pin.push_back(deg + s.graph.pinning[i]);
-    if (!(deg_pin.back() > 0.0))
-      throw InputError("graph", "UAV " + std::to_string(i + 1) +
-                                    " has no in-neighbour and is not pinned");
   }
   offsets = s.formation.offsets;
   const auto& ng = s.control.nngdac;
@@ -98,7 +91,11 @@ ClosedLoop::Impl::Impl(const Scenario& s)
   inv_sv = 1.0 / s.control.rbf.scale_velocity;
   yaw = s.reference.yaw;
   apf_on = !s.obstacles.empty();
-  phi.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(rbf.size()), 0.0);
+}
+
+ClosedLoopWorkspace::Scratch::Scratch(const ClosedLoopModel::Impl& m) {
+  const int n = m.layout.n_uav;
+  phi.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(m.rbf.size()), 0.0);
   e1s.assign(n, Vec3::Zero());
   e2s.assign(n, Vec3::Zero());
   rs.assign(n, Vec3::Zero());
@@ -113,7 +110,9 @@ ClosedLoop::Impl::Impl(const Scenario& s)
 }
 
 template <bool rates>
-void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics* diag) const {
+void ClosedLoopModel::Impl::eval(const double* x, double t, double* dxdt, Diagnostics* diag,
+                                 ClosedLoopWorkspace::Scratch& ws) const {
+  auto& [phi, e1s, e2s, rs, us, xi_dess, u1s, zs, e_apf, inputs, saturated, w_wanted, ref_last, e_sum_last] = ws;
   const int n = layout.n_uav;
   const ReferenceSample ref = evaluate_reference(sc.reference, t);
   ref_last = ref;
@@ -212,20 +211,34 @@ void ClosedLoop::Impl::eval(const double* x, double t, double* dxdt, Diagnostics
   plant.derivative(x, t, inputs.data(), dxdt, diag);
 }
 
-ClosedLoop::ClosedLoop(const Scenario& scenario) : impl_(std::make_unique<Impl>(scenario)) {}
-ClosedLoop::~ClosedLoop() = default;
-ClosedLoop::ClosedLoop(const ClosedLoop& o) : impl_(std::make_unique<Impl>(*o.impl_)) {}
-ClosedLoop& ClosedLoop::operator=(const ClosedLoop& o) {
-  if (this != &o) impl_ = std::make_unique<Impl>(*o.impl_);
+ClosedLoopModel::ClosedLoopModel(const Scenario& scenario) : impl_(std::make_unique<const Impl>(scenario)) {}
+ClosedLoopModel::~ClosedLoopModel() = default;
+
+ClosedLoopWorkspace::ClosedLoopWorkspace(const ClosedLoopModel& model)
+    : s_(std::make_unique<Scratch>(*model.impl_)) {}
+ClosedLoopWorkspace::~ClosedLoopWorkspace() = default;
+ClosedLoopWorkspace::ClosedLoopWorkspace(const ClosedLoopWorkspace& o) : s_(std::make_unique<Scratch>(*o.s_)) {}
+ClosedLoopWorkspace& ClosedLoopWorkspace::operator=(const ClosedLoopWorkspace& o) {
+  if (this != &o) s_ = std::make_unique<Scratch>(*o.s_);
   return *this;
 }
 
-const StateLayout& ClosedLoop::layout() const { return impl_->layout; }
-const Scenario& ClosedLoop::scenario() const { return impl_->sc; }
-const Plant& ClosedLoop::plant() const { return impl_->plant; }
-long ClosedLoop::evaluations() const { return impl_->evals; }
+ClosedLoop::ClosedLoop(const Scenario& scenario) : ClosedLoop(std::make_shared<const ClosedLoopModel>(scenario)) {}
+ClosedLoop::ClosedLoop(std::shared_ptr<const ClosedLoopModel> model) : model_(std::move(model)), ws_(*model_) {}
+ClosedLoop::ClosedLoop(const ClosedLoop& o) : model_(o.model_), ws_(*model_) {}
+ClosedLoop& ClosedLoop::operator=(const ClosedLoop& o) {
+  if (this != &o) {
+    model_ = o.model_;
+    ws_ = ClosedLoopWorkspace(*model_);
+  }
+  return *this;
+}
 
-State ClosedLoop::initial_state() const {
+const StateLayout& ClosedLoopModel::layout() const { return impl_->layout; }
+const Scenario& ClosedLoopModel::scenario() const { return impl_->sc; }
+const Plant& ClosedLoopModel::plant() const { return impl_->plant; }
+
+State ClosedLoopModel::initial_state() const {
   const Impl& m = *impl_;
   const int n = m.layout.n_uav;
   State x(m.layout.size(), 0.0);
@@ -252,30 +265,28 @@ State ClosedLoop::initial_state() const {
   return x;
 }
 
-void ClosedLoop::operator()(const State& x, State& dxdt, double t) const { (*this)(x.data(), dxdt.data(), t); }
-
-void ClosedLoop::operator()(const double* x, double* dxdt, double t) const {
-  ++impl_->evals;
-  impl_->eval<true>(x, t, dxdt, nullptr);
+void ClosedLoopModel::derivative(const double* x, double* dxdt, double t, ClosedLoopWorkspace& ws) const {
+  impl_->eval<true>(x, t, dxdt, nullptr, *ws.s_);
 }
 
-void ClosedLoop::last_outputs(Diagnostics& d) const {
+void ClosedLoopModel::last_outputs(const ClosedLoopWorkspace& ws, Diagnostics& d) const {
   const Impl& m = *impl_;
+  const ClosedLoopWorkspace::Scratch& w = *ws.s_;
   if (static_cast<int>(d.tension.size()) != m.layout.n_uav) d = make_diagnostics();
-  d.ref = m.ref_last;
+  d.ref = w.ref_last;
   const bool sum = m.sc.control.apf.share == ApfShare::sum;
   for (int i = 0; i < m.layout.n_uav; ++i) {
-    d.a_obs[i] = !m.apf_on ? Vec3::Zero() : sum ? m.e_sum_last : m.e_apf[i];
-    d.u_cmd[i] = m.us[i];
-    d.u_applied[i] = m.inputs[i].u;
-    d.rotor_saturated[i] = m.saturated[i] != 0;
-    d.clamp_excess[i] = m.mixer.clamp_excess(m.w_wanted[i]);
-    d.e1[i] = m.e1s[i];
-    d.r[i] = m.rs[i];
+    d.a_obs[i] = !m.apf_on ? Vec3::Zero() : sum ? w.e_sum_last : w.e_apf[i];
+    d.u_cmd[i] = w.us[i];
+    d.u_applied[i] = w.inputs[i].u;
+    d.rotor_saturated[i] = w.saturated[i] != 0;
+    d.clamp_excess[i] = m.mixer.clamp_excess(w.w_wanted[i]);
+    d.e1[i] = w.e1s[i];
+    d.r[i] = w.rs[i];
   }
 }
 
-Diagnostics ClosedLoop::make_diagnostics() const {
+Diagnostics ClosedLoopModel::make_diagnostics() const {
   const int n = impl_->layout.n_uav;
   Diagnostics d;
   d.u_cmd.assign(n, Vec3::Zero());
@@ -293,13 +304,14 @@ Diagnostics ClosedLoop::make_diagnostics() const {
   return d;
 }
 
-void ClosedLoop::evaluate(const State& x, double t, State* dxdt, Diagnostics& diag) const {
+void ClosedLoopModel::evaluate(const State& x, double t, State* dxdt, Diagnostics& diag,
+                               ClosedLoopWorkspace& ws) const {
   if (static_cast<int>(diag.tension.size()) != impl_->layout.n_uav) diag = make_diagnostics();
   if (dxdt && static_cast<int>(dxdt->size()) != impl_->layout.size()) dxdt->resize(impl_->layout.size());
   if (dxdt)
-    impl_->eval<true>(x.data(), t, dxdt->data(), &diag);
+    impl_->eval<true>(x.data(), t, dxdt->data(), &diag, *ws.s_);
   else
-    impl_->eval<false>(x.data(), t, nullptr, &diag);
+    impl_->eval<false>(x.data(), t, nullptr, &diag, *ws.s_);
 }
 
 }  // namespace slung

@@ -159,13 +159,6 @@ Plant::Plant(const Scenario& s)
       k_c_(s.plant.load.cable_stiffness),
       c_c_(s.plant.load.cable_damping),
       air_(s.plant.air) {
-  if (n_ < 1) throw InputError("n_uav", "must be >= 1");
-  if (static_cast<int>(l_.size()) != n_)
-    throw InputError("plant.load.cable_length", "needs " + std::to_string(n_) + " entries");
-  if (quasi_static_ && n_ > 2)
-    throw InputError("plant.load.model", "quasi_static supports n_uav <= 2");
-  if (!quasi_static_ && !(k_c_ > 0.0))
-    throw InputError("plant.load.cable_stiffness", "must be resolved to a value > 0");
   auto contact = [&](double m) {
     Contact c;
     c.k = s.plant.ground.stiffness_per_kg * m;

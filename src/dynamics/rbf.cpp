@@ -178,8 +178,6 @@ void RbfBasis::evaluate_many(const Vector6d* z, int n, double* phi) const {
 }
 
 RbfBasis::RbfBasis(const RbfParams& p) : n_gauss_(p.neurons), bias_(p.bias) {
-  if (p.neurons < 0) throw InputError("control.rbf.neurons", "must be >= 0");
-  if (!(p.width > 0.0)) throw InputError("control.rbf.width", "must be > 0");
   centres_ = halton_centres(p.neurons);
   neg_inv_two_sigma2_ = -1.0 / (2.0 * p.width * p.width);
 }

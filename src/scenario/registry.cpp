@@ -569,7 +569,9 @@ double rad_to_deg_exact(double rad) {
   }
   return d;
 }
-std::string num_text(double v) {
+}  // namespace detail
+
+std::string format_exact(double v) {
   char buf[40];
   // at least as many digits as the integer part has, so 500 is not "5e+02"
   const int int_digits = std::fabs(v) >= 1 && std::fabs(v) < 1e15 ? 1 + static_cast<int>(std::log10(std::fabs(v))) : 1;
@@ -580,7 +582,11 @@ std::string num_text(double v) {
   return buf;
 }
 
-}  // namespace detail
+std::string format_number(double v, int significant) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.*g", significant, v);
+  return buf;
+}
 
 // ---- public -------------------------------------------------------------------
 using detail::Entry;
@@ -592,12 +598,11 @@ bool ParamInfo::in_range(double v) const {
 }
 
 std::string ParamInfo::range_text() const {
-  using detail::num_text;
   if (min && max)
-    return std::string("in ") + (min_exclusive ? "(" : "[") + num_text(*min) + ", " + num_text(*max) +
+    return std::string("in ") + (min_exclusive ? "(" : "[") + format_exact(*min) + ", " + format_exact(*max) +
            (max_exclusive ? ")" : "]");
-  if (min) return (min_exclusive ? "> " : ">= ") + num_text(*min);
-  if (max) return (max_exclusive ? "< " : "<= ") + num_text(*max);
+  if (min) return (min_exclusive ? "> " : ">= ") + format_exact(*min);
+  if (max) return (max_exclusive ? "< " : "<= ") + format_exact(*max);
   return "";
 }
 

@@ -2,6 +2,7 @@
 // Internal to slung_scenario: the registry table with its bindings to the
 // Scenario struct, shared by registry.cpp (table, lookup, schema) and
 // scenario_json.cpp (parse, validate, write).
+#include <slung/number_text.hpp>
 #include <slung/scenario.hpp>
 #include <slung/scenario_schema.hpp>
 
@@ -50,6 +51,5 @@ std::size_t levenshtein(std::string_view a, std::string_view b);
 std::string lower(std::string_view s);
 
 /// Shortest round-trip text of a number (`1`, `0.5`, `1e-06`).
-std::string num_text(double v);
 
 }  // namespace slung::detail

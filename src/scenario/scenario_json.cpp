@@ -14,7 +14,6 @@ namespace {
 
 using json = nlohmann::json;
 using detail::Entry;
-using detail::num_text;
 using T = ParamType;
 constexpr double kG = 9.81;  // MODEL.md: g = 9.81 m/s^2
 
@@ -41,7 +40,7 @@ std::string found(const json& v) {
 void check_number(const ParamInfo& p, const json& v, const std::string& path, const std::string& expected) {
   if (!v.is_number()) type_error(expected, v, path);
   const double x = v.get<double>();
-  if (!std::isfinite(x)) fail(path, "must be a finite number (got " + num_text(x) + ")");
+  if (!std::isfinite(x)) fail(path, "must be a finite number (got " + format_exact(x) + ")");
   if (p.type == T::integer && x != std::floor(x)) type_error("an integer", v, path);
   if (!p.in_range(x)) fail(path, "must be " + p.range_text() + " (got " + v.dump() + ")");
 }
@@ -154,17 +153,47 @@ void resolve(Scenario& s) {
   s.integration = with_default_tolerances(s.integration);
 }
 
-void check_cross(const Scenario& s) {
+}  // namespace
+
+void validate_scenario(const Scenario& s) {
   const int n = s.n_uav;
+  // What the parser's per-key checks give a scenario from JSON, for one built in code.
+  if (n < 1) fail("n_uav", "must be >= 1 (got " + std::to_string(n) + ")");
+  const auto entries = [&](const char* path, long size) {
+    if (size != n) fail(path, "needs " + std::to_string(n) + " entries, one per UAV (got " + std::to_string(size) + ")");
+  };
+  if (s.graph.adjacency.rows() != n || s.graph.adjacency.cols() != n)
+    fail("graph.adjacency", "must be " + std::to_string(n) + " x " + std::to_string(n));
+  entries("graph.pinning", static_cast<long>(s.graph.pinning.size()));
+  entries("formation.offsets", static_cast<long>(s.formation.offsets.size()));
+  entries("plant.load.cable_length", static_cast<long>(s.plant.load.cable_length.size()));
+  if (s.plant.load.model == LoadModel::dynamic && !(s.plant.load.cable_stiffness > 0.0))
+    fail("plant.load.cable_stiffness", "must be resolved to a value > 0 (got " + format_exact(s.plant.load.cable_stiffness) + ")");
+  if (s.control.rbf.neurons < 0) fail("control.rbf.neurons", "must be >= 0");
+  if (!(s.control.rbf.width > 0.0)) fail("control.rbf.width", "must be > 0 (got " + format_exact(s.control.rbf.width) + ")");
+  const IntegrationParams tol = with_default_tolerances(s.integration);
+  const auto positive = [](double v, const char* path) {
+    if (!(v > 0) || !std::isfinite(v)) fail(path, "must be a positive finite number (got " + format_exact(v) + ")");
+  };
+  positive(tol.dt_out, "integration.dt_out");
+  positive(tol.t_end, "integration.t_end");
+  if (tol.stepper == StepperKind::rk4) positive(tol.dt, "integration.dt");
+  if (tol.stepper != StepperKind::rk4) {
+    positive(tol.abs_tol, "integration.abs_tol");
+    positive(tol.rel_tol, "integration.rel_tol");
+    positive(tol.rate_tol_scale, "integration.rate_tol_scale");
+  }
+
+  // The rules between keys.
   for (const auto& [prefix, q] : {std::pair<std::string, const QuadrotorParams*>{"plant.uav", &s.plant.uav},
                                   {"nominal.uav", &s.nominal.uav}})
-    if (q->omega_min > q->omega_max)
+    if (!(q->omega_min >= 0.0) || q->omega_min > q->omega_max)
       fail(prefix + ".omega_min",
-           "must be <= omega_max = " + num_text(q->omega_max) + " (got " + num_text(q->omega_min) + ")");
+           "must be <= omega_max = " + format_exact(q->omega_max) + " (got " + format_exact(q->omega_min) + ")");
   for (int i = 0; i < n; ++i)
     if (s.graph.adjacency(i, i) != 0)
       fail("graph.adjacency." + std::to_string(i) + "." + std::to_string(i),
-           "the diagonal must be 0: a UAV does not receive itself (got " + num_text(s.graph.adjacency(i, i)) + ")");
+           "the diagonal must be 0: a UAV does not receive itself (got " + format_exact(s.graph.adjacency(i, i)) + ")");
   if (const auto u = unreachable_uavs(s.graph); !u.empty()) {
     std::string list;
     for (std::size_t i = 0; i < u.size(); ++i) list += (i ? ", " : "") + std::to_string(u[i]);
@@ -182,19 +211,19 @@ void check_cross(const Scenario& s) {
       const double dist = (d[i] - d[j]).norm(), reach = l[i] + l[j];
       if (dist >= reach)
         fail("plant.load.cable_length",
-             "UAVs " + std::to_string(i + 1) + " and " + std::to_string(j + 1) + " are " + num_text(dist) +
+             "UAVs " + std::to_string(i + 1) + " and " + std::to_string(j + 1) + " are " + format_exact(dist) +
                  " m apart in the formation; their cables cannot both reach the load (l_" + std::to_string(i + 1) +
-                 " + l_" + std::to_string(j + 1) + " = " + num_text(reach) +
+                 " + l_" + std::to_string(j + 1) + " = " + format_exact(reach) +
                  " m); give longer cables or set plant.load.cable_angle_deg");
     }
   const double sep = max_formation_distance(d);
   const ApfParams& apf = s.control.apf;
   if (!(apf.rho_obs > sep))
-    fail("control.apf.rho_obs", "must exceed the largest desired inter-agent distance " + num_text(sep) +
-                                    " m (MODEL.md §5) (got " + num_text(apf.rho_obs) + ")");
+    fail("control.apf.rho_obs", "must exceed the largest desired inter-agent distance " + format_exact(sep) +
+                                    " m (MODEL.md §5) (got " + format_exact(apf.rho_obs) + ")");
   if (!(apf.rho_min < apf.rho_obs))
     fail("control.apf.rho_min",
-         "must be < rho_obs = " + num_text(apf.rho_obs) + " (got " + num_text(apf.rho_min) + ")");
+         "must be < rho_obs = " + format_exact(apf.rho_obs) + " (got " + format_exact(apf.rho_min) + ")");
 
   const ReferenceParams& r = s.reference;
   if (r.kind == ReferenceKind::waypoints) {
@@ -209,13 +238,11 @@ void check_cross(const Scenario& s) {
   }
   const IntegrationParams& ip = s.integration;
   if (ip.dt_out > ip.t_end)
-    fail("integration.dt_out", "must be <= t_end = " + num_text(ip.t_end) + " (got " + num_text(ip.dt_out) + ")");
+    fail("integration.dt_out", "must be <= t_end = " + format_exact(ip.t_end) + " (got " + format_exact(ip.dt_out) + ")");
   if (ip.stepper == StepperKind::rk4 && ip.dt > ip.dt_out)
-    fail("integration.dt", "must be <= dt_out = " + num_text(ip.dt_out) + " with rk4 (got " + num_text(ip.dt) + ")");
+    fail("integration.dt", "must be <= dt_out = " + format_exact(ip.dt_out) + " with rk4 (got " + format_exact(ip.dt) + ")");
   check_integration_limits(ip);
 }
-
-}  // namespace
 
 double default_tolerance(StepperKind stepper) {
   // bs3: the loosest tolerance that keeps the accuracy checks with a margin and the shipped studies'
@@ -231,17 +258,17 @@ IntegrationParams with_default_tolerances(IntegrationParams ip) {
 
 void check_integration_limits(const IntegrationParams& ip) {
   if (!(ip.t_end / ip.dt_out <= kMaxSamplesPerRun))
-    fail("integration.dt_out", "t_end / dt_out = " + num_text(ip.t_end / ip.dt_out) +
+    fail("integration.dt_out", "t_end / dt_out = " + format_exact(ip.t_end / ip.dt_out) +
                                    " observer samples, more than the limit of 1e7 per run (got dt_out = " +
-                                   num_text(ip.dt_out) + ")");
+                                   format_exact(ip.dt_out) + ")");
   if (ip.stepper == StepperKind::rk4 && !(ip.dt_out / ip.dt <= kMaxRk4StepsPerSample))
-    fail("integration.dt", "dt_out / dt = " + num_text(ip.dt_out / ip.dt) +
+    fail("integration.dt", "dt_out / dt = " + format_exact(ip.dt_out / ip.dt) +
                                " rk4 steps per observer sample, more than the limit of 1e9 (got dt = " +
-                               num_text(ip.dt) + ")");
+                               format_exact(ip.dt) + ")");
 }
 
 bool resolves_independently(const std::string& path) {
-  // What resolve() and check_cross() read or derive: keep in step with them.
+  // What resolve() and validate_scenario() read or derive: keep in step with them.
   static const char* const kCoupled[] = {"n_uav", "graph", "formation", "plant.load", "plant.uav.omega_",
                                          "nominal.uav.omega_", "control.apf", "reference", "integration",
                                          "obstacles"};
@@ -269,7 +296,7 @@ Scenario scenario_from_json(const json& user) {
     e.bind.set(&s, v ? *v : e.info.default_value, e, n);
   }
   resolve(s);
-  check_cross(s);
+  validate_scenario(s);
   return s;
 }
 

@@ -2,7 +2,7 @@
 // accepted step's end and inside steps on the dense output; stops located there.
 #include <slung/sim/metrics.hpp>
 
-#include "text.hpp"
+#include <slung/number_text.hpp>
 
 #include <slung/dynamics/vmath.hpp>
 
@@ -255,7 +255,7 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
     if (have && geo_prev_.ref_distance_sq <= radius_sq)
       te = first_nonpositive([&](double tt) { return radius_sq - dense_geometry(tt, *dense).ref_distance_sq; }, t_point_,
                              t, radius_sq - geo_prev_.ref_distance_sq, radius_sq - g.ref_distance_sq);
-    return {RunStatus::diverged, te, "a UAV is farther than divergence_radius " + short_number(radius) + " m from the reference"};
+    return {RunStatus::diverged, te, "a UAV is farther than divergence_radius " + format_number(radius, 4) + " m from the reference"};
   }
   if (g.overstretched)
     return {RunStatus::cable_overstretched, t, "quasi-static cables cannot reach the load (UAVs farther apart than l_1 + l_2)"};
@@ -276,8 +276,8 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
       const double two_r = 2.0 * s_->metrics.uav_radius;
       // Say what touched: an obstacle clearance of 30 m next to a UAV pair 0.1 m apart misleads.
       const std::string what = pair_min_sq - pair_reach_sq_ <= gc.margin
-                                   ? "UAVs " + short_number(std::sqrt(pair_min_sq)) + " m apart, 2 uav_radius = " +
-                                         short_number(two_r) + " m"
+                                   ? "UAVs " + format_number(std::sqrt(pair_min_sq), 4) + " m apart, 2 uav_radius = " +
+                                         format_number(two_r, 4) + " m"
                                    : "obstacle clearance reached 0";
       return {RunStatus::collided, tc, what};
     }
@@ -285,9 +285,10 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
   return flip;
 }
 
-void MetricAccumulator::locate_clamps_with(const ClosedLoop& loop) {
-  loop_ = &loop;
-  probe_diag_ = loop.make_diagnostics();
+void MetricAccumulator::locate_clamps_with(const ClosedLoopModel& model) {
+  loop_ = &model;
+  probe_ws_.emplace(model);
+  probe_diag_ = model.make_diagnostics();
 }
 
 double MetricAccumulator::clamped_time(int i, double e0, double e1, double t, const DenseOutput* dense) const {
@@ -302,7 +303,7 @@ double MetricAccumulator::clamped_time(int i, double e0, double e1, double t, co
     const double sign = c0 ? 1.0 : -1.0;
     auto g = [&](double tt) {
       dense->state_at(tt, probe_);
-      loop_->evaluate(probe_, tt, nullptr, probe_diag_);
+      loop_->evaluate(probe_, tt, nullptr, probe_diag_, *probe_ws_);
       return sign * probe_diag_.clamp_excess[static_cast<std::size_t>(i)];
     };
     std::uintmax_t iters = 20;

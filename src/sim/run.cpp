@@ -10,7 +10,7 @@
 #include <slung/sim/trajectory.hpp>
 #include <slung/sim/uub.hpp>
 
-#include "text.hpp"
+#include <slung/number_text.hpp>
 
 #include <slung/sim/imex_ark.hpp>
 #include <slung/sim/stage_operations.hpp>
@@ -73,7 +73,7 @@ struct StopRun {
 /// dopri5 (FSAL) that is ẋ at the step's end, the slopes of the metrics'
 /// point there (MODEL.md §8).
 struct CountingSystem {
-  const ClosedLoop* cl;
+  ClosedLoop* cl;
   long evals = 0;
   const double* last_dxdt = nullptr;
   void operator()(const StageState& x, StageState& dxdt, double t) {
@@ -87,7 +87,7 @@ struct CountingSystem {
 /// the plant's stiff part (cables, ground; MODEL.md §7). ark4 evaluates the
 /// whole derivative at the new state last in an accepted step.
 struct SplitSystem {
-  const ClosedLoop* cl;
+  ClosedLoop* cl;
   long evals = 0;
   const double* last_dxdt = nullptr;
   void full(const double* x, double* dxdt, double t) {
@@ -132,14 +132,14 @@ const char* stepper_name(StepperKind k) {
 /// time, with a last sample there (kept in a thinned trajectory too).
 class Observer {
  public:
-  Observer(const ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
+  Observer(ClosedLoop& cl, const Scenario& s, const RunOptions& opt, Clock::time_point start,
            std::size_t expected)
       : cl_(cl), s_(s), start_(start), diag_(cl.make_diagnostics()), point_diag_(cl.make_diagnostics()),
         dxdt_(static_cast<std::size_t>(cl.layout().size()), 0.0),
         tension_rate_(static_cast<std::size_t>(cl.layout().n_uav), 0.0),
         tension_scratch_(static_cast<std::size_t>(cl.layout().n_uav), 0.0), metrics_(s, cl.layout(), &cl.plant()) {
     if (opt.keep_trajectory) traj_.emplace(cl.layout(), opt.trajectory_every, expected);
-    metrics_.locate_clamps_with(cl);
+    metrics_.locate_clamps_with(cl.model());
   }
 
   /// The end of a step whose last evaluation was at that end (bs3, dopri5, ark4).
@@ -183,7 +183,7 @@ class Observer {
   void check_wall(double t) const {
     const double budget = s_.integration.max_wall_seconds;
     if (budget > 0 && std::chrono::duration<double>(Clock::now() - start_).count() > budget)
-      throw StopRun{RunStatus::timeout, "wall-time budget of " + short_number(budget) + " s spent at t = " + short_number(t) + " s"};
+      throw StopRun{RunStatus::timeout, "wall-time budget of " + format_number(budget, 4) + " s spent at t = " + format_number(t, 4) + " s"};
   }
 
   const MetricAccumulator& metrics() const { return metrics_; }
@@ -195,7 +195,7 @@ class Observer {
   Trajectory take_trajectory() { return traj_ ? traj_->take() : Trajectory{}; }
 
  private:
-  const ClosedLoop& cl_;
+  ClosedLoop& cl_;  // the stepper's: last_outputs reads its last evaluation
   const Scenario& s_;
   Clock::time_point start_;
   Diagnostics diag_, point_diag_;
@@ -211,21 +211,6 @@ class Observer {
 /// stuck (odeint's max_step_checker default, 500, per 10 ms of dt_out).
 int max_steps_per_sample(double dt_out) {
   return static_cast<int>(std::max(500.0, 500.0 * std::ceil(dt_out / 0.01)));
-}
-
-void check_integration(const IntegrationParams& p) {
-  auto positive = [](double v, const char* path) {
-    if (!(v > 0) || !std::isfinite(v)) throw InputError(path, "must be a positive finite number");
-  };
-  positive(p.dt_out, "integration.dt_out");
-  positive(p.t_end, "integration.t_end");
-  if (p.stepper == StepperKind::rk4) positive(p.dt, "integration.dt");
-  if (p.stepper != StepperKind::rk4) {
-    positive(p.abs_tol, "integration.abs_tol");
-    positive(p.rel_tol, "integration.rel_tol");
-    positive(p.rate_tol_scale, "integration.rate_tol_scale");
-  }
-  check_integration_limits(p);
 }
 
 // dopri5's error weights (MODEL.md §7): 1 / rate_tol_scale on each UAV's
@@ -244,9 +229,9 @@ std::optional<StageState> rate_weights(const StateLayout& l, double rate_tol_sca
 RunResult simulate(const Scenario& s, const RunOptions& opt) {
   const Clock::time_point start = Clock::now();
   // "auto" tolerances of a scenario built in C++, resolved as scenario_from_json does.
+  validate_scenario(s);  // one built in code has not been through scenario_from_json
   const IntegrationParams ip = with_default_tolerances(s.integration);
-  check_integration(ip);
-  const ClosedLoop cl(s);  // InputError propagates: the scenario cannot be built
+  ClosedLoop cl(s);
   const double dt_out = ip.dt_out;
   const long n_out = static_cast<long>(std::floor(ip.t_end / dt_out + 1e-9));
 
@@ -292,7 +277,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
       nan_state = x_point;  // a NaN state has no sample; it is the run's final state
       obs.mark_last(stop.t);
     }
-    throw StopRun{stop.status, stop.what + " at t = " + short_number(stop.t) + " s", stop.t};
+    throw StopRun{stop.status, stop.what + " at t = " + format_number(stop.t, 4) + " s", stop.t};
   };
   // The points a step ending at tb brings, in time order: the settle window's start, then the
   // step's end (end_point()) or, past the horizon, the horizon's end.
@@ -390,8 +375,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
           const double next = stepper.current_time_step();
           dt_stepper = next;
           if (k <= n_out && !(next > 1e-12 * std::max(1.0, std::abs(t_stepper))))
-            throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + short_number(next) + " s) at t = " +
-                                                      short_number(t_stepper) + " s"};
+            throw StopRun{RunStatus::step_failed, "step size underflow (dt = " + format_number(next, 4) + " s) at t = " +
+                                                      format_number(t_stepper, 4) + " s"};
         }
       };
       if (ip.stepper == StepperKind::dopri5 || ip.stepper == StepperKind::bs3) {
@@ -427,8 +412,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     // said in slung's words: which stepper, where, how small its steps were, what to try.
     res.status = RunStatus::step_failed;
     const bool stuck = dynamic_cast<const odeint::no_progress_error*>(&e) != nullptr;
-    res.message = std::string(stepper_name(ip.stepper)) + " could not advance at t = " + short_number(t_stepper) +
-                  " s (step size " + short_number(dt_stepper) + " s): " +
+    res.message = std::string(stepper_name(ip.stepper)) + " could not advance at t = " + format_number(t_stepper, 4) +
+                  " s (step size " + format_number(dt_stepper, 4) + " s): " +
                   (stuck ? "more than " + std::to_string(max_steps) + " steps between two samples"
                          : "500 attempts in a row rejected by its error control") +
                   "; the motion is too fast or too stiff for it here (a cable or ground contact much stiffer than the "
@@ -444,8 +429,8 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
     if (!m.lifted())
       res.message = "the load never lifted off the ground";
     else if (err > limit)
-      res.message = "settled tracking error " + short_number(err) + " m > metrics.delivery_error_max " +
-                    short_number(limit) + " m: the load was not delivered";
+      res.message = "settled tracking error " + format_number(err, 4) + " m > metrics.delivery_error_max " +
+                    format_number(limit, 4) + " m: the load was not delivered";
     if (!res.message.empty()) {
       res.status = RunStatus::not_delivered;
       res.t_fail = obs.last_t();  // decided at the end of the horizon
@@ -453,7 +438,7 @@ RunResult simulate(const Scenario& s, const RunOptions& opt) {
   }
   if (m.reference_moving_in_settled()) {
     if (!res.message.empty()) res.message += "; ";
-    res.message += "warning: the reference still moves in the settled window (t >= " + short_number(m.settle_start()) +
+    res.message += "warning: the reference still moves in the settled window (t >= " + format_number(m.settle_start(), 4) +
                    " s); settled metrics include the transient";
   }
 

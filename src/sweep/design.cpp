@@ -2,6 +2,9 @@
 #include <slung/json_input.hpp>
 #include <slung/scenario.hpp>
 #include <slung/sweep/design.hpp>
+#include <slung/number_text.hpp>
+
+#include <slung/dynamics/rbf.hpp>
 #include <slung/sweep/spec_keys.hpp>
 
 #include <boost/math/distributions/lognormal.hpp>
@@ -83,14 +86,7 @@ double clamp_open(double u) {
 }  // namespace
 
 double halton(std::uint64_t index, std::size_t dim) {
-  const std::uint64_t base = nth_prime(dim);
-  double f = 1.0, r = 0.0;
-  while (index > 0) {
-    f /= static_cast<double>(base);
-    r += f * static_cast<double>(index % base);
-    index /= base;
-  }
-  return r;
+  return radical_inverse(static_cast<int>(nth_prime(dim)), static_cast<long>(index));  // the RBF centres' sequence
 }
 
 const char* to_string(Method m) {
@@ -285,12 +281,6 @@ void check_finite(const std::vector<double>& v, const std::string& path) {
     if (!std::isfinite(x)) throw InputError(path, "must be finite");
 }
 
-std::string num(double x) {
-  std::ostringstream os;
-  os << x;
-  return os.str();
-}
-
 // [low, high] pair → two bound vectors; low < high per component.
 void low_high(const nlohmann::json& j, const std::string& path, std::size_t n, bool vector,
               std::vector<double>& lo, std::vector<double>& hi) {
@@ -303,7 +293,7 @@ void low_high(const nlohmann::json& j, const std::string& path, std::size_t n, b
   check_finite(hi, path + ".1");
   for (std::size_t c = 0; c < n; ++c)
     if (!(lo[c] < hi[c]))
-      throw InputError(path, "low must be < high, got low = " + num(lo[c]) + ", high = " + num(hi[c]) +
+      throw InputError(path, "low must be < high, got low = " + format_number(lo[c]) + ", high = " + format_number(hi[c]) +
                                  (n > 1 ? " (component " + std::to_string(c) + ")" : ""));
 }
 
@@ -341,7 +331,7 @@ Distribution parse_distribution(const nlohmann::json& j, const std::string& path
     if (d.kind == Distribution::Kind::loguniform)
       for (std::size_t c = 0; c < components; ++c)
         if (!(d.a[c] > 0))
-          throw InputError(ppath, "a log distribution needs positive values, got low = " + num(d.a[c]));
+          throw InputError(ppath, "a log distribution needs positive values, got low = " + format_number(d.a[c]));
     if (integer) {
       if (d.kind != Distribution::Kind::uniform)
         throw InputError(ppath, "an integer parameter takes `uniform` (integers lo..hi) or `choice`");
@@ -360,7 +350,7 @@ Distribution parse_distribution(const nlohmann::json& j, const std::string& path
     check_finite(d.a, ppath + ".mean");
     check_finite(d.b, ppath + ".std");
     for (double s : d.b)
-      if (!(s > 0)) throw InputError(ppath + ".std", "must be > 0, got " + num(s));
+      if (!(s > 0)) throw InputError(ppath + ".std", "must be > 0, got " + format_number(s));
     d.lo.assign(components, -inf);
     d.hi.assign(components, inf);
     if (p.contains("truncate")) {
@@ -382,13 +372,13 @@ Distribution parse_distribution(const nlohmann::json& j, const std::string& path
       const auto med = bound(p["median"], ppath + ".median", components, vector);
       for (double m : med)
         if (!(m > 0) || !std::isfinite(m))
-          throw InputError(ppath + ".median", "a log distribution needs positive values, got " + num(m));
+          throw InputError(ppath + ".median", "a log distribution needs positive values, got " + format_number(m));
       for (double m : med) d.a.push_back(std::log(m));
     }
     d.b = bound(p["sigma"], ppath + ".sigma", components, vector);
     check_finite(d.b, ppath + ".sigma");
     for (double s : d.b)
-      if (!(s > 0)) throw InputError(ppath + ".sigma", "must be > 0, got " + num(s));
+      if (!(s > 0)) throw InputError(ppath + ".sigma", "must be > 0, got " + format_number(s));
   } else if (kind == "choice") {
     d.kind = Distribution::Kind::choice;
     if (!p.is_array()) throw InputError(ppath, "expected a list of values, got " + type_name(p));

@@ -1,6 +1,7 @@
 // Expectations on a finished file, and two files compared (include/slung/sweep/gate.hpp).
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/gate.hpp>
+#include <slung/number_text.hpp>
 #include <slung/sweep/statistics.hpp>
 
 #include <algorithm>
@@ -48,12 +49,6 @@ bool has_column(const io::Columns& cols, const std::string& metric) {
   return std::find(names.begin(), names.end(), metric) != names.end();
 }
 
-std::string number(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", x);
-  return buf;
-}
-
 // Values of the runs with a finite value (the distribution shift ignores NaN).
 std::vector<double> finite(std::vector<double> v) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
@@ -63,13 +58,13 @@ std::vector<double> finite(std::vector<double> v) {
 // Why a bound on the upper confidence limit failed, and how many runs would
 // pass it if failures went on at the observed rate.
 std::string confidence_message(const ExpectationResult& res, const Expectation& x) {
-  const std::string pct = number(100.0 * x.confidence) + "%";
+  const std::string pct = format_number(100.0 * x.confidence) + "%";
   std::string m = std::to_string(res.failures) + " of " + std::to_string(res.runs) + " runs failed (rate " +
-                  number(res.rate) + "): the upper " + pct + " confidence limit " + number(res.value) + " is not " +
+                  format_number(res.rate) + "): the upper " + pct + " confidence limit " + format_number(res.value) + " is not " +
                   x.bound.text();
   const double need = stats::runs_needed(res.failures, res.runs, x.bound.max, x.confidence);
   if (std::isinf(need))
-    return m + "; the observed rate is not below " + number(x.bound.max) + ": more runs would not make it pass";
+    return m + "; the observed rate is not below " + format_number(x.bound.max) + ": more runs would not make it pass";
   char n[32];
   std::snprintf(n, sizeof n, "%.0f", need);
   return m + "; at the observed rate " + (res.failures == 0 ? "(no failure) " : "") + "it needs at least " + n +
@@ -158,7 +153,7 @@ std::vector<ExpectationResult> evaluate_expectations(const io::ResultsReader& fi
     else if (!res.passed && x.confidence > 0.0)
       res.message = confidence_message(res, x);
     else if (!res.passed)
-      res.message = "value " + number(res.value) + " is not " + x.bound.text();
+      res.message = "value " + format_number(res.value) + " is not " + x.bound.text();
     out.push_back(std::move(res));
   }
   return out;
@@ -200,8 +195,8 @@ Comparison compare_files(const io::ResultsReader& now, const io::ResultsReader& 
       const std::vector<double> y = param_values(baseline, p, "varied parameter " + p);
       for (std::size_t r = 0; r < x.size(); ++r)
         if (!(x[r] == y[r] || (std::isnan(x[r]) && std::isnan(y[r]))))
-          refuse(specs + "`" + p + "` differs at run " + std::to_string(ra[r]) + " (" + number(x[r]) + " vs " +
-                 number(y[r]) + ")");
+          refuse(specs + "`" + p + "` differs at run " + std::to_string(ra[r]) + " (" + format_number(x[r]) + " vs " +
+                 format_number(y[r]) + ")");
     }
     c.matched_by = "varied parameters";
   }

@@ -4,6 +4,7 @@
 #include <slung/tune/source.hpp>
 
 #include <slung/json_input.hpp>
+#include <slung/number_text.hpp>
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/spec_keys.hpp>
 
@@ -22,18 +23,13 @@ const std::vector<std::string>& tune_algorithm_names() {
 
 std::optional<TuneLimit> nlopt_limit_broken(const std::string& algorithm, std::size_t n_variables,
                                             const TuneSettings& s) {
-  const auto number = [](double x) {
-    std::ostringstream o;
-    o << x;
-    return o.str();
-  };
   if (algorithm == "bobyqa" && n_variables < 2)
     return TuneLimit{"algorithm", "bobyqa needs at least 2 decision variables; use cobyla or sbplx for one"};
   // NLopt's BOBYQA: "insufficient space between the bounds" when a range is below twice the first step.
   if (algorithm == "bobyqa" && s.initial_step > 0.5)
     return TuneLimit{"initial_step", "bobyqa takes a first step of at most 0.5 (half of each variable's range, "
                                      "so a step each way fits inside the bounds; NLopt refuses more), got " +
-                                         number(s.initial_step)};
+                                         format_number(s.initial_step)};
   // NLopt's CRS2 starts from a simplex of the population: at least n + 1 points.
   if (algorithm == "crs2" && s.population > 0 && s.population < n_variables + 1)
     return TuneLimit{"population", "crs2 needs a population of at least the number of decision variables + 1 = " +

@@ -3,6 +3,7 @@
 #include <slung/tune/tune.hpp>
 
 #include <slung/scenario.hpp>
+#include <slung/number_text.hpp>
 #include <slung/sweep/executor.hpp>
 #include <slung/sweep/journaled_run.hpp>
 
@@ -25,12 +26,6 @@ namespace {
 struct Interrupted {};
 
 double seconds_since(clock_type::time_point t) { return std::chrono::duration<double>(clock_type::now() - t).count(); }
-
-std::string number(double x) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", x);
-  return buf;
-}
 
 std::vector<double> column(const std::string& metric, const std::vector<io::ResultRow>& rows, const io::Columns& cols,
                            bool ok_only) {
@@ -64,7 +59,7 @@ double statistic_of(const std::string& metric, const stats::Statistic& st, bool 
 
 std::string point_text(const TuneSpec& t, const std::vector<double>& x) {
   std::string s;
-  for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + t.vary[i].path + " = " + number(x[i]);
+  for (std::size_t i = 0; i < x.size(); ++i) s += (i ? ", " : "") + t.vary[i].path + " = " + format_number(x[i]);
   return s;
 }
 
@@ -293,12 +288,12 @@ TuneSummary run_tune(const sweep::SweepPlan& plan, const TuneOptions& opt) {
     best_so_far = best_of(seen, best_feasible);
     std::ostringstream line;
     line << "tune: candidate " << c << " [" << point_text(t, x) << "]: " << t.objective.metric << " "
-         << number(f.objective) << (f.feasible ? " feasible" : " infeasible");
+         << format_number(f.objective) << (f.feasible ? " feasible" : " infeasible");
     if (f.not_ok) line << " (" << f.not_ok << " of " << f.runs << " runs not ok)";
-    line << " | best " << number(figures[best_so_far].objective) << " (candidate " << best_so_far << ", "
+    line << " | best " << format_number(figures[best_so_far].objective) << " (candidate " << best_so_far << ", "
          << (best_feasible ? "feasible" : "infeasible") << ")";
     if (from_journal) line << " | from the checkpoint";
-    else line << " | " << n_inner << " runs, " << number(seconds_since(t0)) << " s";
+    else line << " | " << n_inner << " runs, " << format_number(seconds_since(t0)) << " s";
     log << line.str() << '\n' << std::flush;
     return e;
   };
@@ -465,21 +460,21 @@ bool print_tuning_file(std::ostream& os, const io::ResultsReader& reader) {
   };
   auto holds = [](double flag) { return std::isnan(flag) ? "?" : flag != 0.0 ? "holds" : "BROKEN"; };
   os << "tuning: " << text("algorithm") << ", " << text("sense") << " " << text("objective") << "; "
-     << number(num(g, "n_candidates")) << " candidates x " << number(num(g, "inner_runs")) << " inner runs; stopped by: "
+     << format_number(num(g, "n_candidates")) << " candidates x " << format_number(num(g, "inner_runs")) << " inner runs; stopped by: "
      << text("stop_reason") << '\n';
-  os << "  best: candidate " << number(num(g, "best_candidate")) << " [";
+  os << "  best: candidate " << format_number(num(g, "best_candidate")) << " [";
   const std::vector<std::string> vars = list("variables");
-  for (std::size_t i = 0; i < vars.size(); ++i) os << (i ? ", " : "") << vars[i] << " = " << number(num(g, "best." + vars[i]));
-  os << "]\n  objective " << text("objective") << ": " << number(num(g, "best_objective")) << " in sample";
-  if (oos.exists) os << ", " << number(num(oos, "objective")) << " out of sample (" << number(num(oos, "runs")) << " runs)";
+  for (std::size_t i = 0; i < vars.size(); ++i) os << (i ? ", " : "") << vars[i] << " = " << format_number(num(g, "best." + vars[i]));
+  os << "]\n  objective " << text("objective") << ": " << format_number(num(g, "best_objective")) << " in sample";
+  if (oos.exists) os << ", " << format_number(num(oos, "objective")) << " out of sample (" << format_number(num(oos, "runs")) << " runs)";
   os << '\n';
   const std::vector<std::string> cons = list("constraints");
   for (std::size_t k = 0; k < cons.size(); ++k) {
     const std::string key = std::to_string(k);
-    os << "  constraint " << cons[k] << ": " << number(num(g, "best_constraint." + key)) << " in sample ("
+    os << "  constraint " << cons[k] << ": " << format_number(num(g, "best_constraint." + key)) << " in sample ("
        << holds(num(g, "best_holds." + key)) << ")";
     if (oos.exists)
-      os << ", " << number(num(oos, "constraint." + key)) << " out of sample (" << holds(num(oos, "holds." + key)) << ")";
+      os << ", " << format_number(num(oos, "constraint." + key)) << " out of sample (" << holds(num(oos, "holds." + key)) << ")";
     os << '\n';
   }
   const bool feasible = num(g, "best_feasible") == 1.0;
@@ -497,7 +492,7 @@ void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSum
   const TuneSpec& t = *tune_spec(plan);
   os << "slung: tuned " << s.candidates << " candidates x " << s.inner_runs << " inner runs";
   if (s.resumed_candidates) os << " (" << s.resumed_candidates << " from the checkpoint)";
-  os << " in " << number(s.wall_seconds) << " s (" << number(s.run_seconds) << " s running, " << number(s.write_seconds)
+  os << " in " << format_number(s.wall_seconds) << " s (" << format_number(s.run_seconds) << " s running, " << format_number(s.write_seconds)
      << " s writing the file, " << s.threads << " threads); stopped by: " << s.stop_reason << '\n';
   os << "  best: candidate " << s.best << " [" << point_text(t, s.best_x) << "]"
      << (s.best_feasible ? "" : " -- NO CANDIDATE MET THE CONSTRAINTS; this one violates them least") << '\n';
@@ -506,11 +501,11 @@ void print_summary(std::ostream& os, const sweep::SweepPlan& plan, const TuneSum
        << "these runs?): no usable optimum; exit 3\n";
   const auto figures = [&](const char* label, const Figures& f) {
     os << "  " << label << " (" << f.runs << " runs, " << f.not_ok << " not ok): " << t.objective.name << " = "
-       << number(f.objective);
+       << format_number(f.objective);
     for (std::size_t k = 0; k < t.constraints.size(); ++k)
     {
       const sweep::Expectation& c = t.constraints[k];
-      os << "; " << c.name << " = " << number(f.constraints[k]);
+      os << "; " << c.name << " = " << format_number(f.constraints[k]);
       if (c.is_failure_rate() && !c.ok_runs_only && f.runs > 0)
         os << " (" << f.not_ok << " of " << f.runs << " failed: " << stats::rate_text(f.not_ok, f.runs)
            << ", 95% interval)";

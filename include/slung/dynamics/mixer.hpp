@@ -33,10 +33,7 @@ class Mixer {
         alloc_plant_(allocation(plant.thrust_factor, plant.drag_factor)),
         w_min_(plant.omega_min * plant.omega_min),
         w_max_(plant.omega_max * plant.omega_max),
-        saturation_(saturation) {
-    if (!(plant.omega_min >= 0.0 && plant.omega_min <= plant.omega_max))
-      throw InputError("plant.uav.omega_min", "needs 0 <= omega_min <= omega_max");
-  }
+        saturation_(saturation) {}  // ω bounds checked by validate_scenario
 
   /// max_k of how far w_k lay outside [ω_min², ω_max²] before clamping (rad²/s²;
   /// > 0 when clamped, −∞ without saturation): continuous in the state, so the

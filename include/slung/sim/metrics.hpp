@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -90,7 +91,7 @@ class MetricAccumulator {
   /// With the closed loop, where a rotor clamp starts or ends inside a
   /// segment is located on the dense output (its clamp excess, evaluated
   /// there); without it, on the linear interpolant of the points' excesses.
-  void locate_clamps_with(const ClosedLoop& loop);
+  void locate_clamps_with(const ClosedLoopModel& model);
   /// One observer sample (uniform dt_out; the run's last one may be off the
   /// grid): the state, the reference and the load's position there.
   void observe_sample(double t, const State& x, const ReferenceSample& ref, const Vec3& p_load);
@@ -190,7 +191,8 @@ class MetricAccumulator {
   mutable bool collision_checked_ = false;  // locate_stop searched this segment (pending_collision_ is its answer)
   mutable State probe_;           // a state on the dense output
   mutable std::vector<double> probe_tension_;
-  const ClosedLoop* loop_ = nullptr;  // locate_clamps_with
+  const ClosedLoopModel* loop_ = nullptr;  // locate_clamps_with, evaluated in probe_ws_
+  mutable std::optional<ClosedLoopWorkspace> probe_ws_;
   mutable Diagnostics probe_diag_;
   /// The time with UAV i's rotors clamped in the segment (t_point_, t] (e0, e1: the clamp excess at its ends).
   double clamped_time(int i, double e0, double e1, double t, const DenseOutput* dense) const;

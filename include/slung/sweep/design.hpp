@@ -36,7 +36,8 @@ class RunStream {
   std::shared_ptr<State> state_;
 };
 
-/// Radical inverse of `index` in base prime(dim) (dim 0 → base 2, 1 → 3, ...).
+/// Radical inverse of `index` in base prime(dim) (dim 0 → base 2, 1 → 3, ...):
+/// the one radical inverse, the RBF centres' (rbf.hpp radical_inverse).
 double halton(std::uint64_t index, std::size_t dim);
 
 enum class Method { monte_carlo, lhs, sobol, halton, saltelli };
