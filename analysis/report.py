@@ -151,7 +151,9 @@ class Report:
         s = self.section("sobol", "Sobol sensitivity indices (Saltelli design)")
         sb = self._numbers(s, stats.sobol(self.data))
         if sb:
-            text.sobol(s, sb, self.savefig("sobol.png", "sobol", sb, self.roles))
+            fig_failure = (self.savefig("sobol_failure.png", "sobol_failure", sb)
+                           if sb.summary["sobol_failure"]["n_failed"] else None)
+            text.sobol(s, sb, self.savefig("sobol.png", "sobol", sb, self.roles), fig_failure)
 
     # ------------------------------------------------------------- render
     def build(self):

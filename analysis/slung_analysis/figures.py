@@ -485,46 +485,64 @@ def spearman(sp):
     return fig
 
 
+def _sobol_panel(ax, res, params, title):
+    """S1 and ST bars with their bootstrap whiskers on one axis."""
+    d = len(params)
+    ax.set_title(_wrap(title, 45), fontsize=9)
+    ax.set_xticks(np.arange(d))
+    ax.set_xticklabels([short(p) for p in params], rotation=20, ha="right", fontsize=8)
+    ax.set_xlim(-0.5, d - 0.5)
+    ax.set_xlabel("swept parameter")
+    categorical(ax.xaxis)
+    ax.set_ylabel("Sobol index (dimensionless)")
+    if not np.all(np.isfinite(res["S1"])):
+        ax.text(0.5, 0.5, "no variance (or no complete base sample)", ha="center",
+                transform=ax.transAxes, fontsize=8)
+        return
+    x = np.arange(d)
+    for off, key, lab in ((-0.18, "S1", "first order S_i"), (0.18, "ST", "total S_Ti")):
+        val = res[key]
+        ci = res[key + "_ci"]
+        err = np.abs(np.vstack([val - ci[:, 0], ci[:, 1] - val]))
+        ax.bar(x + off, val, width=0.36, label=lab,
+               yerr=np.where(np.isfinite(err), err, 0), capsize=3)
+    # indices live in [0, 1]; small N gives wild estimates: clip the view, say so
+    lo = min(-0.1, np.nanmin(np.r_[res["S1_ci"][:, 0], res["ST_ci"][:, 0]]))
+    hi = max(1.1, np.nanmax(np.r_[res["S1_ci"][:, 1], res["ST_ci"][:, 1]]))
+    if lo < -0.5 or hi > 1.6:
+        ax.text(0.02, 0.96, "view clipped to [−0.5, 1.6]: N too small", fontsize=8,
+                transform=ax.transAxes, va="top", color="tab:red")
+    ax.set_ylim(max(lo, -0.5), min(hi, 1.6))
+    ax.axhline(0, color="k", lw=0.5)
+    ax.grid(alpha=0.3, axis="y")
+
+
 @_styled
 def sobol(sb, roles):
     """Bars of S1 and ST with bootstrap whiskers, one panel per main metric, two a row."""
     items = list(roles)
-    d = len(sb.params)
     figs = []
     for page in _pages(len(items), 2, 2.6, 0.9):
         fig, axes = _grid(page, 2, 2.6, 0.4)
         for ax, j in zip(axes, page):
             role = items[j]
             res = sb.indices[role]
-            ax.set_title(_wrap("%s (N = %d)" % (roles[role][2], res["n_used"]), 45), fontsize=9)
-            ax.set_xticks(np.arange(d))
-            ax.set_xticklabels([short(p) for p in sb.params], rotation=20, ha="right", fontsize=8)
-            ax.set_xlim(-0.5, d - 0.5)
-            ax.set_xlabel("swept parameter")
-            categorical(ax.xaxis)
-            ax.set_ylabel("Sobol index (dimensionless)")
-            if not np.all(np.isfinite(res["S1"])):
-                ax.text(0.5, 0.5, "no variance (or no complete base sample)", ha="center",
-                        transform=ax.transAxes, fontsize=8)
-                continue
-            x = np.arange(d)
-            for off, key, lab in ((-0.18, "S1", "first order S_i"), (0.18, "ST", "total S_Ti")):
-                val = res[key]
-                ci = res[key + "_ci"]
-                err = np.abs(np.vstack([val - ci[:, 0], ci[:, 1] - val]))
-                ax.bar(x + off, val, width=0.36, label=lab,
-                       yerr=np.where(np.isfinite(err), err, 0), capsize=3)
-            # indices live in [0, 1]; small N gives wild estimates: clip the view, say so
-            lo = min(-0.1, np.nanmin(np.r_[res["S1_ci"][:, 0], res["ST_ci"][:, 0]]))
-            hi = max(1.1, np.nanmax(np.r_[res["S1_ci"][:, 1], res["ST_ci"][:, 1]]))
-            if lo < -0.5 or hi > 1.6:
-                ax.text(0.02, 0.96, "view clipped to [−0.5, 1.6]: N too small", fontsize=8,
-                        transform=ax.transAxes, va="top", color="tab:red")
-            ax.set_ylim(max(lo, -0.5), min(hi, 1.6))
-            ax.axhline(0, color="k", lw=0.5)
-            ax.grid(alpha=0.3, axis="y")
+            _sobol_panel(ax, res, sb.params, "%s (N = %d)" % (roles[role][2], res["n_used"]))
         fig.suptitle("Sobol indices per metric\n(bars: estimate; whiskers: 95 % bootstrap CI)")
         h, lb = axes[0].get_legend_handles_labels()
         _legend_below(fig, h, lb, 2)
         figs.append(fig)
     return _one_or_list(figs)
+
+
+@_styled
+def sobol_failure(sb):
+    """S1 and ST of the failure indicator 1{status not ok}: which parameters make it fail."""
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.2))
+    res = sb.failure
+    _sobol_panel(ax, res, sb.params, "1{status not ok} (N = %d base samples)" % res["n_used"])
+    h, lb = ax.get_legend_handles_labels()
+    fig.suptitle("Which parameters make it fail: Sobol indices of the failure indicator\n"
+                 "(bars: estimate; whiskers: 95 % bootstrap CI)")
+    _legend_below(fig, h, lb, 2)
+    return fig

@@ -758,29 +758,61 @@ class Spearman:
     params: list             # numeric swept parameters
     roles: list
     rho: np.ndarray          # [parameter, role]
+    dropped: dict            # role -> {n_used, n_dropped, failed, nonfinite}: runs each column left out
+    failure: np.ndarray      # ρ of each parameter with the failure indicator 1{status not ok} (done runs)
+    n_failure: int           # done runs in the failure column
     summary: dict = field(default_factory=dict)
+
+
+def dropped_runs(r, used):
+    """Why the done runs outside `used` were left out: `failed` (status not
+    ok) or `nonfinite` (ok, but the metric or parameter is NaN/inf)."""
+    out = r.done & ~used
+    return {"n_used": int(np.count_nonzero(used)), "n_dropped": int(np.count_nonzero(out)),
+            "failed": int(np.count_nonzero(out & r.failed)), "nonfinite": int(np.count_nonzero(out & r.ok))}
+
+
+def _spearman_rho(x, y):
+    from scipy.stats import spearmanr
+    if x.size > 2 and np.ptp(x) > 0 and np.ptp(y) > 0:
+        return float(spearmanr(x, y)[0])
+    return np.nan
 
 
 def spearman(d):
     r = d.res
     if "random" not in r.design_kinds():
         return Skip("not_random")
-    from scipy.stats import spearmanr
     num = [(lab, v.astype(float)) for lab, v in d.swept if v.dtype.kind in "fiub"]
     if not num or not d.roles:
         return Skip("no_numeric")
-    out = {}
+    out, dropped = {}, {}
     mat = np.full((len(num), len(d.roles)), np.nan)
     for a, (lab, v) in enumerate(num):
         out[lab] = {}
         for b, (role, (mv, *_r)) in enumerate(d.roles.items()):
             m = r.ok & np.isfinite(mv) & np.isfinite(v)
-            rho = np.nan
-            if m.sum() > 2 and np.ptp(v[m]) > 0 and np.ptp(mv[m]) > 0:
-                rho = float(spearmanr(v[m], mv[m])[0])
-            mat[a, b] = rho
-            out[lab][role] = jnum(rho)
-    return Spearman([lab for lab, _ in num], list(d.roles), mat, {"spearman": out})
+            mat[a, b] = _spearman_rho(v[m], mv[m])
+            out[lab][role] = jnum(mat[a, b])
+    for role, (mv, *_r) in d.roles.items():
+        # the parameters of a random design are finite: one count per metric
+        dropped[role] = dropped_runs(r, r.ok & np.isfinite(mv))
+    fail, fsum = failure_spearman(r, num)
+    summary = {"spearman": out, "spearman_runs": dropped, "spearman_failure": fsum}
+    return Spearman([lab for lab, _ in num], list(d.roles), mat, dropped, fail,
+                    int(np.count_nonzero(r.done)), summary)
+
+
+def failure_spearman(r, num):
+    """Spearman ρ of each numeric swept parameter with the failure indicator
+    1{status not ok} over the runs done: (ρ per parameter, summary entry)."""
+    ind = r.failed.astype(float)
+    fail = np.full(len(num), np.nan)
+    for a, (lab, v) in enumerate(num):
+        m = r.done & np.isfinite(v)
+        fail[a] = _spearman_rho(v[m], ind[m])
+    return fail, {"n_used": int(np.count_nonzero(r.done)), "n_failed": int(np.count_nonzero(r.failed)),
+                  "params": {lab: jnum(fail[a]) for a, (lab, _v) in enumerate(num)}}
 
 
 def saltelli_param_order(swept, sample, matrix):
@@ -809,7 +841,25 @@ def saltelli_param_order(swept, sample, matrix):
 class Sobol:
     params: list             # parameter of each index, in the estimator's order
     indices: dict            # role -> sensitivity.sobol_indices result
+    failure: dict            # sobol_indices of the failure indicator 1{status not ok}
+    n_base: int              # base samples of the design
+    failure_rho: np.ndarray  # Spearman ρ of each parameter (params order) with the indicator
     summary: dict = field(default_factory=dict)
+
+
+def _sobol_entry(s, params, n_base, why):
+    return {"n_base": n_base, "n_used": s["n_used"], "n_dropped": s["n_dropped"], "dropped_rows": why,
+            "params": {p: {"S1": jnum(s["S1"][i]), "ST": jnum(s["ST"][i]),
+                           "S1_ci": [jnum(x) for x in s["S1_ci"][i]],
+                           "ST_ci": [jnum(x) for x in s["ST_ci"][i]]} for i, p in enumerate(params)}}
+
+
+def _sobol_rows_why(r, v, n_rows):
+    """The rows that make a base sample drop out: non-finite value in a failed
+    run, in an ok run, rows not run, and rows absent from the file (a shard)."""
+    bad = ~np.isfinite(v)
+    return {"failed": int(np.count_nonzero(bad & r.failed)), "ok": int(np.count_nonzero(bad & r.ok)),
+            "not_run": int(np.count_nonzero(~r.done)), "missing": int(n_rows - v.size)}
 
 
 def sobol(d):
@@ -835,12 +885,20 @@ def sobol(d):
     order = saltelli_param_order(inner, sample, matrix)
     dim = len(order)
     params = [inner[order[i]][0] for i in range(dim)]
+    n_base = int(sample.max()) + 1 if sample.size else 0
     res, out = {}, {}
     for role, (mv, *_r) in d.roles.items():
         fA, fB, fAB = sensitivity.split_saltelli(mv, sample, matrix, dim)
         s = res[role] = sensitivity.sobol_indices(fA, fB, fAB, n_boot=1000, seed=0)
-        out[role] = {"n_used": s["n_used"], "n_dropped": s["n_dropped"], "params": {
-            params[i]: {"S1": jnum(s["S1"][i]), "ST": jnum(s["ST"][i]),
-                        "S1_ci": [jnum(x) for x in s["S1_ci"][i]],
-                        "ST_ci": [jnum(x) for x in s["ST_ci"][i]]} for i in range(dim)}}
-    return Sobol(params, res, {"sobol": out})
+        out[role] = _sobol_entry(s, params, n_base, _sobol_rows_why(r, mv, n_base * (dim + 2)))
+    # which parameters make it fail: the indicator 1{status not ok} of each
+    # run done as the output (NaN for a run not done: its base sample drops)
+    ind = np.where(r.done, r.failed.astype(float), np.nan)
+    fA, fB, fAB = sensitivity.split_saltelli(ind, sample, matrix, dim)
+    fail = sensitivity.sobol_indices(fA, fB, fAB, n_boot=1000, seed=0)
+    rho, fsum = failure_spearman(r, [(p, np.asarray(dict(inner)[p], float)) for p in params])
+    summary = {"sobol": out, "sobol_failure": dict(
+        _sobol_entry(fail, params, n_base, _sobol_rows_why(r, ind, n_base * (dim + 2))),
+        n_failed=int(np.count_nonzero(r.failed)), n_done=int(np.count_nonzero(r.done))),
+        "spearman_failure": fsum}
+    return Sobol(params, res, fail, n_base, rho, summary)

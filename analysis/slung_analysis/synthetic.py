@@ -72,10 +72,13 @@ TRAJ_UNITS = {"t": "s", "p_uav": "m", "v_uav": "m/s", "euler": "rad", "euler_cmd
               "p_load": "m", "tension": "N", "p_ref": "m"}
 
 
-def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16):
+def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16, fails=None):
     """Write a synthetic results file. design: "sim" (1 run with obstacle),
     "grid" (k × rho × replicates 2), "grid3" (k × rho × delta), "random" (LHS-like over inertia scale,
     load mass and the obstacle centre), "saltelli" (n_base·(d+2) runs).
+    fails: None, or a function of the params dict giving the runs that fail (status
+    `diverged`; every other run ok) in place of the built-in rules, for a failure
+    set whose sensitivity indices are known.
     Returns a dict with what was written (for tests)."""
     rng = np.random.default_rng(seed)
     spec = {"name": "synthetic_" + design, "base": {}}
@@ -177,6 +180,8 @@ def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16):
         status[n - 1] = 2  # one collided replicate in the (12, 2) cell
     if design == "grid3":
         status[(k < 5) & (rho < 0.75) & (params["control.nngdac.delta"] > 1)] = 2
+    if fails is not None:
+        status = np.where(fails(params), 1, 0).astype(np.int8)
     noise = lambda s: 1 + s * rng.standard_normal(n)
     track = 0.08 / (k * rho) * (1 + m) * inert * noise(0.1)
     ab_obs = np.linalg.norm(obs - [8.2, 7.4, 9.0], axis=1)

@@ -290,19 +290,65 @@ def spearman(s, sp, fig):
     s.table(["parameter"] + sp.roles,
             [[lab] + [fmt(sp.rho[a, b], 2) for b in range(len(sp.roles))] for a, lab in enumerate(sp.params)])
     s.fig(fig, "Spearman rank correlations.")
+    s.p("Runs each column left out: the failed ones (status not ok) and the ok ones whose "
+        "metric is not finite.")
+    s.table(["metric", "runs used", "dropped", "of them failed", "of them ok, metric not finite"],
+            [[role, v["n_used"], v["n_dropped"], v["failed"], v["nonfinite"]] for role, v in sp.dropped.items()])
+    failure_spearman(s, sp.params, sp.failure, sp.summary["spearman_failure"])
 
 
-def sobol(s, sb, fig):
-    s.p("First-order (Saltelli 2010) and total (Jansen) indices with 95 % bootstrap intervals "
-        "over the base samples; base samples with a failed run are dropped.")
+def failure_spearman(s, params, rho, fs):
+    """Which parameters make it fail, by rank correlation with the indicator."""
+    if not fs["n_failed"]:
+        s.p("No run failed (0 of %d): the failure indicator is constant and has no correlation." % fs["n_used"])
+        return
+    s.p("Which parameters make it fail: Spearman ρ of each parameter with the failure indicator "
+        "1{status not ok} over the %d runs done (%d failed; ρ > 0: failures grow with the "
+        "parameter)." % (fs["n_used"], fs["n_failed"]))
+    s.table(["parameter", "ρ with failure"], [[p, fmt(rho[a], 2)] for a, p in enumerate(params)])
+
+
+def _dropped_words(d_):
+    w = d_["dropped_rows"]
+    parts = ["%d in failed runs" % w["failed"], "%d in ok runs" % w["ok"]]
+    if w["not_run"]:
+        parts.append("%d not run" % w["not_run"])
+    if w["missing"]:
+        parts.append("%d absent from the file" % w["missing"])
+    return "; rows without a finite value: " + ", ".join(parts)
+
+
+def sobol(s, sb, fig, fig_failure):
+    s.p("First-order (Saltelli 2010) and total (Jansen) indices with 95 %% bootstrap intervals "
+        "over the base samples. A base sample j is dropped when any of its d + 2 rows (A_j, B_j, "
+        "AB_j^(1..d)) has no finite value; a failed run keeps the metrics gathered until it failed "
+        "(MODEL.md §7) and counts where they are finite. Of %d base samples:" % sb.n_base)
+    s.table(["metric", "N used", "N dropped", "why (rows)"],
+            [[role, d_["n_used"], d_["n_dropped"], _dropped_words(d_)[2:]]
+             for role, d_ in sb.summary["sobol"].items()])
     s.fig(fig, "Sobol indices per metric.")
     rows = []
     for role, d_ in sb.summary["sobol"].items():
         for p, v in d_["params"].items():
-            rows.append([role, p, fmt(v["S1"], 3), "[%s, %s]" % (fmt(v["S1_ci"][0], 3), fmt(v["S1_ci"][1], 3)),
-                         fmt(v["ST"], 3), "[%s, %s]" % (fmt(v["ST_ci"][0], 3), fmt(v["ST_ci"][1], 3)),
-                         d_["n_used"], d_["n_dropped"]])
+            rows.append([role, p] + _sobol_cells(v) + [d_["n_used"], d_["n_dropped"]])
     s.table(["metric", "parameter", "S1", "S1 95 % CI", "ST", "ST 95 % CI", "N used", "N dropped"], rows)
+    fs = sb.summary["sobol_failure"]
+    if not fs["n_failed"]:
+        s.p("No run failed: the failure indicator is constant, it has no Sobol index.")
+        return
+    s.p("Which parameters make it fail: first-order and total indices of the failure indicator "
+        "1{status not ok} (%d of %d runs failed), the same estimators and bootstrap; S_Ti is the "
+        "share of the indicator's variance that goes away when parameter i is known with the "
+        "others, S_i with it alone. N = %d base samples used, %d dropped%s." % (
+            fs["n_failed"], fs["n_done"], fs["n_used"], fs["n_dropped"], _dropped_words(fs) if fs["n_dropped"] else ""))
+    s.fig(fig_failure, "Sobol indices of the failure indicator.")
+    s.table(["parameter", "S1", "S1 95 % CI", "ST", "ST 95 % CI", "ρ with failure"],
+            [[p] + _sobol_cells(v) + [fmt(sb.failure_rho[i], 2)] for i, (p, v) in enumerate(fs["params"].items())])
+
+
+def _sobol_cells(v):
+    return [fmt(v["S1"], 3), "[%s, %s]" % (fmt(v["S1_ci"][0], 3), fmt(v["S1_ci"][1], 3)),
+            fmt(v["ST"], 3), "[%s, %s]" % (fmt(v["ST_ci"][0], 3), fmt(v["ST_ci"][1], 3))]
 
 
 # ------------------------------------------------------------- render

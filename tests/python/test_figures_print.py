@@ -21,7 +21,7 @@ MAX_WIDTH, MAX_HEIGHT, MIN_PT = 7.0, 9.0, 8.0
 # what the report writes, over the synthetic designs below (dist_NN: one per swept parameter)
 REPORT_FIGURES = {"tune_progress.png", "tune_candidates.png", "status_counts.png", "failure_rate.png",
                   "dist_00.png", "gain_map.png", "uub.png", "obstacle_clearance.png", "spearman.png",
-                  "sobol.png"}
+                  "sobol.png", "sobol_failure.png"}
 PLOT_FIGURES = {"path_3d.png", "positions.png", "attitude.png", "distance.png", "load_angles.png",
                 "tension.png", "clearance.png"}
 

@@ -333,3 +333,71 @@ def test_uub_conditions_met_without_a_network_are_called_vacuous(synthetic, tmp_
     s = numbers(h5, tmp_path / "report")
     assert s["uub_hold_without_network"] == int(np.count_nonzero(hold))
     assert "have no network" in (tmp_path / "report" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("rule", ["k", "k_or_rho"])
+def test_failure_indicator_sobol_end_to_end(rule, tmp_path):
+    """A synthetic Saltelli file whose runs fail by a rule with known indicator
+    indices (tests/python/test_sobol.py derives them), through the report's summary.json.
+    k ~ U(4, 12), rho ~ U(0.5, 2), mass ~ U(0.05, 0.4): k > 8 is u1 > 1/2, rho > 1.25 is u2 > 1/2.
+    1{u1 > 1/2}: S = ST = (1, 0, 0). 1{u1 > 1/2 or u2 > 1/2}: S = (1/3, 1/3, 0), ST = (2/3, 2/3, 0)."""
+    from slung_analysis import synthetic as syn
+    if rule == "k":
+        fails = lambda p: p["control.nngdac.k"] > 8.0
+        S, ST = [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]
+    else:
+        fails = lambda p: (p["control.nngdac.k"] > 8.0) | (p["control.nngdac.rho"] > 1.25)
+        S, ST = [1 / 3, 1 / 3, 0.0], [2 / 3, 2 / 3, 0.0]
+    h5 = tmp_path / "salt.h5"
+    d = syn.write_results(str(h5), "saltelli", seed=5, n_base=2048, fails=fails)
+    s = numbers(h5, tmp_path / "r")
+    fs = s["sobol_failure"]
+    assert fs["n_failed"] == int(np.count_nonzero(d["status"] != 0)) > 0
+    assert fs["n_base"] == 2048 and fs["n_used"] == 2048 and fs["n_dropped"] == 0
+    names = ["control.nngdac.k", "control.nngdac.rho", "plant.load.mass"]
+    for i, p in enumerate(names):
+        v = fs["params"][p]
+        # Monte Carlo points (not QMC): N = 2048 gives S1 within ±0.06
+        assert v["S1"] == pytest.approx(S[i], abs=0.06), (p, v)
+        assert v["ST"] == pytest.approx(ST[i], abs=0.06), (p, v)
+        assert v["ST_ci"][0] - 0.02 <= ST[i] <= v["ST_ci"][1] + 0.02, (p, v)
+    # the ranking in Spearman ρ agrees: mass has none
+    rho = s["spearman_failure"]["params"]
+    assert abs(rho["plant.load.mass"]) < 0.05 < rho["control.nngdac.k"]
+    # every metric's Sobol entry says what it dropped: metrics here are all finite
+    for role, e in s["sobol"].items():
+        assert e["n_dropped"] == 0 and e["dropped_rows"] == {"failed": 0, "ok": 0, "not_run": 0, "missing": 0}
+
+
+def test_sobol_and_spearman_dropped_counts(synthetic, tmp_path):
+    """NaN metrics in a few runs: each index counts the runs (Spearman) or base
+    samples (Sobol: any of a sample's d + 2 rows) it dropped, and why."""
+    import shutil
+    import h5py
+    for design in ("saltelli", "random"):
+        h5 = tmp_path / ("%s.h5" % design)
+        shutil.copy(synthetic[design], h5)
+        with h5py.File(h5, "a") as f:
+            t = f["metrics/tracking_settled_max"]
+            v = t[()]
+            st = f["status"][()]
+            ok_rows = np.flatnonzero(st == 0)[:3]
+            bad_rows = np.flatnonzero(st != 0)[:2]
+            v[ok_rows] = np.nan
+            v[bad_rows] = np.nan
+            t[...] = v
+            if design == "saltelli":
+                j = f["params/_saltelli.sample"][()]
+        s = numbers(h5, tmp_path / design)
+        if design == "saltelli":
+            e = s["sobol"]["tracking_settled"]
+            assert e["n_dropped"] == len(set(j[np.r_[ok_rows, bad_rows]].tolist()))
+            assert e["n_used"] + e["n_dropped"] == e["n_base"] == j.max() + 1
+            assert e["dropped_rows"] == {"failed": len(bad_rows), "ok": len(ok_rows), "not_run": 0, "missing": 0}
+            md = open(tmp_path / design / "report.md").read()
+            assert "%d in failed runs, %d in ok runs" % (len(bad_rows), len(ok_rows)) in md
+        else:
+            e = s["spearman_runs"]["tracking_settled"]
+            nf = int(np.count_nonzero(st != 0))
+            assert e == {"n_used": len(st) - nf - len(ok_rows), "n_dropped": nf + len(ok_rows),
+                         "failed": nf, "nonfinite": len(ok_rows)}
