@@ -325,3 +325,103 @@ TEST(Method, ParseNamesAndRejectsUnknown) {
   EXPECT_EQ(method_from_string("saltelli", "random.method"), Method::saltelli);
   EXPECT_THROW(method_from_string("latin", "random.method"), slung::InputError);
 }
+
+// Morris (1991) trajectories: k+1 rows each, row m differs from row m−1 in
+// the dimensions of one factor only, by exactly ±Δ = p/(2(p−1)), every factor
+// moved once, every coordinate on the grid {0, 1/(p−1), ..., 1}.
+void check_morris(const UnitDesign& m, const std::vector<std::size_t>& factor_of_dim) {
+  const std::size_t d = m.dims(), k = m.morris_factors(), p = m.morris_levels();
+  const double delta = double(p) / (2.0 * (p - 1.0));
+  ASSERT_EQ(m.rows(), m.samples() * (k + 1));
+  for (std::size_t t = 0; t < m.samples(); ++t) {
+    std::vector<int> moved(k, 0);
+    std::vector<double> prev;
+    for (std::size_t s = 0; s <= k; ++s) {
+      const std::size_t row = t * (k + 1) + s;
+      EXPECT_EQ(m.morris_trajectory(row), t);
+      EXPECT_EQ(m.morris_step(row), s);
+      const auto u = m.point(row, 1234 + row);  // the stream seed is not used
+      EXPECT_EQ(u, m.point(row, 99));
+      for (double x : u) {
+        EXPECT_GE(x, 0.0);
+        EXPECT_LE(x, 1.0);
+        const double l = x * (p - 1.0);
+        EXPECT_NEAR(l, std::round(l), 1e-12) << "off the level grid: " << x;
+      }
+      if (s == 0) {
+        EXPECT_EQ(m.morris_factor(row), -1);
+        EXPECT_EQ(m.morris_direction(row), 0);
+      } else {
+        const auto f = m.morris_factor(row);
+        ASSERT_GE(f, 0);
+        ASSERT_LT(f, std::int64_t(k));
+        ++moved[f];
+        bool first = true;
+        for (std::size_t j = 0; j < d; ++j) {
+          if (factor_of_dim[j] == std::size_t(f)) {
+            EXPECT_NEAR(std::abs(u[j] - prev[j]), delta, 1e-12) << "t " << t << " step " << s << " dim " << j;
+            if (first) {
+              EXPECT_EQ(u[j] > prev[j] ? 1 : -1, m.morris_direction(row));
+            }
+            first = false;
+          } else {
+            EXPECT_EQ(u[j], prev[j]) << "t " << t << " step " << s << " dim " << j;
+          }
+        }
+      }
+      prev = u;
+    }
+    for (std::size_t f = 0; f < k; ++f) EXPECT_EQ(moved[f], 1) << "trajectory " << t << " factor " << f;
+  }
+}
+
+TEST(Morris, TrajectoriesMoveOneFactorAtATimeByDelta) {
+  for (std::size_t p : {2u, 4u, 6u, 10u}) {
+    MorrisOptions o;
+    o.levels = p;
+    UnitDesign m(Method::morris, 5, 40, 17, o);
+    EXPECT_EQ(m.morris_factors(), 5u);
+    EXPECT_DOUBLE_EQ(m.morris_delta(), double(p) / (2.0 * (p - 1.0)));
+    check_morris(m, {0, 1, 2, 3, 4});
+  }
+}
+
+TEST(Morris, GroupsMoveTogether) {
+  // Campolongo et al. (2007): dims 0, 2 and 3 are group 0, dim 1 group 1, dim 4 group 2
+  MorrisOptions o;
+  o.factor_of_dim = {0, 1, 0, 0, 2};
+  o.factors = 3;
+  UnitDesign m(Method::morris, 5, 30, 3, o);
+  EXPECT_EQ(m.rows(), 30u * 4);
+  check_morris(m, o.factor_of_dim);
+}
+
+TEST(Morris, LevelsEquallyLikelyAndDeterministic) {
+  // Morris (1991) §3: with x* uniform on the lower p/2 levels and a random
+  // direction, every one of the p levels is equally likely at every step.
+  MorrisOptions o;
+  o.levels = 4;
+  const std::size_t r = 4000, d = 3;
+  UnitDesign m(Method::morris, d, r, 5, o);
+  std::vector<std::size_t> count(4, 0);
+  for (std::size_t row = 0; row < m.rows(); ++row)
+    for (double x : m.point(row, 0)) ++count[std::size_t(std::lround(x * 3))];
+  const double n = double(m.rows() * d), e = n / 4;
+  for (std::size_t l = 0; l < 4; ++l) EXPECT_NEAR(count[l], e, 5 * std::sqrt(e * 0.75)) << "level " << l;
+  // the same design from the same seed; another seed gives another
+  UnitDesign again(Method::morris, d, r, 5, o), other(Method::morris, d, r, 6, o);
+  std::size_t differ = 0;
+  for (std::size_t row = 0; row < 200; ++row) {
+    EXPECT_EQ(m.point(row, 0), again.point(row, 0));
+    EXPECT_EQ(m.morris_factor(row), again.morris_factor(row));
+    differ += m.point(row, 0) != other.point(row, 0);
+  }
+  EXPECT_GT(differ, 100u);
+}
+
+TEST(Morris, OddLevelsRefused) {
+  MorrisOptions o;
+  o.levels = 5;
+  EXPECT_THROW(UnitDesign(Method::morris, 2, 4, 0, o), slung::InputError);
+  EXPECT_EQ(method_from_string("morris", "random.method"), Method::morris);
+}

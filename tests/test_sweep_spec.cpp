@@ -733,3 +733,63 @@ TEST(SpecBadInput, EchoedValuesAreShortened) {
   EXPECT_LT(e.size(), 400u);
 }
 
+
+TEST(SpecMorris, RowsBookkeepingAndCanonicalSpec) {
+  auto plan = plan_of(R"({"random": {"method": "morris", "trajectories": 3, "levels": 4, "seed": 2, "vary": {
+      "plant.load.mass": {"uniform": [0.1, 0.3]}, "control.nngdac.k": {"uniform": [4, 12]},
+      "control.nngdac.rho": {"uniform": [0.5, 2]}}}})");
+  const std::size_t k = 3;
+  ASSERT_EQ(plan.size(), 3u * (k + 1));
+  EXPECT_EQ(plan.design_method(), "morris");
+  const auto paths = plan.varied_paths();
+  for (std::size_t row = 1; row < plan.size(); ++row) {
+    const PlannedRun r = plan.run(row), q = plan.run(row - 1);
+    EXPECT_EQ(*varied(r, "_morris.trajectory"), row / (k + 1));
+    EXPECT_EQ(*varied(r, "_morris.step"), row % (k + 1));
+    if (row % (k + 1) == 0) continue;
+    const auto f = varied(r, "_morris.factor")->get<int>();
+    ASSERT_GE(f, 0);
+    // factors in random.vary's (sorted) order: exactly that path changed
+    for (std::size_t i = 0; i < k; ++i)
+      EXPECT_EQ(*varied(r, paths[i]) != *varied(q, paths[i]), int(i) == f) << row << " " << paths[i];
+  }
+  // the stored spec re-reads to the same design
+  auto again = SweepPlan::from_json(json::parse(plan.canonical_text()), "canonical");
+  EXPECT_EQ(again.hash(), plan.hash());
+  EXPECT_EQ(again.run(7).varied, plan.run(7).varied);
+}
+
+TEST(SpecMorris, GroupsAreFactors) {
+  auto plan = plan_of(R"({"random": {"method": "morris", "trajectories": 2, "vary": {
+      "plant.load.mass": {"uniform": [0.1, 0.3]}, "control.nngdac.k": {"uniform": [4, 12]},
+      "control.nngdac.rho": {"uniform": [0.5, 2]}},
+      "groups": {"gains": ["control.nngdac.k", "control.nngdac.rho"]}}})");
+  ASSERT_EQ(plan.size(), 2u * 3);  // k = 2: the group and the mass
+  for (std::size_t row = 0; row < plan.size(); ++row) {
+    const PlannedRun r = plan.run(row);
+    if (row % 3 == 0) continue;
+    const PlannedRun q = plan.run(row - 1);
+    const bool k_moved = *varied(r, "control.nngdac.k") != *varied(q, "control.nngdac.k");
+    EXPECT_EQ(k_moved, *varied(r, "control.nngdac.rho") != *varied(q, "control.nngdac.rho"));
+    EXPECT_NE(k_moved, *varied(r, "plant.load.mass") != *varied(q, "plant.load.mass"));
+  }
+}
+
+TEST(SpecMorris, BadInputNamesPathAndLimit) {
+  const std::string vary = R"("vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}, "control.nngdac.k": {"uniform": [4, 12]}})";
+  auto err = [&](const std::string& extra) { return spec_error(R"({"random": {"method": "morris", )" + extra + vary + "}}"); };
+  EXPECT_HAS(err(R"("levels": 5, )"), "random.levels");
+  EXPECT_HAS(err(R"("levels": 5, )"), "even");
+  EXPECT_HAS(err(R"("levels": 2000, )"), "at most 1000");
+  EXPECT_HAS(err(R"("trajectories": 0, )"), "random.trajectories");
+  EXPECT_HAS(err(R"("samples": 4, )"), "random.samples");
+  EXPECT_HAS(err(R"("groups": {"g": ["plant.bogus"]}, )"), "random.groups.g.0");
+  EXPECT_HAS(err(R"("groups": {"g": ["plant.load.mass"], "h": ["plant.load.mass"]}, )"), "already in group");
+  EXPECT_HAS(err(R"("groups": {"g": []}, )"), "random.groups.g");
+  EXPECT_HAS(spec_error(R"({"random": {"method": "morris", "vary": {"plant.load.mass": {"normal": {"mean": 0.2, "std": 0.01}}}}})"),
+             "random.vary.plant.load.mass");
+  EXPECT_HAS(spec_error(R"({"random": {"samples": 4, "levels": 4, )" + vary + "}}"), "only with");
+  // a truncated normal is bounded: accepted
+  EXPECT_EQ(plan_of(R"({"random": {"method": "morris", "trajectories": 2, "vary": {"plant.load.mass":
+      {"normal": {"mean": 0.2, "std": 0.01, "truncate": [0.15, 0.25]}}}}})").size(), 4u);
+}

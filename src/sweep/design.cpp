@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <random>
 #include <sstream>
 #include <string_view>
@@ -100,19 +101,35 @@ const char* to_string(Method m) {
     case Method::sobol: return "sobol";
     case Method::halton: return "halton";
     case Method::saltelli: return "saltelli";
+    case Method::morris: return "morris";
   }
   return "?";
 }
 
 Method method_from_string(const std::string& s, const std::string& path) {
-  for (Method m : {Method::monte_carlo, Method::lhs, Method::sobol, Method::halton, Method::saltelli})
+  for (Method m : {Method::monte_carlo, Method::lhs, Method::sobol, Method::halton, Method::saltelli,
+                   Method::morris})
     if (s == to_string(m)) return m;
   throw InputError(path, "unknown method \"" + shorten(s) +
-                             "\"; expected one of monte_carlo, lhs, sobol, halton, saltelli");
+                             "\"; expected one of monte_carlo, lhs, sobol, halton, saltelli, morris");
 }
 
-UnitDesign::UnitDesign(Method method, std::size_t dims, std::size_t samples, std::uint64_t design_seed)
-    : method_(method), dims_(dims), samples_(samples) {
+UnitDesign::UnitDesign(Method method, std::size_t dims, std::size_t samples, std::uint64_t design_seed,
+                       MorrisOptions morris)
+    : method_(method), dims_(dims), samples_(samples), seed_(design_seed), morris_(std::move(morris)) {
+  if (method_ == Method::morris) {
+    if (morris_.factor_of_dim.empty()) {
+      morris_.factor_of_dim.resize(dims_);
+      for (std::size_t d = 0; d < dims_; ++d) morris_.factor_of_dim[d] = d;
+      morris_.factors = dims_;
+    }
+    if (morris_.levels < 2 || morris_.levels % 2 != 0)
+      throw InputError("random.levels", "must be an even number >= 2, got " + std::to_string(morris_.levels));
+    if (morris_.factor_of_dim.size() != dims_ || morris_.factors == 0)
+      throw std::logic_error("UnitDesign: morris factor_of_dim has the wrong size");
+    for (std::size_t f : morris_.factor_of_dim)
+      if (f >= morris_.factors) throw std::logic_error("UnitDesign: morris factor out of range");
+  }
   if (method_ == Method::sobol || method_ == Method::saltelli) {
     const std::size_t sd = method_ == Method::saltelli ? 2 * dims_ : dims_;
     try {
@@ -143,7 +160,48 @@ UnitDesign::UnitDesign(Method method, std::size_t dims, std::size_t samples, std
 }
 
 std::size_t UnitDesign::rows() const {
+  if (method_ == Method::morris) return samples_ * (morris_.factors + 1);
   return method_ == Method::saltelli ? samples_ * (dims_ + 2) : samples_;
+}
+
+double UnitDesign::morris_delta() const {
+  const double p = static_cast<double>(morris_.levels);
+  return p / (2.0 * (p - 1.0));
+}
+
+UnitDesign::MorrisPath UnitDesign::morris_path(std::size_t trajectory) const {
+  // Its own stream per trajectory, from (design seed, t) alone: random access,
+  // the same for any thread count, shard or resume.
+  RunStream rng(run_seed(seed_ ^ 0x4D4F525249535452ULL, trajectory));  // "MORRISTR"
+  MorrisPath m;
+  const std::size_t half = morris_.levels / 2;  // x* + Δ ≤ 1: level index ≤ p/2 − 1
+  m.base.resize(dims_);
+  m.dir.resize(dims_);
+  for (std::size_t d = 0; d < dims_; ++d) {
+    m.base[d] = static_cast<std::size_t>(rng.below(half));
+    m.dir[d] = rng.below(2) == 0 ? 1 : -1;
+  }
+  m.order.resize(morris_.factors);
+  for (std::size_t i = 0; i < m.order.size(); ++i) m.order[i] = i;
+  for (std::size_t i = m.order.size() - 1; i > 0; --i)  // Fisher–Yates
+    std::swap(m.order[i], m.order[rng.below(i + 1)]);
+  return m;
+}
+
+std::int64_t UnitDesign::morris_factor(std::size_t row) const {
+  const std::size_t m = morris_step(row);
+  if (m == 0) return -1;
+  return static_cast<std::int64_t>(morris_path(morris_trajectory(row)).order[m - 1]);
+}
+
+std::int64_t UnitDesign::morris_direction(std::size_t row) const {
+  const std::size_t m = morris_step(row);
+  if (m == 0) return 0;
+  const MorrisPath path = morris_path(morris_trajectory(row));
+  const std::size_t f = path.order[m - 1];
+  for (std::size_t d = 0; d < dims_; ++d)
+    if (morris_.factor_of_dim[d] == f) return path.dir[d];
+  return 0;
 }
 
 void UnitDesign::point(std::size_t row, std::uint64_t stream_seed, double* u) const {
@@ -183,6 +241,20 @@ void UnitDesign::point(std::size_t row, std::uint64_t stream_seed, double* u) co
       for (std::size_t k = 0; k < dims_; ++k) {
         const bool from_b = b == 1 || (b >= 2 && k == b - 2);
         u[k] = from_b ? ab[dims_ + k] : ab[k];
+      }
+      return;
+    }
+    case Method::morris: {
+      const MorrisPath path = morris_path(morris_trajectory(row));
+      const std::size_t m = morris_step(row);
+      std::vector<bool> moved(morris_.factors, false);
+      for (std::size_t i = 0; i < m; ++i) moved[path.order[i]] = true;
+      const double step = 1.0 / static_cast<double>(morris_.levels - 1);
+      const std::size_t up = morris_.levels / 2;  // Δ in level indices: p/2
+      for (std::size_t k = 0; k < dims_; ++k) {
+        // low x*, high x* + Δ; start low going up (+1), high going down (−1)
+        const bool high = (path.dir[k] < 0) != moved[morris_.factor_of_dim[k]];
+        u[k] = static_cast<double>(path.base[k] + (high ? up : 0)) * step;
       }
       return;
     }

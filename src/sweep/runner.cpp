@@ -40,6 +40,7 @@ bool failed(RunStatus s) { return s != RunStatus::ok && s != RunStatus::not_run;
 std::pair<std::string, std::string> param_doc(const std::string& path) {
   if (const ParamInfo* p = find_parameter(path)) return {p->unit, p->description};
   if (path.rfind("_saltelli.", 0) == 0) return {"", "Saltelli design bookkeeping (see FILE_FORMAT.md)"};
+  if (path.rfind("_morris.", 0) == 0) return {"", "Morris design bookkeeping (see FILE_FORMAT.md)"};
   return {"", ""};
 }
 

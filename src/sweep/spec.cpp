@@ -648,12 +648,6 @@ void SweepPlan::Impl::parse_zip(const nlohmann::json& z) {
 void SweepPlan::Impl::parse_random(const nlohmann::json& r, bool have_seed) {
   if (!r.is_object()) fail("random", std::string("expected an object, got ") + r.type_name());
   check_keys(r, "random", "random", source);
-  if (!r.contains("samples")) fail("random.samples", "missing: the number of samples (> 0)");
-  const auto& s = r["samples"];
-  if (!s.is_number() || std::floor(s.get<double>()) != s.get<double>() || s.get<double>() <= 0)
-    fail("random.samples", "must be a whole number > 0, got " + json_short(s));
-  if (s.get<double>() > static_cast<double>(kMaxRunsHard)) fail("random.samples", "too large");
-  const auto samples = static_cast<std::size_t>(s.get<double>());
   sweep::Method method = sweep::Method::monte_carlo;
   if (r.contains("method")) {
     if (!r["method"].is_string()) fail("random.method", "expected a string");
@@ -662,6 +656,32 @@ void SweepPlan::Impl::parse_random(const nlohmann::json& r, bool have_seed) {
     } catch (const InputError& e) {
       fail("", e.what());
     }
+  }
+  const bool morris = method == sweep::Method::morris;
+  for (const char* k : {"trajectories", "levels", "groups"})
+    if (!morris && r.contains(k))
+      fail(std::string("random.") + k, "only with \"method\": \"morris\"");
+  std::size_t samples = 0;
+  sweep::MorrisOptions mo;
+  if (morris) {
+    // Morris counts trajectories r; each is k+1 runs
+    if (r.contains("samples"))
+      fail("random.samples", "morris takes `trajectories` (r, default 10), not samples: it runs r·(k+1) rows");
+    samples = r.contains("trajectories") ? get_uint(r["trajectories"], "random.trajectories", source, 1, kMaxRunsHard)
+                                         : 10;
+    if (r.contains("levels")) {
+      mo.levels = get_uint(r["levels"], "random.levels", source, 2, 1000);
+      if (mo.levels % 2 != 0)
+        fail("random.levels", "must be even (Δ = p/(2(p−1)) moves half the levels: Morris 1991), got " +
+                                  std::to_string(mo.levels));
+    }
+  } else {
+    if (!r.contains("samples")) fail("random.samples", "missing: the number of samples (> 0)");
+    const auto& s = r["samples"];
+    if (!s.is_number() || std::floor(s.get<double>()) != s.get<double>() || s.get<double>() <= 0)
+      fail("random.samples", "must be a whole number > 0, got " + json_short(s));
+    if (s.get<double>() > static_cast<double>(kMaxRunsHard)) fail("random.samples", "too large");
+    samples = static_cast<std::size_t>(s.get<double>());
   }
   if (r.contains("seed")) {
     const auto rs = get_uint(r["seed"], "random.seed", source, 0);
@@ -690,14 +710,56 @@ void SweepPlan::Impl::parse_random(const nlohmann::json& r, bool have_seed) {
     } catch (const InputError& e) {
       fail("", e.what());
     }
+    if (morris) {
+      // the levels reach u = 0 and 1: a distribution without both bounds has no value there
+      using K = sweep::Distribution::Kind;
+      bool unbounded = rp.dist.kind == K::lognormal;
+      if (rp.dist.kind == K::normal)
+        for (std::size_t c = 0; c < rp.dist.components; ++c)
+          unbounded = unbounded || std::isinf(rp.dist.lo[c]) || std::isinf(rp.dist.hi[c]);
+      if (unbounded)
+        fail(sp, std::string("morris levels reach the 0 and 1 quantiles: ") + rp.dist.kind_name() +
+                     " without both bounds has none; use uniform, loguniform, choice or normal with truncate [lo, hi]");
+    }
     if (is_choice)
       for (std::size_t k = 0; k < rp.dist.choices.size(); ++k)
         check_value(rp.param, rp.dist.choices[k], sp + ".choice." + std::to_string(k));
     dims += rp.dist.dims();
     random.push_back(std::move(rp));
   }
+  if (morris && r.contains("groups")) {
+    // Campolongo, Cariboni & Saltelli (2007): factors moved together; a path in
+    // no group is a factor of its own. Factors in order of their first dimension.
+    const auto& g = r["groups"];
+    if (!g.is_object() || g.empty()) fail("random.groups", "expected a non-empty object {name: [random.vary paths]}");
+    std::map<std::string, std::string> group_of;  // vary path -> group
+    for (auto it = g.begin(); it != g.end(); ++it) {
+      const std::string gp = "random.groups." + it.key();
+      if (!it.value().is_array() || it.value().empty()) fail(gp, "expected a non-empty list of random.vary paths");
+      if (v.contains(it.key()) && !(it.value().size() == 1 && it.value()[0] == it.key()))
+        fail(gp, "a group's name must not be another random.vary path");
+      for (std::size_t k = 0; k < it.value().size(); ++k) {
+        const auto& e = it.value()[k];
+        const std::string ep = gp + "." + std::to_string(k);
+        if (!e.is_string()) fail(ep, std::string("expected a random.vary path, got ") + e.type_name());
+        const std::string path = e.get<std::string>();
+        if (!v.contains(path)) fail(ep, quote(path) + " is not in random.vary");
+        if (group_of.count(path)) fail(ep, quote(path) + " is already in group " + quote(group_of[path]));
+        group_of[path] = it.key();
+      }
+    }
+    std::map<std::string, std::size_t> index;  // factor name -> index
+    for (const auto& rp : random) {
+      const auto gi = group_of.find(rp.param.path);
+      const std::string name = gi == group_of.end() ? rp.param.path : gi->second;
+      const auto [fi, fresh] = index.emplace(name, index.size());
+      (void)fresh;
+      for (std::size_t c = 0; c < rp.dist.dims(); ++c) mo.factor_of_dim.push_back(fi->second);
+    }
+    mo.factors = index.size();
+  }
   try {
-    design.emplace(method, dims, samples, seed);
+    design.emplace(method, dims, samples, seed, mo);
   } catch (const InputError& e) {
     fail("", e.what());
   }
@@ -760,7 +822,13 @@ void SweepPlan::Impl::make_canonical(const nlohmann::json& spec) {
   c["seed"] = seed;
   if (spec.contains("grid")) c["grid"] = spec["grid"];
   if (spec.contains("zip")) c["zip"] = spec["zip"];
-  if (design) {
+  if (design && design->method() == sweep::Method::morris) {
+    c["random"] = {{"trajectories", design->samples()},
+                   {"levels", design->morris_levels()},
+                   {"method", "morris"},
+                   {"vary", spec["random"]["vary"]}};
+    if (spec["random"].contains("groups")) c["random"]["groups"] = spec["random"]["groups"];
+  } else if (design) {
     c["random"] = {{"samples", design->samples()},
                    {"method", sweep::to_string(design->method())},
                    {"vary", spec["random"]["vary"]}};
@@ -868,6 +936,12 @@ PlannedRun SweepPlan::run(std::size_t index) const {
     if (m.design->method() == sweep::Method::saltelli) {
       r.varied.emplace_back("_saltelli.sample", m.design->saltelli_sample(s));
       r.varied.emplace_back("_saltelli.block", m.design->saltelli_block(s));
+    }
+    if (m.design->method() == sweep::Method::morris) {
+      r.varied.emplace_back("_morris.trajectory", static_cast<std::int64_t>(m.design->morris_trajectory(s)));
+      r.varied.emplace_back("_morris.step", static_cast<std::int64_t>(m.design->morris_step(s)));
+      r.varied.emplace_back("_morris.factor", m.design->morris_factor(s));
+      r.varied.emplace_back("_morris.direction", m.design->morris_direction(s));
     }
   }
   return r;

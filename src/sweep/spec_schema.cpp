@@ -123,17 +123,42 @@ void add_distributions(Table& t) {
 }
 
 void add_random(Table& t) {
+  const json morris = {{"properties", {{"method", {{"const", "morris"}}}}}, {"required", json::array({"method"})}};
+  const json morris_keys = json::array({json{{"required", json::array({"trajectories"})}},
+                                        json{{"required", json::array({"levels"})}},
+                                        json{{"required", json::array({"groups"})}}});
+  json not_samples, other;
+  not_samples["not"] = json{{"required", json::array({"samples"})}};
+  other["required"] = json::array({"samples"});
+  other["not"] = json{{"anyOf", morris_keys}};
   t.add("random",
-        {{"description", "A random or quasi-random design of `samples` points over `vary`."},
-         {"required", json::array({"samples", "vary"})}},
+        {{"description", "A random or quasi-random design of `samples` points over `vary` "
+                         "(morris: `trajectories` of k+1 points)."},
+         {"required", json::array({"vary"})},
+         {"if", morris},
+         {"then", not_samples},
+         {"else", other}},
         {{"samples", {{"type", "integer"}, {"minimum", 1},
-                      {"description", "number of design points N (saltelli: N base samples, N(d+2) runs)"}}},
-         {"method", {{"enum", json::array({"monte_carlo", "lhs", "sobol", "halton", "saltelli"})},
+                      {"description", "number of design points N (saltelli: N base samples, N(d+2) runs; "
+                                      "not with morris)"}}},
+         {"method", {{"enum", json::array({"monte_carlo", "lhs", "sobol", "halton", "saltelli", "morris"})},
                      {"default", "monte_carlo"},
                      {"description",
                       "monte_carlo: each run's own stream; lhs: Latin hypercube; sobol: Boost's Sobol sequence; "
                       "halton: Halton sequence; saltelli: A, B, AB_i blocks from a 2d Sobol sequence "
-                      "(Saltelli 2010) for Sobol indices"}}},
+                      "(Saltelli 2010) for Sobol indices; morris: one-factor-at-a-time trajectories "
+                      "(Morris 1991; groups: Campolongo, Cariboni & Saltelli 2007) for elementary effects"}}},
+         {"trajectories", {{"type", "integer"}, {"minimum", 1}, {"default", 10},
+                           {"description", "morris: trajectories r; the design runs r(k+1) rows, k = factors "
+                                           "or groups"}}},
+         {"levels", {{"type", "integer"}, {"minimum", 2}, {"maximum", 1000}, {"multipleOf", 2}, {"default", 4},
+                     {"description", "morris: levels p (even) of each unit coordinate, 0, 1/(p-1), ..., 1; "
+                                     "step Δ = p/(2(p-1))"}}},
+         {"groups", {{"type", "object"},
+                     {"minProperties", 1},
+                     {"additionalProperties", {{"type", "array"}, {"minItems", 1}, {"items", path_ref()}}},
+                     {"description", "morris: group name → random.vary paths moved together (Campolongo "
+                                     "2007); a path in no group is a factor of its own"}}},
          {"seed", {{"type", "integer"}, {"minimum", 0}, {"description", "the spec seed (same as top-level `seed`; give one)"}}},
          {"vary", {{"type", "object"},
                    {"minProperties", 1},

@@ -66,6 +66,14 @@ BAD = [
     ({"expect": [{"metric": "tracking_rms", "max": 1}]}, "'statistic' is a required property"),
     ({"expect": [{"metric": "tracking_rms", "statistic": "max", "max": 1, "where": {"plant.load.mass": {"below": 1}}}]},
      "'below' was unexpected"),
+    ({"random": {"method": "morris", "samples": 4, "vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}}}},
+     "should not be valid"),
+    ({"random": {"method": "lhs", "samples": 4, "levels": 4, "vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}}}},
+     "should not be valid"),
+    ({"random": {"method": "lhs", "vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}}}},
+     "'samples' is a required property"),
+    ({"random": {"method": "morris", "levels": 5, "vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}}}},
+     "is not a multiple of 2"),
 ]
 
 

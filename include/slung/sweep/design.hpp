@@ -2,7 +2,7 @@
 /// \file design.hpp
 /// Random designs of a sweep:
 /// points of the unit cube [0,1)^d from Monte Carlo, Latin hypercube, Sobol,
-/// Halton or Saltelli's A/B/AB_i scheme, and the distributions that map a
+/// Halton, Saltelli's A/B/AB_i scheme or Morris trajectories, and the distributions that map a
 /// unit coordinate to a parameter value by its inverse CDF. Every method goes
 /// through the same transform, so a method changes only where the points lie.
 /// All functions are pure and thread-safe; a design row is random-access.
@@ -39,13 +39,22 @@ class RunStream {
 /// Radical inverse of `index` in base prime(dim) (dim 0 → base 2, 1 → 3, ...).
 double halton(std::uint64_t index, std::size_t dim);
 
-enum class Method { monte_carlo, lhs, sobol, halton, saltelli };
+enum class Method { monte_carlo, lhs, sobol, halton, saltelli, morris };
 const char* to_string(Method m);
 /// Parses the spec's `random.method`; throws InputError at `path` otherwise.
 Method method_from_string(const std::string& s, const std::string& path);
 
+/// The Morris design's options: p levels (even) and the factor (group) of
+/// each design dimension; without groups every dimension is its own factor.
+struct MorrisOptions {
+  std::size_t levels = 4;
+  std::vector<std::size_t> factor_of_dim;  ///< dims entries in 0..factors-1; empty: identity
+  std::size_t factors = 0;                 ///< k: groups, or dims without groups
+};
+
 /// A design of `samples` points in d dimensions. Rows are numbered
-/// 0..rows()-1; for saltelli rows() = samples·(d+2), else rows() = samples.
+/// 0..rows()-1; for saltelli rows() = samples·(d+2), for morris
+/// rows() = samples·(k+1) (samples = trajectories r), else rows() = samples.
 ///
 /// - monte_carlo: row r's point is d draws of the run's stream (the run seed
 ///   passed to point()); the row number is not used.
@@ -61,9 +70,20 @@ Method method_from_string(const std::string& s, const std::string& path);
 ///   A_j = its first d coordinates, B_j = the
 ///   last d. Block b = r % (d+2): 0 → A_j, 1 → B_j, 1+i → AB_j^(i) = A_j with
 ///   coordinate i (1-based) taken from B_j.
+/// - morris (Morris 1991, "Factorial sampling plans for preliminary
+///   computational experiments", Technometrics 33(2); groups as in Campolongo,
+///   Cariboni & Saltelli 2007, Environ. Model. Softw. 22(10)): trajectory
+///   t = r / (k+1), step m = r % (k+1). Levels x ∈ {0, 1/(p−1), ..., 1},
+///   Δ = p / (2(p−1)). Per trajectory, from the design seed and t only: a
+///   base level x*_d ∈ {0, ..., 1−Δ} and a direction ±1 per dimension, and a
+///   random order of the k factors. Step 0 puts dimension d at x*_d (+1) or
+///   x*_d + Δ (−1); step m moves every dimension of the m-th factor in the
+///   order by ±Δ, so one run to the next differs in one factor only, and
+///   (f(step m) − f(step m−1))·direction/Δ is its elementary effect.
 class UnitDesign {
  public:
-  UnitDesign(Method method, std::size_t dims, std::size_t samples, std::uint64_t design_seed);
+  UnitDesign(Method method, std::size_t dims, std::size_t samples, std::uint64_t design_seed,
+             MorrisOptions morris = {});
 
   Method method() const { return method_; }
   std::size_t dims() const { return dims_; }
@@ -79,10 +99,30 @@ class UnitDesign {
   std::size_t saltelli_sample(std::size_t row) const { return row / (dims_ + 2); }
   std::size_t saltelli_block(std::size_t row) const { return row % (dims_ + 2); }
 
+  /// morris: k, p, Δ, and a row's trajectory, step, the factor its step moved
+  /// (−1 at step 0) and that move's direction on the factor's first dimension
+  /// (+1 up, −1 down; 0 at step 0).
+  std::size_t morris_factors() const { return morris_.factors; }
+  std::size_t morris_levels() const { return morris_.levels; }
+  double morris_delta() const;
+  std::size_t morris_trajectory(std::size_t row) const { return row / (morris_.factors + 1); }
+  std::size_t morris_step(std::size_t row) const { return row % (morris_.factors + 1); }
+  std::int64_t morris_factor(std::size_t row) const;
+  std::int64_t morris_direction(std::size_t row) const;
+
  private:
+  struct MorrisPath {
+    std::vector<std::size_t> base;    ///< level index of x*_d, per dimension
+    std::vector<int> dir;             ///< ±1 per dimension
+    std::vector<std::size_t> order;   ///< factor moved at step m+1
+  };
+  MorrisPath morris_path(std::size_t trajectory) const;
+
   Method method_;
   std::size_t dims_;
   std::size_t samples_;
+  std::uint64_t seed_ = 0;
+  MorrisOptions morris_;
   std::shared_ptr<const std::vector<std::uint32_t>> perm_;  ///< lhs: dims × samples
 };
 

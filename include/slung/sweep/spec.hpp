@@ -68,7 +68,10 @@ struct Expectation {
 /// `varied` lists varied_paths() in order; for a saltelli design it ends with
 /// two design-metadata entries whose names start with `_` (not scenario
 /// keys): `_saltelli.sample` (base sample j, int) and `_saltelli.block`
-/// (int: 0 = A_j, 1 = B_j, 1+i = AB_j^(i), i = 1..d, d = design_dims()).
+/// (int: 0 = A_j, 1 = B_j, 1+i = AB_j^(i), i = 1..d, d = design_dims());
+/// for a morris design four: `_morris.trajectory`, `_morris.step` (0..k),
+/// `_morris.factor` (the factor or group this step moved, −1 at step 0) and
+/// `_morris.direction` (±1; 0 at step 0), all int (design.hpp).
 struct PlannedRun {
   std::size_t index = 0;
   std::uint64_t seed = 0;  ///< this run's stream seed, from (spec seed, index)
