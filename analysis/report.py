@@ -155,12 +155,18 @@ class Report:
                            if sb.summary["sobol_failure"]["n_failed"] else None)
             text.sobol(s, sb, self.savefig("sobol.png", "sobol", sb, self.roles), fig_failure)
 
+    def morris(self):
+        s = self.section("morris", "Morris screening (elementary effects)")
+        mo = self._numbers(s, stats.morris(self.data))
+        if mo:
+            text.morris(s, mo, self.savefig("morris.png", "morris", mo, self.roles))
+
     # ------------------------------------------------------------- render
     def build(self):
         os.makedirs(self.outdir, exist_ok=True)
         for step in (self.overview, self.tuning, self.status_counts, self.failure_rates, self.distributions,
                      self.gain_map, self.uub, self.best_runs, self.obstacle, self.spearman,
-                     self.sobol):
+                     self.sobol, self.morris):
             step()
         for s in self.sections:
             if s.skipped:

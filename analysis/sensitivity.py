@@ -8,6 +8,15 @@ AB_i = A with column i taken from B,
     total        ST_i = mean((f(A) − f(AB_i))²) / (2V)       (Jansen 1999, Table 2 (f))
 with V the variance of f over the 2N points of A and B. Confidence intervals
 by bootstrap over the base samples j (the rows of A, B, AB_i move together).
+
+Morris (1991) elementary effects from a trajectory design (`random.method`
+"morris", design.hpp): within a trajectory, step m moves one factor (or one
+group, Campolongo, Cariboni & Saltelli 2007) by ±Δ in unit coordinates, and
+    EE = direction · (f(step m) − f(step m−1)) / Δ;
+per factor μ = mean EE, μ* = mean |EE| (Campolongo 2007: no cancellation of
+effects of both signs, and the only measure for groups, whose dimensions move
+in different directions), σ = sample standard deviation of EE (Morris 1991:
+large σ = non-linear or interacting).
 Pure numpy; no file access.
 """
 import numpy as np
@@ -86,6 +95,77 @@ def split_saltelli(values, sample, matrix, d):
         elif 2 <= m <= d + 1:
             fAB[j, m - 2] = v
     return fA, fB, fAB
+
+
+def morris_indices(values, trajectory, step, factor, direction, delta, k):
+    """μ, μ*, σ of each of the k factors from per-run outputs of a Morris design.
+
+    values, trajectory, step, factor, direction: one entry per run (any order);
+    factor = the factor the run's step moved (−1 at step 0), direction ±1.
+    An effect whose two runs are not both finite is dropped (counted).
+    Returns dict: mu, mu_star, sigma (k,), ee (list of k arrays), n_used,
+    n_dropped (k,) effects.
+    """
+    values = np.asarray(values, dtype=float)
+    trajectory = np.asarray(trajectory).astype(np.int64)
+    step = np.asarray(step).astype(np.int64)
+    factor = np.asarray(factor).astype(np.int64)
+    direction = np.asarray(direction, dtype=float)
+    at = {(t, m): i for i, (t, m) in enumerate(zip(trajectory.tolist(), step.tolist()))}
+    if len(at) != len(values):
+        raise ValueError("some (trajectory, step) pairs occur more than once")
+    ee = [[] for _ in range(k)]
+    dropped = np.zeros(k, dtype=int)
+    for (t, m), i in at.items():
+        if m == 0 or not 0 <= factor[i] < k:
+            continue
+        prev = at.get((t, m - 1))
+        if prev is None or not (np.isfinite(values[i]) and np.isfinite(values[prev])):
+            dropped[factor[i]] += 1
+            continue
+        ee[factor[i]].append(direction[i] * (values[i] - values[prev]) / delta)
+    ee = [np.asarray(e, dtype=float) for e in ee]
+    mean = lambda e: float(np.mean(e)) if e.size else np.nan
+    mu = np.array([mean(e) for e in ee])
+    mu_star = np.array([mean(np.abs(e)) for e in ee])
+    sigma = np.array([float(np.std(e, ddof=1)) if e.size > 1 else np.nan for e in ee])
+    return {"mu": mu, "mu_star": mu_star, "sigma": sigma, "ee": ee,
+            "n_used": np.array([e.size for e in ee]), "n_dropped": dropped}
+
+
+def morris_1991(x, seed=1):
+    """The 20-factor test function of Morris (1991) §4 on x ∈ [0,1]^20:
+    w_i = 2(x_i − 1/2), but w_i = 2(1.1 x_i/(x_i + 0.1) − 1/2) for i = 3, 5, 7;
+    y = Σ β_i w_i + Σ β_ij w_i w_j + Σ β_ijl w_i w_j w_l + Σ β_ijls w_i w_j w_l w_s
+    with β_i = 20 (i ≤ 10), β_ij = −15 (i, j ≤ 6), β_ijl = −10 (i, j, l ≤ 5),
+    β_ijls = 5 (i, j, l, s ≤ 4); the other β_i and β_ij from N(0, 1) (here
+    seeded), the other third and fourth order ones 0."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    rng = np.random.default_rng(seed)
+    b1 = rng.standard_normal(20)
+    b1[:10] = 20.0
+    b2 = rng.standard_normal((20, 20))
+    b2[:6, :6] = -15.0
+    w = 2.0 * (x - 0.5)
+    for i in (2, 4, 6):  # factors 3, 5, 7 (1-based)
+        w[:, i] = 2.0 * (1.1 * x[:, i] / (x[:, i] + 0.1) - 0.5)
+    y = w @ b1
+    for i in range(20):
+        for j in range(i + 1, 20):
+            y = y + b2[i, j] * w[:, i] * w[:, j]
+    for i in range(5):
+        for j in range(i + 1, 5):
+            for l in range(j + 1, 5):
+                y = y - 10.0 * w[:, i] * w[:, j] * w[:, l]
+    return y + 5.0 * w[:, 0] * w[:, 1] * w[:, 2] * w[:, 3]
+
+
+def sobol_g(x, a):
+    """Sobol's G function Π (|4x_i − 2| + a_i)/(1 + a_i) on [0,1]^d: the smaller
+    a_i, the more x_i matters (first-order share ∝ 1/(3(1 + a_i)²))."""
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    a = np.asarray(a, dtype=float)
+    return np.prod((np.abs(4 * x - 2) + a) / (1 + a), axis=1)
 
 
 def ishigami(x, a=7.0, b=0.1):

@@ -546,3 +546,46 @@ def sobol_failure(sb):
                  "(bars: estimate; whiskers: 95 % bootstrap CI)")
     _legend_below(fig, h, lb, 2)
     return fig
+
+
+def _morris_panel(ax, res, factors, title, unit):
+    """μ* against σ, one labelled point per factor; the line σ = μ* (above it the
+    effects are mostly non-linear or interacting, Morris 1991)."""
+    ms, sg = res["mu_star"], res["sigma"]
+    ax.set_title(_wrap(title, 45), fontsize=9)
+    ax.set_xlabel(with_unit("μ* (mean |elementary effect|)", unit))
+    ax.set_ylabel(with_unit("σ of the elementary effects", unit))
+    ok = np.isfinite(ms) & np.isfinite(sg)
+    if not ok.any():
+        ax.text(0.5, 0.5, "no effect (needs two trajectories with finite values)", ha="center",
+                transform=ax.transAxes, fontsize=8)
+        return
+    top = max(float(np.max(ms[ok])), float(np.max(sg[ok])), 1e-12) * 1.15
+    ax.plot([0, top], [0, top], ls="--", color="0.5", lw=0.8)
+    ax.scatter(ms[ok], sg[ok], s=18, color="tab:blue", zorder=3)
+    for i in np.flatnonzero(ok):
+        ax.annotate(_wrap(short(factors[i]), 18), (ms[i], sg[i]), fontsize=8, xytext=(3, 3),
+                    textcoords="offset points")
+    ax.set_xlim(0, top)
+    ax.set_ylim(0, top)
+    ax.grid(alpha=0.3)
+
+
+@_styled
+def morris(mo, roles):
+    """μ*–σ plane of the failure indicator (first panel, if any run failed) and of
+    each main metric, two a row."""
+    items = ([("failure", mo.failure, "failure indicator 1{status not ok}", "")]
+             if mo.summary["morris"]["failure"]["n_failed"] else [])
+    items += [(role, mo.indices[role], roles[role][2], roles[role][3]) for role in roles]
+    figs = []
+    for page in _pages(len(items), 2, 3.0, 0.7):
+        fig, axes = _grid(page, 2, 3.0, 0.5)
+        for ax, j in zip(axes, page):
+            _key, res, label, unit = items[j]
+            _morris_panel(ax, res, mo.factors, label, unit)
+        fig.suptitle("Morris screening: μ* against σ per output (%d trajectories, p = %d, Δ = %s)"
+                     % (mo.trajectories, mo.levels, fmt(mo.delta, 3)))
+        fig.tight_layout(rect=(0, 0, 1, 0.95))
+        figs.append(fig)
+    return _one_or_list(figs)

@@ -153,7 +153,18 @@ class Results:
             kinds.add("saltelli")
         if self.param_raw("_saltelli.block") is not None:
             kinds.add("saltelli")
+        if (isinstance(rnd, dict) and rnd.get("method") == "morris") or self.param_raw("_morris.step") is not None:
+            kinds.discard("random")  # one factor at a time, not a random sample: no Spearman
+            kinds.add("morris")
         return kinds
+
+    def morris_columns(self):
+        """(trajectory, step, factor, direction) per run of a Morris design
+        (include/slung/sweep/spec.hpp); None when the file has none."""
+        cols = [self.param("_morris." + k) for k in ("trajectory", "step", "factor", "direction")]
+        if any(c is None for c in cols):
+            return None
+        return tuple(np.asarray(c, np.int64) for c in cols)
 
     def saltelli_columns(self):
         """(sample j, block) per run: block 0 = A_j, 1 = B_j, 1 + i = AB_j^(i)

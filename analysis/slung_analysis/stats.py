@@ -902,3 +902,77 @@ def sobol(d):
         n_failed=int(np.count_nonzero(r.failed)), n_done=int(np.count_nonzero(r.done))),
         "spearman_failure": fsum}
     return Sobol(params, res, fail, n_base, rho, summary)
+
+
+@dataclass
+class Morris:
+    factors: list            # name of each factor (a parameter or a group), in the design's order
+    members: list            # the swept columns each factor moves
+    delta: float
+    levels: int
+    trajectories: int
+    indices: dict            # role -> sensitivity.morris_indices result
+    failure: dict            # the same of the failure indicator 1{status not ok}
+    summary: dict = field(default_factory=dict)
+
+
+def _morris_entry(m, factors):
+    return {f: {"mu": jnum(m["mu"][i]), "mu_star": jnum(m["mu_star"][i]), "sigma": jnum(m["sigma"][i]),
+                "n_used": int(m["n_used"][i]), "n_dropped": int(m["n_dropped"][i])}
+            for i, f in enumerate(factors)}
+
+
+def morris(d):
+    """Elementary effects of a Morris design (sensitivity.morris_indices)."""
+    import sensitivity  # analysis/sensitivity.py
+    r = d.res
+    if "morris" not in r.design_kinds():
+        return Skip("not_morris")
+    cols = r.morris_columns()
+    if cols is None:
+        return Skip("no_morris_columns")
+    traj, step, factor, direction = cols
+    rnd = r.spec.get("random") or {}
+    levels = int(rnd.get("levels", 4))
+    delta = levels / (2.0 * (levels - 1))
+    # a grid or zip around the design repeats the trajectories: each
+    # (grid point, t) is a trajectory of its own
+    outer_paths = set(r.grid_paths()) | set((r.spec.get("zip") or {}).keys())
+    outer = [v for lab, v in d.swept if lab.split("[")[0] in outer_paths]
+    if outer:
+        keys = {}
+        traj = np.array([keys.setdefault((int(t),) + tuple(np.asarray(v[i]).tolist() for v in outer), len(keys))
+                         for i, t in enumerate(traj)])
+    if len(set(zip(traj.tolist(), step.tolist()))) != len(traj):
+        return Skip("replicates")
+    k = int(factor.max()) + 1 if factor.size else 0
+    inner = [(lab, v) for lab, v in d.swept if lab.split("[")[0] not in outer_paths]
+    row_of = {(t, m): i for i, (t, m) in enumerate(zip(traj.tolist(), step.tolist()))}
+    members = [set() for _ in range(k)]
+    for i in np.flatnonzero(factor >= 0):
+        prev = row_of.get((int(traj[i]), int(step[i]) - 1))
+        if prev is None:
+            continue
+        for lab, v in inner:
+            if v[i] != v[prev]:
+                members[factor[i]].add(lab)
+    groups = rnd.get("groups") or {}
+    names = []
+    for f in range(k):
+        paths = {lab.split("[")[0] for lab in members[f]}
+        g = [name for name, ps in groups.items() if paths and paths <= set(ps)]
+        names.append(g[0] if g else " + ".join(sorted(members[f])) or "factor %d" % f)
+    members = [sorted(m) for m in members]
+    res, out = {}, {}
+    for role, (mv, *_r) in d.roles.items():
+        res[role] = sensitivity.morris_indices(mv, traj, step, factor, direction, delta, k)
+        out[role] = _morris_entry(res[role], names)
+    ind = np.where(r.done, r.failed.astype(float), np.nan)
+    fail = sensitivity.morris_indices(ind, traj, step, factor, direction, delta, k)
+    n_traj = len(set(traj.tolist()))
+    summary = {"morris": {"levels": levels, "delta": delta, "trajectories": n_traj, "factors": names,
+                          "members": dict(zip(names, members)), "metrics": out,
+                          "failure": {"n_failed": int(np.count_nonzero(r.failed)),
+                                      "n_done": int(np.count_nonzero(r.done)),
+                                      "factors": _morris_entry(fail, names)}}}
+    return Morris(names, members, delta, levels, n_traj, res, fail, summary)

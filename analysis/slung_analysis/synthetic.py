@@ -72,13 +72,15 @@ TRAJ_UNITS = {"t": "s", "p_uav": "m", "v_uav": "m/s", "euler": "rad", "euler_cmd
               "p_load": "m", "tension": "N", "p_ref": "m"}
 
 
-def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16, fails=None):
+def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16, fails=None, groups=None):
     """Write a synthetic results file. design: "sim" (1 run with obstacle),
     "grid" (k × rho × replicates 2), "grid3" (k × rho × delta), "random" (LHS-like over inertia scale,
-    load mass and the obstacle centre), "saltelli" (n_base·(d+2) runs).
+    load mass and the obstacle centre), "saltelli" (n_base·(d+2) runs), "morris" (n_base
+    trajectories of k + 1 runs over k, rho and the mass, p = 4 levels; Morris 1991).
     fails: None, or a function of the params dict giving the runs that fail (status
     `diverged`; every other run ok) in place of the built-in rules, for a failure
-    set whose sensitivity indices are known.
+    set whose sensitivity indices are known. groups: morris only, {name: [paths]}
+    moved together (Campolongo et al. 2007), the spec's `random.groups`.
     Returns a dict with what was written (for tests)."""
     rng = np.random.default_rng(seed)
     spec = {"name": "synthetic_" + design, "base": {}}
@@ -152,6 +154,39 @@ def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16, 
         params["_saltelli.block"] = np.array(matrix, dtype=np.int64)
         params["obstacles.0.center"] = np.tile([8.2, 7.4, 9.0], (n, 1))
         varied = list(names) + ["_saltelli.sample", "_saltelli.block"]
+    elif design == "morris":
+        d, p = 3, 4
+        names = ["control.nngdac.k", "control.nngdac.rho", "plant.load.mass"]
+        lo, hi = np.array([4.0, 0.5, 0.05]), np.array([12.0, 2.0, 0.4])
+        spec["random"] = {"trajectories": n_base, "levels": p, "method": "morris", "seed": 3, "vary": {
+            q: {"uniform": [float(a), float(b)]} for q, a, b in zip(names, lo, hi)}}
+        delta = p / (2.0 * (p - 1))
+        # factor of each dimension: its group, else its own; in order of first dimension
+        fname = [next((g for g, ps in (groups or {}).items() if q in ps), q) for q in names]
+        order = list(dict.fromkeys(fname))
+        fac = np.array([order.index(g) for g in fname])
+        if groups:
+            spec["random"]["groups"] = groups
+        rows, book = [], []
+        for t in range(n_base):  # Morris (1991): base on the lower levels, a random order and directions
+            x = rng.integers(0, p // 2, d) / (p - 1.0)
+            sign = rng.choice([-1.0, 1.0], d)
+            x = np.where(sign > 0, x, x + delta)
+            rows.append(x.copy())
+            book.append((t, 0, -1, 0))
+            for m, f in enumerate(rng.permutation(len(order))):
+                dims = np.flatnonzero(fac == f)
+                x[dims] += sign[dims] * delta
+                rows.append(x.copy())
+                book.append((t, m + 1, int(f), int(sign[dims[0]])))
+        X = lo + (hi - lo) * np.array(rows)
+        n = len(X)
+        for i, q in enumerate(names):
+            params[q] = X[:, i]
+        for i, key in enumerate(("trajectory", "step", "factor", "direction")):
+            params["_morris." + key] = np.array([b[i] for b in book], dtype=np.int64)
+        params["obstacles.0.center"] = np.tile([8.2, 7.4, 9.0], (n, 1))
+        varied = list(names) + ["_morris.trajectory", "_morris.step", "_morris.factor", "_morris.direction"]
     else:
         raise ValueError(design)
     params.setdefault("plant.inertia_scale", np.ones(n))

@@ -48,6 +48,8 @@ SKIPS = {
     "not_random": "not a random (monte_carlo / lhs / sobol / halton) design",
     "no_numeric": "no numeric swept parameter or no main metric",
     "not_saltelli": "not a saltelli design",
+    "not_morris": "not a morris design",
+    "no_morris_columns": "the file lacks /params/_morris.trajectory, .step, .factor and .direction",
     "no_saltelli_columns": "the file lacks /params/_saltelli.sample and /params/_saltelli.block",
     "replicates": "some (base sample, block) pairs occur more than once (replicates?); "
                   "the estimators need one run each",
@@ -349,6 +351,38 @@ def sobol(s, sb, fig, fig_failure):
 def _sobol_cells(v):
     return [fmt(v["S1"], 3), "[%s, %s]" % (fmt(v["S1_ci"][0], 3), fmt(v["S1_ci"][1], 3)),
             fmt(v["ST"], 3), "[%s, %s]" % (fmt(v["ST_ci"][0], 3), fmt(v["ST_ci"][1], 3))]
+
+
+def morris(s, mo, fig):
+    s.p("Elementary effects (Morris 1991) of %d trajectories, p = %d levels, Δ = %s of each unit "
+        "coordinate: EE = ±(f(after) − f(before))/Δ of the one factor a step moves; μ* = mean |EE| "
+        "(Campolongo, Cariboni & Saltelli 2007) ranks the factors, σ large against μ* marks a "
+        "non-linear or interacting one. EE are in the output's unit per unit coordinate (the "
+        "parameter's whole range maps to 1). An effect whose two runs do not both have a finite "
+        "value is dropped; a failed run keeps its metrics so far and counts where they are finite."
+        % (mo.trajectories, mo.levels, fmt(mo.delta, 3)))
+    if any(len(m) > 1 for m in mo.members):
+        s.table(["factor (group)", "swept parameters it moves"],
+                [[f, ", ".join(m)] for f, m in zip(mo.factors, mo.members) if len(m) > 1])
+        s.p("A group's dimensions move in their own directions: its μ and σ mix signs; read μ* only.")
+    fs = mo.summary["morris"]["failure"]
+    if fs["n_failed"]:
+        s.p("Which parameters make it fail: the elementary effects of the failure indicator "
+            "1{status not ok} (%d of %d runs failed), ranked by μ* (the share of steps of a "
+            "factor that switch a run between ok and failed, over Δ)." % (fs["n_failed"], fs["n_done"]))
+        rows = sorted(fs["factors"].items(), key=lambda kv: -(kv[1]["mu_star"] or 0))
+        s.table(["factor", "μ*", "μ", "σ", "effects", "dropped"],
+                [[f, fmt(v["mu_star"], 3), fmt(v["mu"], 3), fmt(v["sigma"], 3), v["n_used"], v["n_dropped"]]
+                 for f, v in rows])
+    else:
+        s.p("No run failed: the failure indicator has no elementary effect.")
+    s.fig(fig, "μ* against σ per output; dashed: σ = μ*.")
+    rows = []
+    for role, ent in mo.summary["morris"]["metrics"].items():
+        for f, v in ent.items():
+            rows.append([role, f, fmt(v["mu_star"], 3), fmt(v["mu"], 3), fmt(v["sigma"], 3), v["n_used"],
+                         v["n_dropped"]])
+    s.table(["metric", "factor", "μ*", "μ", "σ", "effects", "dropped"], rows)
 
 
 # ------------------------------------------------------------- render

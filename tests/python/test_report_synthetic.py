@@ -41,7 +41,7 @@ def test_grid_report_numbers(synthetic, tmp_path):
     check_files(tmp_path, s)
     d = check_numbers(synthetic["grid"], s)
     assert s["uub"]["n_violations"] == 2  # the synthetic file has two, by construction
-    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol"}
+    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol", "morris"}
     gm = s["gain_map"]
     assert gm["axes"] == ["control.nngdac.k", "control.nngdac.rho"]
     # medians per cell equal the medians computed directly
@@ -401,3 +401,51 @@ def test_sobol_and_spearman_dropped_counts(synthetic, tmp_path):
             nf = int(np.count_nonzero(st != 0))
             assert e == {"n_used": len(st) - nf - len(ok_rows), "n_dropped": nf + len(ok_rows),
                          "failed": nf, "nonfinite": len(ok_rows)}
+
+
+def test_morris_report_end_to_end(tmp_path):
+    """A synthetic Morris file (p = 4: levels 0, 1/3, 2/3, 1, Δ = 2/3) whose runs
+    fail when k > 8, i.e. u_k > 1/2: every step of k goes 0 ↔ 2/3 or 1/3 ↔ 1 and
+    crosses 1/2, so each k effect of the failure indicator is +1/Δ = 1.5
+    (μ = μ* = 1.5, σ = 0) and the others 0. A metric linear in a parameter's unit
+    coordinate has EE = its coefficient."""
+    import h5py
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / "morris.h5"
+    syn.write_results(str(h5), "morris", seed=2, n_base=12, fails=lambda p: p["control.nngdac.k"] > 8.0)
+    with h5py.File(h5, "a") as f:  # effort = 3 u_k − 2 u_mass: EE 3 and −2
+        k, m = f["params/control.nngdac.k"][()], f["params/plant.load.mass"][()]
+        f["metrics/effort"][...] = 3 * (k - 4) / 8 - 2 * (m - 0.05) / 0.35
+    s = numbers(h5, tmp_path / "r")
+    assert "morris" not in s["skipped"] and "spearman" in s["skipped"]
+    mo = s["morris"]
+    assert mo["factors"] == ["control.nngdac.k", "control.nngdac.rho", "plant.load.mass"]
+    assert mo["trajectories"] == 12 and mo["levels"] == 4 and mo["delta"] == pytest.approx(2 / 3)
+    fk = mo["failure"]["factors"]
+    assert fk["control.nngdac.k"]["mu_star"] == pytest.approx(1.5)
+    assert fk["control.nngdac.k"]["mu"] == pytest.approx(1.5)
+    assert fk["control.nngdac.k"]["sigma"] == pytest.approx(0, abs=1e-12)
+    for p in ("control.nngdac.rho", "plant.load.mass"):
+        assert fk[p]["mu_star"] == 0 and fk[p]["n_used"] == 12
+    e = mo["metrics"]["effort"]
+    assert e["control.nngdac.k"]["mu"] == pytest.approx(3.0)
+    assert e["plant.load.mass"]["mu"] == pytest.approx(-2.0)
+    assert e["control.nngdac.rho"]["mu_star"] == pytest.approx(0, abs=1e-12)
+    md = open(tmp_path / "r" / "report.md").read()
+    assert "Which parameters make it fail: the elementary effects" in md
+
+
+def test_morris_report_groups(tmp_path):
+    """Groups (random.groups) are named in the report; a group {k, rho} that holds
+    the failing k gets every switch (μ* = 1.5), the mass none."""
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / "morris_g.h5"
+    syn.write_results(str(h5), "morris", seed=3, n_base=10, fails=lambda p: p["control.nngdac.k"] > 8.0,
+                      groups={"gains": ["control.nngdac.k", "control.nngdac.rho"]})
+    s = numbers(h5, tmp_path / "r")
+    mo = s["morris"]
+    assert mo["factors"] == ["gains", "plant.load.mass"]
+    assert mo["members"]["gains"] == ["control.nngdac.k", "control.nngdac.rho"]
+    assert mo["failure"]["factors"]["gains"]["mu_star"] == pytest.approx(1.5)
+    assert mo["failure"]["factors"]["plant.load.mass"]["mu_star"] == 0
+    assert "read μ* only" in open(tmp_path / "r" / "report.md").read()
