@@ -161,12 +161,23 @@ class Report:
         if mo:
             text.morris(s, mo, self.savefig("morris.png", "morris", mo, self.roles))
 
+    def where_it_fails(self):
+        """Runs last (it reads the failure indices of the sections before it) but
+        stands after the failure rates on the page."""
+        s = self.section("boundary", "Where it fails")
+        bd = self._numbers(s, stats.boundary(self.data, self.summary))
+        if bd:
+            fig = self.savefig("boundary.png", "boundary", bd) if bd.outer else None
+            text.boundary(s, bd, fig)
+        keys = [x.key for x in self.sections]
+        self.sections.insert(keys.index("failures") + 1 if "failures" in keys else 0, self.sections.pop())
+
     # ------------------------------------------------------------- render
     def build(self):
         os.makedirs(self.outdir, exist_ok=True)
         for step in (self.overview, self.tuning, self.status_counts, self.failure_rates, self.distributions,
                      self.gain_map, self.uub, self.best_runs, self.obstacle, self.spearman,
-                     self.sobol, self.morris):
+                     self.sobol, self.morris, self.where_it_fails):
             step()
         for s in self.sections:
             if s.skipped:

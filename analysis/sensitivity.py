@@ -134,7 +134,7 @@ def morris_indices(values, trajectory, step, factor, direction, delta, k):
 
 
 def morris_1991(x, seed=1):
-    """The 20-factor test function of Morris (1991) §4 on x ∈ [0,1]^20:
+    """The 20-factor test function of Morris (1991, section 4) on x ∈ [0,1]^20:
     w_i = 2(x_i − 1/2), but w_i = 2(1.1 x_i/(x_i + 0.1) − 1/2) for i = 3, 5, 7;
     y = Σ β_i w_i + Σ β_ij w_i w_j + Σ β_ijl w_i w_j w_l + Σ β_ijls w_i w_j w_l w_s
     with β_i = 20 (i ≤ 10), β_ij = −15 (i, j ≤ 6), β_ijl = −10 (i, j, l ≤ 5),

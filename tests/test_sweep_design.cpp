@@ -397,7 +397,7 @@ TEST(Morris, GroupsMoveTogether) {
 }
 
 TEST(Morris, LevelsEquallyLikelyAndDeterministic) {
-  // Morris (1991) §3: with x* uniform on the lower p/2 levels and a random
+  // Morris (1991, section 3): with x* uniform on the lower p/2 levels and a random
   // direction, every one of the p levels is equally likely at every step.
   MorrisOptions o;
   o.levels = 4;

@@ -589,3 +589,155 @@ def morris(mo, roles):
         fig.tight_layout(rect=(0, 0, 1, 0.95))
         figs.append(fig)
     return _one_or_list(figs)
+
+
+def _boundary_panel(ax, bd, x, xlabel, sel=None, color="tab:blue", name="", off_k=0):
+    """The axis value at failure against one outer parameter, for the points
+    `sel` (all by default): the edge with its bracket [last ok, first failed] as
+    error bar (hollow: non-monotone, its every bracket drawn beside it: red
+    ok → failed, green failed → ok); points failing from the first scan value
+    (▼ at the range's start) and never failing (▲ at its end) marked."""
+    n = x.size
+    sel = np.ones(n, bool) if sel is None else sel
+    lo_r, hi_r = bd.attrs["range_lo"], bd.attrs["range_hi"]
+    e, lo, hi = bd.edge, bd.last_ok, bd.first_failed
+    both = np.isfinite(e) & sel
+    mono = bd.monotone
+    span = np.ptp(x[np.isfinite(x)]) if np.isfinite(x).any() else 1.0
+    step = 0.012 * (span if span > 0 else 1.0)
+    dx = off_k * step  # series side by side
+    order = np.argsort(x[both], kind="stable")
+    if both.sum() > 1 and name:
+        ax.plot((x[both] + dx)[order], e[both][order], color=color, lw=0.8, alpha=0.6)
+    for m, filled in ((both & mono, True), (both & ~mono, False)):
+        if m.any():
+            lab = (name or "edge (bar: bracket last ok – first failed)") if filled else None
+            ax.errorbar(x[m] + dx, e[m], yerr=np.vstack([e[m] - lo[m], hi[m] - e[m]]), fmt="o", ms=4,
+                        color=color, capsize=3, label=lab, mfc=color if filled else "white")
+    br = bd.brackets
+    for p, a, b_, dr in zip(br["point"].astype(int), br["lo"], br["hi"], br["direction"]):
+        if p >= n or mono[p] or not sel[p]:
+            continue
+        ax.plot([x[p] + dx + step] * 2, [a, b_], color="tab:red" if dr > 0 else "tab:green", lw=2.5,
+                solid_capstyle="butt")
+    start = ~np.isfinite(lo) & np.isfinite(hi) & sel
+    never = ~np.isfinite(hi) & sel
+    if start.any():
+        ax.plot(x[start] + dx, np.full(start.sum(), lo_r), "v", color=color, ms=6)
+    if never.any():
+        ax.plot(x[never] + dx, np.full(never.sum(), hi_r), "^", color=color, mfc="white", ms=6)
+    for yv in (lo_r, hi_r):
+        if np.isfinite(yv):
+            ax.axhline(yv, color="0.6", lw=0.7, ls=":")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(with_unit("%s at failure" % short(bd.axis), bd.axis_units))
+    ax.grid(alpha=0.3)
+
+
+def _boundary_handles(bd):
+    """Legend entries of the marks that occur: special points and brackets."""
+    from matplotlib.lines import Line2D
+    h, lb = [], []
+    if (~np.isfinite(bd.last_ok) & np.isfinite(bd.first_failed)).any():
+        h.append(Line2D([], [], ls="", marker="v", color="0.3", ms=6))
+        lb.append("fails from the range's start")
+    if (~np.isfinite(bd.first_failed)).any():
+        h.append(Line2D([], [], ls="", marker="^", color="0.3", mfc="white", ms=6))
+        lb.append("no failure in range")
+    if (~bd.monotone).any():
+        h += [Line2D([], [], ls="", marker="o", color="0.3", mfc="white", ms=5),
+              Line2D([], [], color="tab:red", lw=2.5), Line2D([], [], color="tab:green", lw=2.5)]
+        lb += ["non-monotone (hollow): its brackets beside it", "bracket ok → failed", "bracket failed → ok"]
+    return h, lb
+
+
+def boundary_layout(outer):
+    """How to draw the boundary of these outer parameters: ("none"), ("line", x)
+    for one, ("map",) for two, else ("series", x, others, key per point, keys) or
+    ("panels",). x: the parameter with the most distinct values; the others as
+    series when they take at most 8 combinations (a zip of gain sets beside an
+    angle grid: sweeps/load_capacity.json), else a panel per parameter."""
+    if not outer:
+        return ("none",)
+    if len(outer) == 1:
+        return ("line", 0)
+    vals = [np.asarray(v, float) for _p, v, _u in outer]
+    counts = [len(np.unique(v[np.isfinite(v)])) for v in vals]
+    ix = int(np.argmax(counts))
+    others = [j for j in range(len(outer)) if j != ix]
+    keys = [tuple(vals[j][i] for j in others) for i in range(vals[0].size)]
+    uniq = list(dict.fromkeys(keys))
+    if len(outer) == 2:
+        return ("map",)
+    if len(uniq) <= 8:
+        return ("series", ix, others, keys, uniq)
+    return ("panels",)
+
+
+@_styled
+def boundary(bd):
+    """The axis value at failure per outer point (boundary_layout): against the
+    outer parameter; two: a map over both, colour = edge; more: against the one
+    with most values, a series per combination of the others."""
+    outer = bd.outer
+    lay = boundary_layout(outer)
+    title = "Where it fails: %s at the first failure (%s)" % (short(bd.axis), bd.fails or "status not ok")
+    if lay[0] == "map":
+        (p0, x0, u0), (p1, x1, u1) = outer
+        x0, x1 = np.asarray(x0, float), np.asarray(x1, float)
+        fig, ax = plt.subplots(figsize=(WIDTH, 5.0))
+        e = bd.edge
+        fin = np.isfinite(e)
+        sc = ax.scatter(x0[fin], x1[fin], c=e[fin], cmap="viridis", marker="s", s=120,
+                        edgecolors=np.where(bd.monotone[fin], "none", "tab:red"), linewidths=2)
+        cb = fig.colorbar(sc, ax=ax)
+        cb.set_label(with_unit("%s at failure (edge)" % short(bd.axis), bd.axis_units))
+        start = ~np.isfinite(bd.last_ok) & np.isfinite(bd.first_failed)
+        never = ~np.isfinite(bd.first_failed)
+        if start.any():
+            ax.scatter(x0[start], x1[start], marker="v", s=70, color="black", label="fails from the range's start")
+        if never.any():
+            ax.scatter(x0[never], x1[never], marker="^", s=70, facecolors="white", edgecolors="black",
+                       label="no failure in range")
+        if (~bd.monotone).any():
+            ax.scatter([], [], marker="s", s=60, facecolors="none", edgecolors="tab:red", linewidths=2,
+                       label="non-monotone (red frame)")
+        ax.set_xlabel(with_unit(p0, u0))
+        ax.set_ylabel(with_unit(p1, u1))
+        ax.set_title(_wrap(title, 70))
+        ax.grid(alpha=0.3)
+        h, lb = ax.get_legend_handles_labels()
+        _legend_below(fig, h, lb, 3)
+        return fig
+    if lay[0] in ("line", "series"):
+        ix = lay[1]
+        p, x, u = outer[ix]
+        x = np.asarray(x, float)
+        fig, ax = plt.subplots(figsize=(WIDTH, 4.2))
+        if lay[0] == "line":
+            _boundary_panel(ax, bd, x, with_unit(p, u))
+        else:
+            _i, _x, others, keys, uniq = lay
+            colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+            for k, key in enumerate(uniq):
+                sel = np.array([kk == key for kk in keys])
+                name = ", ".join("%s = %s" % (short(outer[j][0]), fmt(v, 4)) for j, v in zip(others, key))
+                _boundary_panel(ax, bd, x, with_unit(p, u), sel, colors[k % len(colors)], name,
+                                off_k=k - (len(uniq) - 1) / 2)
+        ax.set_title(_wrap(title, 70))
+        h, lb = ax.get_legend_handles_labels()
+        bh, bl = _boundary_handles(bd)
+        _legend_below(fig, h + bh, lb + bl, 2)
+        return fig
+    figs = []
+    for page in _pages(len(outer), 1, 3.6, 1.0):
+        fig, axes = _grid(page, 1, 3.6, 0.8)
+        for ax, j in zip(axes, page):
+            p, x, u = outer[j]
+            _boundary_panel(ax, bd, np.asarray(x, float), with_unit(p, u))
+        fig.suptitle(_wrap(title, 70))
+        h, lb = axes[0].get_legend_handles_labels()
+        bh, bl = _boundary_handles(bd)
+        _legend_below(fig, h + bh, lb + bl, 2, rect_top=0.95)
+        figs.append(fig)
+    return _one_or_list(figs)

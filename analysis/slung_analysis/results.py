@@ -29,6 +29,71 @@ def _json_attr(attrs, key, default):
         return default
 
 
+def _num_attr(attrs, key):
+    try:
+        return float(attrs[key])
+    except (KeyError, TypeError, ValueError):
+        return float("nan")
+
+
+def read_boundary(f):
+    """The `/boundary` group of a boundary scan (docs/FILE_FORMAT.md), or None.
+    The one place that knows its layout: a dict of plain values,
+        axis, axis_units, fails (text); tolerance, range_lo, range_hi,
+        scan_points, scan_step, n_points, n_nonmonotone, rounds, max_runs,
+        dense_grid_runs (float, NaN if absent);
+        last_ok, first_failed, edge, monotone (bool), changes, runs (n_points);
+        outer: [(path, values, units)]; brackets: {point, lo, hi, direction}
+        (arrays, empty when absent); rows: {point, stage, value} or None.
+    """
+    if "boundary" not in f or not isinstance(f["boundary"], h5py.Group):
+        return None
+    g = f["boundary"]
+    a = g.attrs
+    out = {k: _text(a[k]) if k in a else "" for k in ("axis", "axis_units", "fails")}
+    for k in ("tolerance", "range_lo", "range_hi", "scan_points", "scan_step", "n_points", "n_nonmonotone",
+              "rounds", "max_runs", "dense_grid_runs"):
+        out[k] = _num_attr(a, k)
+    if "edge" not in g and "first_failed" not in g:
+        raise InputFileError("%s: /boundary has neither `edge` nor `first_failed`" % f.filename)
+    n = int(g["edge" if "edge" in g else "first_failed"].shape[0])
+    nan = np.full(n, np.nan)
+
+    def col(name, default):
+        return np.asarray(g[name][()], float) if name in g else default
+
+    out["last_ok"] = col("last_ok", nan.copy())
+    out["first_failed"] = col("first_failed", nan.copy())
+    out["edge"] = col("edge", 0.5 * (out["last_ok"] + out["first_failed"]))
+    out["monotone"] = col("monotone", np.ones(n)) > 0.5
+    out["changes"] = col("changes", nan.copy())
+    out["runs"] = col("runs", nan.copy())
+    for k in ("last_ok", "first_failed", "edge", "changes", "runs"):
+        if out[k].shape != (n,):
+            raise InputFileError("%s: /boundary/%s has %s entries, expected n_points = %d"
+                                 % (f.filename, k, out[k].shape, n))
+    out["outer"] = []
+    if "outer" in g:
+        for path in sorted(g["outer"].keys()):
+            ds = g["outer"][path]
+            out["outer"].append((path, np.asarray(ds[()]), _text(ds.attrs.get("units", ""))))
+    br = g["brackets"] if "brackets" in g else {}
+    out["brackets"] = {k: np.asarray(br[k][()], float) if k in br else np.zeros(0)
+                       for k in ("point", "lo", "hi", "direction")}
+    rows = g["rows"] if "rows" in g else None
+    out["rows"] = ({k: np.asarray(rows[k][()]) for k in ("point", "stage", "value") if k in rows}
+                   if rows is not None else None)
+    return out
+
+
+def read_subset(f):
+    """The `/subset` group's attributes P_f, cov, runs (float), or None."""
+    if "subset" not in f:
+        return None
+    a = f["subset"].attrs
+    return {k: _num_attr(a, k) for k in ("P_f", "cov", "runs")}
+
+
 class Results:
     """Everything a report needs, read once. `f` stays open until close()."""
 
@@ -157,6 +222,12 @@ class Results:
             kinds.discard("random")  # one factor at a time, not a random sample: no Spearman
             kinds.add("morris")
         return kinds
+
+    def boundary(self):
+        return read_boundary(self.f)
+
+    def subset(self):
+        return read_subset(self.f)
 
     def morris_columns(self):
         """(trajectory, step, factor, direction) per run of a Morris design

@@ -307,6 +307,7 @@ class Status:
     fails: list              # Failed per failed run, in run order
     failed_runs: dict        # {runs, failed, rate, ci95}: of the runs done
     summary: dict = field(default_factory=dict)
+    swept: list = field(default_factory=list)   # (label, values) of the swept parameters
 
 
 def status(d):
@@ -322,7 +323,7 @@ def status(d):
     rate = {"runs": n_done, "failed": n_failed, "rate": n_failed / n_done if n_done else None,
             "ci95": list(clopper_pearson(n_failed, n_done))}
     return Status(r.n_runs, names, counts, n_not_run, causes, fails, rate,
-                  {"status_counts": counts, "failure_causes": causes, "failed_runs": rate})
+                  {"status_counts": counts, "failure_causes": causes, "failed_runs": rate}, list(d.swept))
 
 
 @dataclass
@@ -976,3 +977,82 @@ def morris(d):
                                       "n_done": int(np.count_nonzero(r.done)),
                                       "factors": _morris_entry(fail, names)}}}
     return Morris(names, members, delta, levels, n_traj, res, fail, summary)
+
+
+@dataclass
+class Boundary:
+    axis: str
+    axis_units: str
+    fails: str
+    attrs: dict              # tolerance, range_lo, range_hi, scan_points, n_points, n_nonmonotone
+    outer: list              # (path, values, units) per outer parameter
+    last_ok: np.ndarray
+    first_failed: np.ndarray
+    edge: np.ndarray
+    monotone: np.ndarray
+    changes: np.ndarray
+    runs: np.ndarray
+    brackets: dict           # point, lo, hi, direction
+    rate: dict               # the status section's failure rate of the runs done
+    subset: object           # {P_f, cov, runs} or None
+    drivers: list            # {method, param, value, ci} from the failure-indicator indices
+    summary: dict = field(default_factory=dict)
+
+
+def failure_drivers(summary, top=5):
+    """The parameters that make runs fail, from the failure-indicator indices the
+    report computed (summary entries sobol_failure, morris, spearman_failure),
+    strongest first: ST, μ*, |ρ|."""
+    out = []
+    sf = summary.get("sobol_failure")
+    if sf and sf.get("n_failed"):
+        ps = sorted(sf["params"].items(), key=lambda kv: -(kv[1]["ST"] if kv[1]["ST"] is not None else -1))
+        out += [{"method": "Sobol total index S_T of 1{failed}", "param": p, "value": v["ST"], "ci": v["ST_ci"]}
+                for p, v in ps[:top]]
+    mo = summary.get("morris")
+    if mo and mo["failure"]["n_failed"]:
+        fs = sorted(mo["failure"]["factors"].items(), key=lambda kv: -(kv[1]["mu_star"] or 0))
+        out += [{"method": "Morris μ* of 1{failed}", "param": p, "value": v["mu_star"], "ci": None}
+                for p, v in fs[:top]]
+    sp = summary.get("spearman_failure")
+    if sp and sp.get("n_failed") and not sf:
+        ps = sorted(sp["params"].items(), key=lambda kv: -abs(kv[1] or 0))
+        out += [{"method": "Spearman ρ with 1{failed}", "param": p, "value": v, "ci": None} for p, v in ps[:top]]
+    return out
+
+
+def boundary(d, summary):
+    """The boundary scan's /boundary group (results.read_boundary): per outer
+    point the bracket of the first failure along the axis."""
+    r = d.res
+    b = r.boundary()
+    if b is None:
+        return Skip("no_boundary")
+    n = b["edge"].size
+    outer = b["outer"]
+    points = []
+    for i in range(n):
+        points.append({"point": i, "outer": {p: pyval(v[i]) for p, v, _u in outer},
+                       "last_ok": jnum(b["last_ok"][i]), "first_failed": jnum(b["first_failed"][i]),
+                       "edge": jnum(b["edge"][i]), "monotone": bool(b["monotone"][i]),
+                       "changes": jnum(b["changes"][i]), "runs": jnum(b["runs"][i])})
+    attrs = {k: b[k] for k in ("tolerance", "range_lo", "range_hi", "scan_points", "scan_step", "n_points",
+                               "n_nonmonotone", "rounds", "max_runs", "dense_grid_runs")}
+    fin = b["edge"][np.isfinite(b["edge"])]
+    fr = summary.get("failed_runs") or status(d).failed_runs
+    sub = r.subset()
+    info = {"axis": b["axis"], "axis_units": b["axis_units"], "fails": b["fails"],
+            **{k: jnum(v) for k, v in attrs.items()},
+            "n_points": n, "n_nonmonotone": int(np.count_nonzero(~b["monotone"])),
+            "n_fail_at_start": int(np.count_nonzero(~np.isfinite(b["last_ok"]) & np.isfinite(b["first_failed"]))),
+            "n_no_failure": int(np.count_nonzero(~np.isfinite(b["first_failed"]))),
+            "edge_min": jnum(fin.min()) if fin.size else None, "edge_max": jnum(fin.max()) if fin.size else None,
+            "n_brackets": int(b["brackets"]["point"].size), "outer": [p for p, _v, _u in outer],
+            "runs": int(np.nansum(b["runs"])) if np.isfinite(b["runs"]).any() else None,
+            "points": points}
+    drivers = failure_drivers(summary)
+    out = {"boundary": info, "failure_drivers": drivers}
+    if sub is not None:
+        out["subset"] = {k: jnum(v) for k, v in sub.items()}
+    return Boundary(b["axis"], b["axis_units"], b["fails"], attrs, outer, b["last_ok"], b["first_failed"],
+                    b["edge"], b["monotone"], b["changes"], b["runs"], b["brackets"], fr, sub, drivers, out)

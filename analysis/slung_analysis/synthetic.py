@@ -341,3 +341,86 @@ def add_tune(path, variables=("control.nngdac.k", "control.nngdac.rho", "control
         for v in variables:
             t["x/" + v] = x[v]
         t["constraints/0"] = fr
+
+
+def boundary_edge(k, rho=None):
+    """The synthetic boundary: the load mass (kg) at which runs start to fail."""
+    return 0.2 + 0.02 * (np.asarray(k, float) - 4.0) + (0.0 if rho is None else 0.05 * (np.asarray(rho, float) - 0.5))
+
+
+def add_boundary(path, n_outer=1, tolerance=0.005, subset=None):
+    """Adds a `/boundary` group (a boundary scan along plant.load.mass over the
+    outer parameters k, or k × rho) to a synthetic file, in the format the C++
+    tool writes (docs/FILE_FORMAT.md). Point 0 fails at the first scan point
+    (last_ok NaN), the last point never fails (first_failed NaN), point 2 is
+    non-monotone (ok → failed → ok → failed). subset: (P_f, cov, runs) for a
+    `/subset` group. Returns what was written."""
+    ks = np.array([4.0, 6.0, 8.0, 10.0, 12.0])
+    if n_outer == 1:
+        outer = {"control.nngdac.k": ks}
+        edge = boundary_edge(ks)
+    else:
+        kk, rr = np.meshgrid(ks, [0.5, 1.0, 2.0], indexing="ij")
+        outer = {"control.nngdac.k": kk.ravel(), "control.nngdac.rho": rr.ravel()}
+        edge = boundary_edge(kk.ravel(), rr.ravel())
+    n = edge.size
+    lo_r, hi_r = 0.05, 0.6
+    last_ok = edge - 0.4 * tolerance
+    first = edge + 0.6 * tolerance
+    last_ok[0], first[0] = np.nan, lo_r
+    last_ok[-1], first[-1] = hi_r, np.nan
+    mono = np.ones(n, np.int64)
+    changes = np.ones(n, np.int64)
+    changes[0] = 0  # failed from the first scan point on: no change, no bracket
+    changes[-1] = 0
+    mono[2], changes[2] = 0, 3
+    br = {"point": [], "lo": [], "hi": [], "direction": []}
+    for i in range(n):
+        if i in (0, n - 1):
+            continue
+        br["point"].append(i), br["lo"].append(last_ok[i]), br["hi"].append(first[i]), br["direction"].append(1)
+        if i == 2:  # back to ok 0.05 kg later, failing again 0.05 kg after that
+            for step, dr in ((0.05, -1), (0.10, 1)):
+                br["point"].append(i), br["lo"].append(last_ok[i] + step)
+                br["hi"].append(first[i] + step), br["direction"].append(dr)
+    runs = np.full(n, 12 + 7, np.int64)
+    edge_w = np.where(np.isfinite(last_ok) & np.isfinite(first), 0.5 * (last_ok + first), np.nan)
+    with h5py.File(path, "a") as f:
+        g = f.create_group("boundary")
+        for k, v in {"axis": "plant.load.mass", "axis_units": "kg", "fails": "status not ok"}.items():
+            g.attrs[k] = v
+        for k, v in {"tolerance": tolerance, "range_lo": lo_r, "range_hi": hi_r, "scan_points": 12.0,
+                     "scan_step": (hi_r - lo_r) / 11, "n_points": float(n),
+                     "n_nonmonotone": float(np.count_nonzero(mono == 0)), "rounds": 5.0,
+                     "max_runs": float(n * 40), "dense_grid_runs": float(n * 111)}.items():
+            g.attrs[k] = v
+
+        def put(grp, name, data, units, desc):
+            ds = grp.create_dataset(name, data=data)
+            ds.attrs["units"] = units
+            ds.attrs["description"] = desc
+
+        put(g, "last_ok", last_ok, "kg", "axis value of the last ok run before the first failure")
+        put(g, "first_failed", first, "kg", "axis value of the first failed run")
+        put(g, "edge", edge_w, "kg", "(last_ok + first_failed)/2")
+        put(g, "monotone", mono, "1", "1: at most one change ok -> failed and none back")
+        put(g, "changes", changes, "1", "status changes along the scan")
+        put(g, "runs", runs, "1", "runs this point took")
+        go = g.create_group("outer")
+        for p, v in outer.items():
+            put(go, p, v, PARAM_UNITS.get(p, ""), "the point's value of " + p)
+        gb = g.create_group("brackets")
+        put(gb, "point", np.array(br["point"], np.int64), "1", "outer point")
+        put(gb, "lo", np.array(br["lo"]), "kg", "axis value below the change")
+        put(gb, "hi", np.array(br["hi"]), "kg", "axis value above the change")
+        put(gb, "direction", np.array(br["direction"], np.int64), "1", "+1 ok -> failed, -1 failed -> ok")
+        nr = int(f.attrs["n_runs"])
+        gr = g.create_group("rows")
+        put(gr, "point", np.arange(nr, dtype=np.int64) % n, "1", "outer point of the row")
+        put(gr, "stage", (np.arange(nr) % 3 == 2).astype(np.int64), "1", "0 scan, 1 bisection")
+        put(gr, "value", np.linspace(lo_r, hi_r, nr), "kg", "the row's axis value")
+        if subset is not None:
+            gs = f.create_group("subset")
+            gs.attrs["P_f"], gs.attrs["cov"], gs.attrs["runs"] = (float(x) for x in subset)
+    return {"outer": outer, "last_ok": last_ok, "first_failed": first, "edge": edge_w, "monotone": mono,
+            "changes": changes, "brackets": br, "n": n}

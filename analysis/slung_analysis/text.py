@@ -10,6 +10,8 @@ import os
 import re
 import struct
 
+import numpy as np
+
 from . import columns
 from .stats import fmt
 
@@ -49,6 +51,7 @@ SKIPS = {
     "no_numeric": "no numeric swept parameter or no main metric",
     "not_saltelli": "not a saltelli design",
     "not_morris": "not a morris design",
+    "no_boundary": "the file has no /boundary group (not a boundary scan)",
     "no_morris_columns": "the file lacks /params/_morris.trajectory, .step, .factor and .direction",
     "no_saltelli_columns": "the file lacks /params/_saltelli.sample and /params/_saltelli.block",
     "replicates": "some (base sample, block) pairs occur more than once (replicates?); "
@@ -127,8 +130,19 @@ def status(s, st, fig, top):
         s.table(["failure kind", "runs", "share of all runs"],
                 [[c, n, _share(n, st.n_runs)] for c, n in sorted(st.causes.items(), key=lambda kv: -kv[1])])
     if st.fails:
-        s.p("First failed runs (run, kind, message):")
-        s.table(["run", "kind", "message"], [[f.run, f.cause, f.message] for f in st.fails[:top]])
+        s.p("First failed runs (run, kind, its swept parameters, message):")
+        s.table(["run", "kind"] + [lab for lab, _v in st.swept] + ["message"],
+                [[f.run, f.cause] + [fmt(_scalar(v[f.run])) for _lab, v in st.swept] + [f.message]
+                 for f in st.fails[:top]])
+
+
+def _scalar(v):
+    """A parameter's value as a table cell: a number, else its text."""
+    v = v.decode() if isinstance(v, bytes) else v
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return v
 
 
 def _interval(ci):
@@ -383,6 +397,73 @@ def morris(s, mo, fig):
             rows.append([role, f, fmt(v["mu_star"], 3), fmt(v["mu"], 3), fmt(v["sigma"], 3), v["n_used"],
                          v["n_dropped"]])
     s.table(["metric", "factor", "μ*", "μ", "σ", "effects", "dropped"], rows)
+
+
+def boundary(s, bd, fig):
+    info = bd.summary["boundary"]
+    unit = " " + bd.axis_units if bd.axis_units else ""
+    s.p("A boundary scan along `%s` over [%s, %s]%s (%s scan points, then bisection to a tolerance of "
+        "%s%s): a run fails when %s. Per outer point the bracket of its first failure: the last ok "
+        "run before it and the first failed run; the edge is their midpoint." % (
+            bd.axis, fmt(bd.attrs["range_lo"]), fmt(bd.attrs["range_hi"]), unit, fmt(bd.attrs["scan_points"]),
+            fmt(bd.attrs["tolerance"]), unit, bd.fails or "its status is not ok"))
+    n = info["n_points"]
+    words = ["%d outer points" % n]
+    if info["edge_min"] is not None:
+        words.append("edge from %s to %s%s" % (fmt(info["edge_min"]), fmt(info["edge_max"]), unit))
+    if info["n_fail_at_start"]:
+        words.append("failing from the first scan point (the boundary is below the range): %d"
+                     % info["n_fail_at_start"])
+    if info["n_no_failure"]:
+        words.append("never failing in the range (the boundary is above it): %d" % info["n_no_failure"])
+    if info["n_nonmonotone"]:
+        words.append("non-monotone (the status changes back to ok along the scan: every bracket is drawn and "
+                     "listed; the first is the edge): %d" % info["n_nonmonotone"])
+    s.p("; ".join(words) + ".")
+    if info["runs"] is not None:
+        cost = "The search took %d runs" % info["runs"]
+        if np.isfinite(bd.attrs["rounds"]):
+            cost += " in %d rounds" % int(bd.attrs["rounds"])
+        if np.isfinite(bd.attrs["dense_grid_runs"]):
+            cost += "; a grid of the tolerance's resolution over the range would take %d" % int(
+                bd.attrs["dense_grid_runs"])
+        if np.isfinite(bd.attrs["scan_step"]):
+            cost += ". The scan step, %s%s, is its resolution: a failure between two ok scan values closer " \
+                    "than that is not seen" % (fmt(bd.attrs["scan_step"]), unit)
+        s.p(cost + ".")
+    if fig is not None:
+        s.fig(fig, "The %s at failure per outer point: dot = edge, bar = bracket [last ok, first failed]%s."
+              % (bd.axis, "; colour = edge, red frame = non-monotone" if len(bd.outer) == 2 else
+                 "; red = non-monotone (its brackets beside it: red ok → failed, green failed → ok)"))
+    s.table([p for p, _v, _u in bd.outer] + ["last ok", "first failed", "edge", "monotone", "changes", "runs"],
+            [[fmt(_scalar(v)) for v in pt["outer"].values()] +
+             [fmt(pt["last_ok"]), fmt(pt["first_failed"]), fmt(pt["edge"]), "yes" if pt["monotone"] else "**no**",
+              fmt(pt["changes"]), fmt(pt["runs"])] for pt in info["points"]])
+    br = bd.brackets
+    nm = [i for i in range(n) if not bd.monotone[i]]
+    if nm and br["point"].size:
+        rows = [[int(p), fmt(a), fmt(b_), "ok → failed" if dr > 0 else "failed → ok"]
+                for p, a, b_, dr in zip(br["point"], br["lo"], br["hi"], br["direction"]) if int(p) in nm]
+        s.p("Every status change of the non-monotone points (bracket after bisection):")
+        s.table(["point", "lo", "hi", "change"], rows)
+    fr = bd.rate
+    if fr["runs"]:
+        s.p("Failure rate of the runs done: %d of %d = %s; %s. The scan and bisection choose their runs, so "
+            "this is a rate of this sweep's runs, not a failure probability of the outer parameters' "
+            "distribution." % (fr["failed"], fr["runs"], fmt(fr["rate"], 4), _interval_words(fr["ci95"])))
+    if bd.subset is not None:
+        sb = bd.subset
+        cov = sb["cov"]
+        s.p("Subset simulation: P_f = %s ± %s (coefficient of variation %s) from %s runs." % (
+            fmt(sb["P_f"], 4), fmt(sb["P_f"] * cov, 3) if cov == cov else "–", fmt(cov, 3), fmt(sb["runs"])))
+    if bd.drivers:
+        s.p("The parameters that drive failure (the failure indicator's indices of this report, strongest first):")
+        s.table(["measure", "parameter", "value", "95 % CI"],
+                [[x["method"], x["param"], fmt(x["value"], 3),
+                  "" if not x["ci"] else "[%s, %s]" % (fmt(x["ci"][0], 3), fmt(x["ci"][1], 3))] for x in bd.drivers])
+    else:
+        s.p("Which parameters drive failure needs a random (Spearman), saltelli (Sobol) or morris design "
+            "with failed runs; this file has none.")
 
 
 # ------------------------------------------------------------- render

@@ -21,7 +21,7 @@ MAX_WIDTH, MAX_HEIGHT, MIN_PT = 7.0, 9.0, 8.0
 # what the report writes, over the synthetic designs below (dist_NN: one per swept parameter)
 REPORT_FIGURES = {"tune_progress.png", "tune_candidates.png", "status_counts.png", "failure_rate.png",
                   "dist_00.png", "gain_map.png", "uub.png", "obstacle_clearance.png", "spearman.png",
-                  "sobol.png", "sobol_failure.png", "morris.png"}
+                  "sobol.png", "sobol_failure.png", "morris.png", "boundary.png"}
 PLOT_FIGURES = {"path_3d.png", "positions.png", "attitude.png", "distance.png", "load_angles.png",
                 "tension.png", "clearance.png"}
 
@@ -117,11 +117,13 @@ def test_every_report_figure_prints_readable(tmp_path, drawn):
     import report
     from slung_analysis import synthetic
     written = set()
-    for design in ("grid", "grid3", "random", "saltelli", "morris"):
+    for design in ("grid", "grid3", "random", "saltelli", "morris", "boundary1", "boundary2"):
         h5 = str(tmp_path / (design + ".h5"))
-        synthetic.write_results(h5, design, seed=4)
+        synthetic.write_results(h5, "grid" if design.startswith("boundary") else design, seed=4)
         if design == "grid":
             synthetic.add_tune(h5)
+        if design.startswith("boundary"):
+            synthetic.add_boundary(h5, int(design[-1]))
         out = tmp_path / design
         assert report.main([h5, "-o", str(out)]) == 0
         written |= check(drawn, out)

@@ -87,7 +87,7 @@ def test_rows_in_any_order_and_nan_dropped():
 
 
 def test_morris_1991_function_screening():
-    # Morris (1991) §4 / Campolongo et al. (2007) §4.1: factors 1-10 have
+    # Morris (1991, section 4) and Campolongo et al. (2007, section 4.1): factors 1-10 have
     # non-negligible effects, 11-20 negligible; 1-7 are non-linear or
     # interacting (large σ), 8-10 nearly linear (σ small against μ*).
     x, t, s, f, d = design(20, 50, 4, seed=3)
@@ -99,7 +99,7 @@ def test_morris_1991_function_screening():
     assert np.all(sg[:7] > 0.5 * ms[:7])       # non-linear / interacting
 
 
-G_A = np.array([0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0])  # Saltelli et al. (2008) §3.6
+G_A = np.array([0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0])  # a common choice: four important, four not
 
 
 def _check_g_order(ms):

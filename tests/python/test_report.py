@@ -16,7 +16,7 @@ PY = os.environ.get("SLUNG_PYTHON", sys.executable)
 BIN = os.environ.get("SLUNG_BINARY")
 sys.path.insert(0, ANALYSIS)
 
-SECTIONS = ["overview", "status", "failures", "distributions", "gain_map", "uub", "best",
+SECTIONS = ["overview", "status", "failures", "boundary", "distributions", "gain_map", "uub", "best",
             "obstacle", "spearman", "sobol", "morris"]
 
 
@@ -244,7 +244,7 @@ def test_real_grid_report_via_cli(real, tmp_path):
     s = run_report(real["grid"], tmp_path, via_cli=True)
     check_files(tmp_path, s)
     d = check_numbers(real["grid"], s)
-    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol", "morris"}
+    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol", "morris", "boundary"}
     assert s["status_counts"]["ok"] < 9  # the spec makes at least one failure
     # k = 2, rho = 0.3: the UAVs touch each other, not the obstacle
     assert set(s["failure_causes"]) <= {"collided: UAVs", "collided: UAVs, flipped", "flipped"}

@@ -41,7 +41,7 @@ def test_grid_report_numbers(synthetic, tmp_path):
     check_files(tmp_path, s)
     d = check_numbers(synthetic["grid"], s)
     assert s["uub"]["n_violations"] == 2  # the synthetic file has two, by construction
-    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol", "morris"}
+    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol", "morris", "boundary"}
     gm = s["gain_map"]
     assert gm["axes"] == ["control.nngdac.k", "control.nngdac.rho"]
     # medians per cell equal the medians computed directly
@@ -449,3 +449,92 @@ def test_morris_report_groups(tmp_path):
     assert mo["failure"]["factors"]["gains"]["mu_star"] == pytest.approx(1.5)
     assert mo["failure"]["factors"]["plant.load.mass"]["mu_star"] == 0
     assert "read μ* only" in open(tmp_path / "r" / "report.md").read()
+
+
+def _boundary_file(tmp_path, design="grid", n_outer=1, subset=None):
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / ("b_%s_%d.h5" % (design, n_outer))
+    d = syn.write_results(str(h5), design, seed=4)
+    b = syn.add_boundary(str(h5), n_outer, subset=subset)
+    return h5, d, b
+
+
+@pytest.mark.parametrize("n_outer", [1, 2])
+def test_where_it_fails_section(tmp_path, n_outer):
+    """The /boundary group (synthetic.add_boundary: edge 0.2 + 0.02 (k − 4)
+    [+ 0.05 (rho − 0.5)] kg) read back point by point, with its special points."""
+    from slung_analysis import synthetic as syn
+    h5, d, b = _boundary_file(tmp_path, n_outer=n_outer, subset=(1.2e-3, 0.25, 4000) if n_outer == 1 else None)
+    s = numbers(h5, tmp_path / "r")
+    assert s["sections"].index("boundary") == s["sections"].index("failures") + 1
+    assert "boundary" not in s["skipped"]
+    bd = s["boundary"]
+    assert bd["axis"] == "plant.load.mass" and bd["axis_units"] == "kg" and bd["fails"] == "status not ok"
+    assert bd["n_points"] == b["n"] and bd["n_nonmonotone"] == 1 and bd["n_brackets"] == len(b["brackets"]["point"])
+    assert bd["n_fail_at_start"] == 1 and bd["n_no_failure"] == 1
+    assert bd["outer"] == sorted(b["outer"])
+    for i, pt in enumerate(bd["points"]):
+        for key in ("last_ok", "first_failed", "edge"):
+            want = b[key][i]
+            assert (pt[key] is None) == (not np.isfinite(want)), (i, key)
+            if np.isfinite(want):
+                assert pt[key] == pytest.approx(want)
+        assert pt["monotone"] == bool(b["monotone"][i]) and pt["changes"] == b["changes"][i]
+        k = pt["outer"]["control.nngdac.k"]
+        rho = pt["outer"].get("control.nngdac.rho")
+        if pt["edge"] is not None:  # the edge brackets the synthetic boundary within the tolerance
+            assert abs(pt["edge"] - syn.boundary_edge(k, rho)) < 0.005
+    fins = [syn.boundary_edge(p["outer"]["control.nngdac.k"], p["outer"].get("control.nngdac.rho"))
+            for p in bd["points"] if p["edge"] is not None]
+    assert bd["edge_min"] == pytest.approx(min(fins), abs=0.005)
+    md = open(tmp_path / "r" / "report.md").read()
+    assert "## Where it fails" in md and "failed → ok" in md
+    assert md.count("| 2 | ") >= 3  # the non-monotone point's three brackets are listed
+    if n_outer == 1:
+        assert s["subset"] == {"P_f": pytest.approx(1.2e-3), "cov": pytest.approx(0.25), "runs": 4000}
+        assert "P_f = 0.0012 ± 3.00e-04" in md
+    else:
+        assert "subset" not in s
+    assert s["failure_drivers"] == []  # a grid: no failure-indicator indices
+    assert bd["runs"] == 19 * b["n"]
+    assert "a grid of the tolerance's resolution over the range would take %d" % (111 * b["n"]) in md
+
+
+def test_where_it_fails_names_the_drivers(tmp_path):
+    """With a Saltelli design beside the boundary the section lists the
+    parameters that drive failure, strongest S_T first, as the Sobol section has them."""
+    h5, d, b = _boundary_file(tmp_path, design="saltelli")
+    s = numbers(h5, tmp_path / "r")
+    dr = s["failure_drivers"]
+    sf = s["sobol_failure"]["params"]
+    assert [x["param"] for x in dr] == sorted(sf, key=lambda p: -sf[p]["ST"])
+    assert dr[0]["value"] == pytest.approx(sf[dr[0]["param"]]["ST"])
+    assert "The parameters that drive failure" in open(tmp_path / "r" / "report.md").read()
+
+
+def test_first_failed_runs_list_their_parameters(synthetic, tmp_path):
+    numbers(synthetic["grid"], tmp_path)
+    md = open(tmp_path / "report.md").read()
+    head = "| run | kind | control.nngdac.k | control.nngdac.rho | message |"
+    assert head in md
+    from slung_analysis.results import Results
+    res = Results(str(synthetic["grid"]))
+    first = int(np.flatnonzero(res.failed)[0])
+    k, rho = res.param("control.nngdac.k")[first], res.param("control.nngdac.rho")[first]
+    res.close()
+    after = md[md.index(head):].splitlines()[2]
+    assert after.startswith("| %d | " % first) and "| %g | %g |" % (k, rho) in after, after
+
+
+def test_boundary_layout():
+    """One outer parameter: a line; two: a map; an angle grid beside a zip of
+    two gain sets (sweeps/load_capacity.json): the angle on x, a series per gain set."""
+    from slung_analysis.figures import boundary_layout
+    ang = np.tile(np.arange(15, 61, 5.0), 2)
+    k, rho = np.repeat([8.0, 6.4], 10), np.repeat([1.0, 2.1], 10)
+    assert boundary_layout([])[0] == "none"
+    assert boundary_layout([("a", ang, "deg")]) == ("line", 0)
+    assert boundary_layout([("a", ang, "deg"), ("k", k, "1/s")])[0] == "map"
+    lay = boundary_layout([("k", k, "1/s"), ("a", ang, "deg"), ("rho", rho, "1/s")])
+    assert lay[0] == "series" and lay[1] == 1 and lay[2] == [0, 2] and lay[4] == [(8.0, 1.0), (6.4, 2.1)]
+    assert boundary_layout([("a", ang, ""), ("b", np.arange(20.0), ""), ("c", np.arange(20.0) ** 2, "")])[0] == "panels"
