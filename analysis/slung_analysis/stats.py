@@ -816,6 +816,20 @@ def failure_spearman(r, num):
                   "params": {lab: jnum(fail[a]) for a, (lab, _v) in enumerate(num)}}
 
 
+def per_outer_point(d, ids):
+    """A grid or zip around a Saltelli or Morris design repeats its base samples
+    (trajectories): each (grid point, id) is one of its own. Returns the new
+    ids and the swept columns of the design itself (not the grid's or zip's)."""
+    r = d.res
+    outer_paths = set(r.grid_paths()) | set((r.spec.get("zip") or {}).keys())
+    outer = [v for lab, v in d.swept if lab.split("[")[0] in outer_paths]
+    if outer:
+        keys = {}
+        ids = np.array([keys.setdefault((int(j),) + tuple(np.asarray(v[i]).tolist() for v in outer), len(keys))
+                        for i, j in enumerate(ids)])
+    return ids, [(lab, v) for lab, v in d.swept if lab.split("[")[0] not in outer_paths]
+
+
 def saltelli_param_order(swept, sample, matrix):
     """order[i] = index into `swept` of the parameter that AB_{i+1} takes from B,
     found from the data (the column where AB_i differs from A for the same base
@@ -868,21 +882,15 @@ def sobol(d):
     r = d.res
     if "saltelli" not in r.design_kinds():
         return Skip("not_saltelli")
+    if r.boundary() is not None:
+        return Skip("boundary_rows")
     sb = r.saltelli_columns()
     if sb is None:
         return Skip("no_saltelli_columns")
     sample, matrix = sb
-    # a grid or zip around the Saltelli design repeats the base samples:
-    # each (grid point, j) is a base sample of its own
-    outer_paths = set(r.grid_paths()) | set((r.spec.get("zip") or {}).keys())
-    outer = [v for lab, v in d.swept if lab.split("[")[0] in outer_paths]
-    if outer:
-        keys = {}
-        sample = np.array([keys.setdefault((int(j),) + tuple(np.asarray(v[i]).tolist() for v in outer),
-                                           len(keys)) for i, j in enumerate(sample)])
+    sample, inner = per_outer_point(d, sample)
     if len(set(zip(sample.tolist(), matrix.tolist()))) != len(sample):
         return Skip("replicates")
-    inner = [(lab, v) for lab, v in d.swept if lab.split("[")[0] not in outer_paths]
     order = saltelli_param_order(inner, sample, matrix)
     dim = len(order)
     params = [inner[order[i]][0] for i in range(dim)]
@@ -917,6 +925,27 @@ class Morris:
     summary: dict = field(default_factory=dict)
 
 
+def morris_factors(inner, traj, step, factor, k, groups):
+    """(name, swept columns moved) of each Morris factor, read off the data: the
+    columns in which a step's run differs from the one before; a group of the
+    spec's random.groups is named by its name."""
+    row_of = {(t, m): i for i, (t, m) in enumerate(zip(traj.tolist(), step.tolist()))}
+    members = [set() for _ in range(k)]
+    for i in np.flatnonzero(factor >= 0):
+        prev = row_of.get((int(traj[i]), int(step[i]) - 1))
+        if prev is None:
+            continue
+        for lab, v in inner:
+            if v[i] != v[prev]:
+                members[factor[i]].add(lab)
+    names = []
+    for f in range(k):
+        paths = {lab.split("[")[0] for lab in members[f]}
+        g = [name for name, ps in groups.items() if paths and paths <= set(ps)]
+        names.append(g[0] if g else " + ".join(sorted(members[f])) or "factor %d" % f)
+    return names, [sorted(m) for m in members]
+
+
 def _morris_entry(m, factors):
     return {f: {"mu": jnum(m["mu"][i]), "mu_star": jnum(m["mu_star"][i]), "sigma": jnum(m["sigma"][i]),
                 "n_used": int(m["n_used"][i]), "n_dropped": int(m["n_dropped"][i])}
@@ -929,6 +958,8 @@ def morris(d):
     r = d.res
     if "morris" not in r.design_kinds():
         return Skip("not_morris")
+    if r.boundary() is not None:
+        return Skip("boundary_rows")
     cols = r.morris_columns()
     if cols is None:
         return Skip("no_morris_columns")
@@ -936,34 +967,11 @@ def morris(d):
     rnd = r.spec.get("random") or {}
     levels = int(rnd.get("levels", 4))
     delta = levels / (2.0 * (levels - 1))
-    # a grid or zip around the design repeats the trajectories: each
-    # (grid point, t) is a trajectory of its own
-    outer_paths = set(r.grid_paths()) | set((r.spec.get("zip") or {}).keys())
-    outer = [v for lab, v in d.swept if lab.split("[")[0] in outer_paths]
-    if outer:
-        keys = {}
-        traj = np.array([keys.setdefault((int(t),) + tuple(np.asarray(v[i]).tolist() for v in outer), len(keys))
-                         for i, t in enumerate(traj)])
+    traj, inner = per_outer_point(d, traj)
     if len(set(zip(traj.tolist(), step.tolist()))) != len(traj):
         return Skip("replicates")
     k = int(factor.max()) + 1 if factor.size else 0
-    inner = [(lab, v) for lab, v in d.swept if lab.split("[")[0] not in outer_paths]
-    row_of = {(t, m): i for i, (t, m) in enumerate(zip(traj.tolist(), step.tolist()))}
-    members = [set() for _ in range(k)]
-    for i in np.flatnonzero(factor >= 0):
-        prev = row_of.get((int(traj[i]), int(step[i]) - 1))
-        if prev is None:
-            continue
-        for lab, v in inner:
-            if v[i] != v[prev]:
-                members[factor[i]].add(lab)
-    groups = rnd.get("groups") or {}
-    names = []
-    for f in range(k):
-        paths = {lab.split("[")[0] for lab in members[f]}
-        g = [name for name, ps in groups.items() if paths and paths <= set(ps)]
-        names.append(g[0] if g else " + ".join(sorted(members[f])) or "factor %d" % f)
-    members = [sorted(m) for m in members]
+    names, members = morris_factors(inner, traj, step, factor, k, rnd.get("groups") or {})
     res, out = {}, {}
     for role, (mv, *_r) in d.roles.items():
         res[role] = sensitivity.morris_indices(mv, traj, step, factor, direction, delta, k)
@@ -1021,6 +1029,67 @@ def failure_drivers(summary, top=5):
     return out
 
 
+def edge_sensitivity(d, b, top=5):
+    """Which outer parameters move the boundary: when the points are a Saltelli
+    or Morris design, its indices with the edge as the output (a point whose
+    edge is NaN, failing from the range's start or never, drops out). The
+    points' design columns are those of their rows (/boundary/rows/point)."""
+    import sensitivity
+    r = d.res
+    rows = b["rows"]
+    kinds = r.design_kinds()
+    if not rows or "point" not in rows or not ({"saltelli", "morris"} & kinds):
+        return None
+    n = b["edge"].size
+    pt = np.asarray(rows["point"], np.int64)
+    first = np.full(n, -1)
+    for i in range(pt.size - 1, -1, -1):
+        if 0 <= pt[i] < n:
+            first[pt[i]] = i
+    if (first < 0).any():
+        return None
+    y = b["edge"]
+    axis = b["axis"]
+    swept = [(lab, v[first]) for lab, v in d.swept if lab.split("[")[0] != axis]
+    sub = Data(r, swept, {}, [], None, None, False)
+    unit = b["axis_units"]
+    if "saltelli" in kinds and r.saltelli_columns() is not None:
+        sample, block = (c[first] for c in r.saltelli_columns())
+        sample, inner = per_outer_point(sub, sample)
+        if len(set(zip(sample.tolist(), block.tolist()))) != n or int(block.max()) - 1 > len(inner):
+            return None  # the points are not one Saltelli design
+        order = saltelli_param_order(inner, sample, block)
+        params = [inner[order[i]][0] for i in range(len(order))]
+        fA, fB, fAB = sensitivity.split_saltelli(y, sample, block, len(order))
+        s = sensitivity.sobol_indices(fA, fB, fAB, n_boot=1000, seed=0)
+        n_base = int(sample.max()) + 1 if sample.size else 0
+        entry = dict(_sobol_entry(s, params, n_base, {"nan_edge": int(np.count_nonzero(~np.isfinite(y)))}),
+                     method="sobol", output="edge", units=unit)
+        ps = sorted(entry["params"].items(), key=lambda kv: -(kv[1]["ST"] if kv[1]["ST"] is not None else -1))
+        drivers = [{"method": "Sobol total index S_T of the edge", "param": p, "value": v["ST"], "ci": v["ST_ci"]}
+                   for p, v in ps[:top]]
+        return {"summary": entry, "drivers": drivers}
+    cols = r.morris_columns()
+    if cols is None:
+        return None
+    traj, step, factor, direction = (c[first] for c in cols)
+    traj, inner = per_outer_point(sub, traj)
+    if len(set(zip(traj.tolist(), step.tolist()))) != n:
+        return None  # the points are not one Morris design
+    rnd = r.spec.get("random") or {}
+    levels = int(rnd.get("levels", 4))
+    delta = levels / (2.0 * (levels - 1))
+    k = int(factor.max()) + 1 if factor.size else 0
+    names, _members = morris_factors(inner, traj, step, factor, k, rnd.get("groups") or {})
+    m = sensitivity.morris_indices(y, traj, step, factor, direction, delta, k)
+    entry = {"method": "morris", "output": "edge", "units": unit, "levels": levels, "delta": delta,
+             "factors": _morris_entry(m, names)}
+    fs = sorted(entry["factors"].items(), key=lambda kv: -(kv[1]["mu_star"] or 0))
+    drivers = [{"method": "Morris μ* of the edge (%s per unit coordinate)" % (unit or "axis units"),
+                "param": p, "value": v["mu_star"], "ci": None} for p, v in fs[:top]]
+    return {"summary": entry, "drivers": drivers}
+
+
 def boundary(d, summary):
     """The boundary scan's /boundary group (results.read_boundary): per outer
     point the bracket of the first failure along the axis."""
@@ -1050,8 +1119,11 @@ def boundary(d, summary):
             "n_brackets": int(b["brackets"]["point"].size), "outer": [p for p, _v, _u in outer],
             "runs": int(np.nansum(b["runs"])) if np.isfinite(b["runs"]).any() else None,
             "points": points}
-    drivers = failure_drivers(summary)
+    edge_idx = edge_sensitivity(d, b)
+    drivers = (edge_idx["drivers"] if edge_idx else []) + failure_drivers(summary)
     out = {"boundary": info, "failure_drivers": drivers}
+    if edge_idx:
+        out["edge_sensitivity"] = edge_idx["summary"]
     if sub is not None:
         out["subset"] = {k: jnum(v) for k, v in sub.items()}
     return Boundary(b["axis"], b["axis_units"], b["fails"], attrs, outer, b["last_ok"], b["first_failed"],

@@ -424,3 +424,31 @@ def add_boundary(path, n_outer=1, tolerance=0.005, subset=None):
             gs.attrs["P_f"], gs.attrs["cov"], gs.attrs["runs"] = (float(x) for x in subset)
     return {"outer": outer, "last_ok": last_ok, "first_failed": first, "edge": edge_w, "monotone": mono,
             "changes": changes, "brackets": br, "n": n}
+
+
+def add_boundary_over_rows(path, edge_fn, tolerance=0.005):
+    """A `/boundary` group with one outer point per row of a synthetic file (a
+    Saltelli or Morris design of points, each row standing for its point's
+    scan), the edge edge_fn(params) of the row's parameters (kg)."""
+    with h5py.File(path, "a") as f:
+        varied = [p for p in json.loads(f.attrs["varied_params"]) if not p.startswith("_")]
+        params = {p: f["params/" + p][()] for p in varied}
+        edge = np.asarray(edge_fn(params), float)
+        n = edge.size
+        g = f.create_group("boundary")
+        g.attrs["axis"], g.attrs["axis_units"], g.attrs["fails"] = "plant.load.height", "m", "status not ok"
+        for k, v in {"tolerance": tolerance, "range_lo": 0.0, "range_hi": 1.0, "scan_points": 11.0,
+                     "n_points": float(n), "n_nonmonotone": 0.0}.items():
+            g.attrs[k] = v
+        cols = {"last_ok": edge - tolerance / 2, "first_failed": edge + tolerance / 2, "edge": edge,
+                "monotone": np.ones(n, np.int64), "changes": np.ones(n, np.int64), "runs": np.full(n, 1)}
+        for k, v in cols.items():
+            ds = g.create_dataset(k, data=v)
+            ds.attrs["units"], ds.attrs["description"] = "", k
+        for p in varied:
+            g.create_dataset("outer/" + p, data=params[p]).attrs["units"] = PARAM_UNITS.get(p, "")
+        for k in ("point", "lo", "hi", "direction"):
+            g.create_dataset("brackets/" + k, data=np.zeros(0))
+        g.create_dataset("rows/point", data=np.arange(n, dtype=np.int64))
+        g.create_dataset("rows/stage", data=np.zeros(n, np.int64))
+    return edge

@@ -52,6 +52,8 @@ SKIPS = {
     "not_saltelli": "not a saltelli design",
     "not_morris": "not a morris design",
     "no_boundary": "the file has no /boundary group (not a boundary scan)",
+    "boundary_rows": "a boundary search's rows are its scan and bisection runs, not one run per design row; "
+                     "\"Where it fails\" gives the design's indices of the edge",
     "no_morris_columns": "the file lacks /params/_morris.trajectory, .step, .factor and .direction",
     "no_saltelli_columns": "the file lacks /params/_saltelli.sample and /params/_saltelli.block",
     "replicates": "some (base sample, block) pairs occur more than once (replicates?); "
@@ -432,9 +434,11 @@ def boundary(s, bd, fig):
                     "than that is not seen" % (fmt(bd.attrs["scan_step"]), unit)
         s.p(cost + ".")
     if fig is not None:
+        nonmono = bool((~bd.monotone).any())
         s.fig(fig, "The %s at failure per outer point: dot = edge, bar = bracket [last ok, first failed]%s."
-              % (bd.axis, "; colour = edge, red frame = non-monotone" if len(bd.outer) == 2 else
-                 "; red = non-monotone (its brackets beside it: red ok → failed, green failed → ok)"))
+              % (bd.axis, ("; colour = edge" + (", red frame = non-monotone" if nonmono else "")) if len(bd.outer) == 2
+                 else ("; hollow = non-monotone (its brackets beside it: red ok → failed, green failed → ok)"
+                       if nonmono else "")))
     s.table([p for p, _v, _u in bd.outer] + ["last ok", "first failed", "edge", "monotone", "changes", "runs"],
             [[fmt(_scalar(v)) for v in pt["outer"].values()] +
              [fmt(pt["last_ok"]), fmt(pt["first_failed"]), fmt(pt["edge"]), "yes" if pt["monotone"] else "**no**",
@@ -457,13 +461,15 @@ def boundary(s, bd, fig):
         s.p("Subset simulation: P_f = %s ± %s (coefficient of variation %s) from %s runs." % (
             fmt(sb["P_f"], 4), fmt(sb["P_f"] * cov, 3) if cov == cov else "–", fmt(cov, 3), fmt(sb["runs"])))
     if bd.drivers:
-        s.p("The parameters that drive failure (the failure indicator's indices of this report, strongest first):")
+        s.p("The parameters that drive failure, strongest first: the outer design's indices of the edge (which "
+            "parameters move the boundary; points failing from the range's start or never drop out) and the "
+            "failure indicator's indices of this report:")
         s.table(["measure", "parameter", "value", "95 % CI"],
                 [[x["method"], x["param"], fmt(x["value"], 3),
                   "" if not x["ci"] else "[%s, %s]" % (fmt(x["ci"][0], 3), fmt(x["ci"][1], 3))] for x in bd.drivers])
     else:
-        s.p("Which parameters drive failure needs a random (Spearman), saltelli (Sobol) or morris design "
-            "with failed runs; this file has none.")
+        s.p("Which parameters drive failure needs points of a saltelli or morris design (their indices of the "
+            "edge), or a random, saltelli or morris design of runs with failures; this file has neither.")
 
 
 # ------------------------------------------------------------- render

@@ -501,15 +501,21 @@ def test_where_it_fails_section(tmp_path, n_outer):
 
 
 def test_where_it_fails_names_the_drivers(tmp_path):
-    """With a Saltelli design beside the boundary the section lists the
-    parameters that drive failure, strongest S_T first, as the Sobol section has them."""
-    h5, d, b = _boundary_file(tmp_path, design="saltelli")
+    """With runs of a random design the section lists the parameters that drive
+    failure by the failure indicator's Spearman ρ, strongest |ρ| first, as the
+    Spearman section has them; /boundary points that are not one Saltelli design
+    (rows of a saltelli file, points of their own) give no edge indices."""
+    h5, d, b = _boundary_file(tmp_path, design="random")
     s = numbers(h5, tmp_path / "r")
     dr = s["failure_drivers"]
-    sf = s["sobol_failure"]["params"]
-    assert [x["param"] for x in dr] == sorted(sf, key=lambda p: -sf[p]["ST"])
-    assert dr[0]["value"] == pytest.approx(sf[dr[0]["param"]]["ST"])
+    sf = s["spearman_failure"]["params"]
+    assert [x["param"] for x in dr] == sorted(sf, key=lambda p: -abs(sf[p]))[:5]
+    assert dr[0]["value"] == pytest.approx(sf[dr[0]["param"]])
     assert "The parameters that drive failure" in open(tmp_path / "r" / "report.md").read()
+    h5, d, b = _boundary_file(tmp_path, design="saltelli")
+    s = numbers(h5, tmp_path / "s")
+    assert "edge_sensitivity" not in s and s["failure_drivers"] == []
+    assert s["skipped"]["sobol"].startswith("a boundary search")
 
 
 def test_first_failed_runs_list_their_parameters(synthetic, tmp_path):
@@ -538,3 +544,33 @@ def test_boundary_layout():
     lay = boundary_layout([("k", k, "1/s"), ("a", ang, "deg"), ("rho", rho, "1/s")])
     assert lay[0] == "series" and lay[1] == 1 and lay[2] == [0, 2] and lay[4] == [(8.0, 1.0), (6.4, 2.1)]
     assert boundary_layout([("a", ang, ""), ("b", np.arange(20.0), ""), ("c", np.arange(20.0) ** 2, "")])[0] == "panels"
+
+
+@pytest.mark.parametrize("design", ["saltelli", "morris"])
+def test_edge_sensitivity_of_the_outer_design(tmp_path, design):
+    """Points of a Saltelli or Morris design with the edge 0.2 + 0.1 u_k + 0.05 u_rho
+    (u: the unit coordinate; mass plays no part). Sobol of a linear additive
+    output: S_T = (0.1², 0.05², 0)/(0.1² + 0.05²) = (0.8, 0.2, 0). Morris: EE = the
+    coefficients exactly, μ* = (0.1, 0.05, 0)."""
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / (design + ".h5")
+    syn.write_results(str(h5), design, seed=6, n_base=1024 if design == "saltelli" else 8)
+    uk = lambda p: (p["control.nngdac.k"] - 4) / 8
+    ur = lambda p: (p["control.nngdac.rho"] - 0.5) / 1.5
+    syn.add_boundary_over_rows(str(h5), lambda p: 0.2 + 0.1 * uk(p) + 0.05 * ur(p))
+    s = numbers(h5, tmp_path / "r")
+    assert s["skipped"].get(design if design == "morris" else "sobol", "").startswith("a boundary search")
+    e = s["edge_sensitivity"]
+    assert e["method"] == ("sobol" if design == "saltelli" else "morris") and e["output"] == "edge"
+    if design == "saltelli":
+        st = {p: v["ST"] for p, v in e["params"].items()}
+        assert st["control.nngdac.k"] == pytest.approx(0.8, abs=0.06)
+        assert st["control.nngdac.rho"] == pytest.approx(0.2, abs=0.06)
+        assert st["plant.load.mass"] == pytest.approx(0.0, abs=1e-12)
+    else:
+        ms = {p: v["mu_star"] for p, v in e["factors"].items()}
+        assert ms["control.nngdac.k"] == pytest.approx(0.1)
+        assert ms["control.nngdac.rho"] == pytest.approx(0.05)
+        assert ms["plant.load.mass"] == pytest.approx(0.0, abs=1e-12)
+    assert s["failure_drivers"][0]["param"] == "control.nngdac.k"
+    assert "move the boundary" in open(tmp_path / "r" / "report.md").read()
