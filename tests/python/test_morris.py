@@ -151,3 +151,30 @@ def test_g_ranking_on_the_cpp_design(tmp_path):
     r = sensitivity.morris_indices(sensitivity.sobol_g(x, a), col("trajectory"), col("step"), col("factor"),
                                    col("direction"), 4 / 6, 8)
     _check_g_order(r["mu_star"][[6, 0, 3, 7, 1, 2, 4, 5]])
+
+
+@pytest.mark.skipif(not BIN, reason="needs SLUNG_BINARY (ctest sets it)")
+def test_morris_sweep_file_is_the_same_for_any_thread_count(tmp_path):
+    """A Morris sweep through `slung run`: r(k+1) rows, the bookkeeping columns
+    with a description, bit-identical /params and /metrics at -j 1 and -j 2."""
+    import h5py
+    spec = {"name": "morris_j", "base_file": os.path.join(SRC, "sweeps", "scenarios", "paper.json"),
+            "base": {"integration": {"t_end": 2.0}},
+            "random": {"method": "morris", "trajectories": 2, "levels": 4, "seed": 3,
+                       "vary": {"plant.load.mass": {"uniform": [0.1, 0.3]}, "control.nngdac.k": {"uniform": [4, 12]}}}}
+    (tmp_path / "m.json").write_text(json.dumps(spec))
+    files = []
+    for j in (1, 2):
+        out = tmp_path / ("m%d.h5" % j)
+        p = subprocess.run([BIN, "run", str(tmp_path / "m.json"), "-o", str(out), "-j", str(j), "-q"],
+                           capture_output=True, text=True, timeout=600)
+        assert p.returncode == 0, p.stderr
+        files.append(h5py.File(out, "r"))
+    a, b = files
+    assert a.attrs["n_runs"] == 2 * 3
+    for g in ("params", "metrics"):
+        for k in (x for x in a[g] if x != "wall_seconds"):  # the documented nondeterministic column
+            x, y = a[g][k][()], b[g][k][()]
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), (g, k)
+    assert "Morris" in a["params/_morris.factor"].attrs["description"]
+    assert list(a["params/_morris.step"][()]) == [0, 1, 2, 0, 1, 2]
