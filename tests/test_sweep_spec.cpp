@@ -782,6 +782,8 @@ TEST(SpecMorris, BadInputNamesPathAndLimit) {
   EXPECT_HAS(err(R"("levels": 5, )"), "even");
   EXPECT_HAS(err(R"("levels": 2000, )"), "at most 1000");
   EXPECT_HAS(err(R"("trajectories": 0, )"), "random.trajectories");
+  EXPECT_HAS(err(R"("trajectories": 1000000000000, )"), "random.trajectories");  // 3e12 rows > 2^40
+  EXPECT_HAS(err(R"("trajectories": 1000000000000, )"), "more than");
   EXPECT_HAS(err(R"("samples": 4, )"), "random.samples");
   EXPECT_HAS(err(R"("groups": {"g": ["plant.bogus"]}, )"), "random.groups.g.0");
   EXPECT_HAS(err(R"("groups": {"g": ["plant.load.mass"], "h": ["plant.load.mass"]}, )"), "already in group");

@@ -753,13 +753,17 @@ void SweepPlan::Impl::parse_random(const nlohmann::json& r, bool have_seed) {
     std::map<std::string, std::size_t> index;  // factor name -> index
     for (const auto& rp : random) {
       const auto gi = group_of.find(rp.param.path);
-      const std::string name = gi == group_of.end() ? rp.param.path : gi->second;
-      const auto [fi, fresh] = index.emplace(name, index.size());
+      const std::string factor = gi == group_of.end() ? rp.param.path : gi->second;
+      const auto [fi, fresh] = index.emplace(factor, index.size());
       (void)fresh;
       for (std::size_t c = 0; c < rp.dist.dims(); ++c) mo.factor_of_dim.push_back(fi->second);
     }
     mo.factors = index.size();
   }
+  if (morris && samples > kMaxRunsHard / ((mo.factors ? mo.factors : dims) + 1))
+    fail("random.trajectories", "r(k+1) = " + std::to_string(samples) + " x " +
+                                    std::to_string((mo.factors ? mo.factors : dims) + 1) + " rows: more than " +
+                                    std::to_string(kMaxRunsHard) + " runs");
   try {
     design.emplace(method, dims, samples, seed, mo);
   } catch (const InputError& e) {
