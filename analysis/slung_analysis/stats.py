@@ -307,6 +307,7 @@ class Status:
     fails: list              # Failed per failed run, in run order
     failed_runs: dict        # {runs, failed, rate, ci95}: of the runs done
     summary: dict = field(default_factory=dict)
+    swept: list = field(default_factory=list)   # (label, values) of the swept parameters
 
 
 def status(d):
@@ -322,7 +323,7 @@ def status(d):
     rate = {"runs": n_done, "failed": n_failed, "rate": n_failed / n_done if n_done else None,
             "ci95": list(clopper_pearson(n_failed, n_done))}
     return Status(r.n_runs, names, counts, n_not_run, causes, fails, rate,
-                  {"status_counts": counts, "failure_causes": causes, "failed_runs": rate})
+                  {"status_counts": counts, "failure_causes": causes, "failed_runs": rate}, list(d.swept))
 
 
 @dataclass
@@ -758,29 +759,75 @@ class Spearman:
     params: list             # numeric swept parameters
     roles: list
     rho: np.ndarray          # [parameter, role]
+    dropped: dict            # role -> {n_used, n_dropped, failed, nonfinite}: runs each column left out
+    failure: np.ndarray      # ρ of each parameter with the failure indicator 1{status not ok} (done runs)
+    n_failure: int           # done runs in the failure column
     summary: dict = field(default_factory=dict)
+
+
+def dropped_runs(r, used):
+    """Why the done runs outside `used` were left out: `failed` (status not
+    ok) or `nonfinite` (ok, but the metric or parameter is NaN/inf)."""
+    out = r.done & ~used
+    return {"n_used": int(np.count_nonzero(used)), "n_dropped": int(np.count_nonzero(out)),
+            "failed": int(np.count_nonzero(out & r.failed)), "nonfinite": int(np.count_nonzero(out & r.ok))}
+
+
+def _spearman_rho(x, y):
+    from scipy.stats import spearmanr
+    if x.size > 2 and np.ptp(x) > 0 and np.ptp(y) > 0:
+        return float(spearmanr(x, y)[0])
+    return np.nan
 
 
 def spearman(d):
     r = d.res
     if "random" not in r.design_kinds():
         return Skip("not_random")
-    from scipy.stats import spearmanr
     num = [(lab, v.astype(float)) for lab, v in d.swept if v.dtype.kind in "fiub"]
     if not num or not d.roles:
         return Skip("no_numeric")
-    out = {}
+    out, dropped = {}, {}
     mat = np.full((len(num), len(d.roles)), np.nan)
     for a, (lab, v) in enumerate(num):
         out[lab] = {}
         for b, (role, (mv, *_r)) in enumerate(d.roles.items()):
             m = r.ok & np.isfinite(mv) & np.isfinite(v)
-            rho = np.nan
-            if m.sum() > 2 and np.ptp(v[m]) > 0 and np.ptp(mv[m]) > 0:
-                rho = float(spearmanr(v[m], mv[m])[0])
-            mat[a, b] = rho
-            out[lab][role] = jnum(rho)
-    return Spearman([lab for lab, _ in num], list(d.roles), mat, {"spearman": out})
+            mat[a, b] = _spearman_rho(v[m], mv[m])
+            out[lab][role] = jnum(mat[a, b])
+    for role, (mv, *_r) in d.roles.items():
+        # the parameters of a random design are finite: one count per metric
+        dropped[role] = dropped_runs(r, r.ok & np.isfinite(mv))
+    fail, fsum = failure_spearman(r, num)
+    summary = {"spearman": out, "spearman_runs": dropped, "spearman_failure": fsum}
+    return Spearman([lab for lab, _ in num], list(d.roles), mat, dropped, fail,
+                    int(np.count_nonzero(r.done)), summary)
+
+
+def failure_spearman(r, num):
+    """Spearman ρ of each numeric swept parameter with the failure indicator
+    1{status not ok} over the runs done: (ρ per parameter, summary entry)."""
+    ind = r.failed.astype(float)
+    fail = np.full(len(num), np.nan)
+    for a, (lab, v) in enumerate(num):
+        m = r.done & np.isfinite(v)
+        fail[a] = _spearman_rho(v[m], ind[m])
+    return fail, {"n_used": int(np.count_nonzero(r.done)), "n_failed": int(np.count_nonzero(r.failed)),
+                  "params": {lab: jnum(fail[a]) for a, (lab, _v) in enumerate(num)}}
+
+
+def per_outer_point(d, ids):
+    """A grid or zip around a Saltelli or Morris design repeats its base samples
+    (trajectories): each (grid point, id) is one of its own. Returns the new
+    ids and the swept columns of the design itself (not the grid's or zip's)."""
+    r = d.res
+    outer_paths = set(r.grid_paths()) | set((r.spec.get("zip") or {}).keys())
+    outer = [v for lab, v in d.swept if lab.split("[")[0] in outer_paths]
+    if outer:
+        keys = {}
+        ids = np.array([keys.setdefault((int(j),) + tuple(np.asarray(v[i]).tolist() for v in outer), len(keys))
+                        for i, j in enumerate(ids)])
+    return ids, [(lab, v) for lab, v in d.swept if lab.split("[")[0] not in outer_paths]
 
 
 def saltelli_param_order(swept, sample, matrix):
@@ -809,7 +856,25 @@ def saltelli_param_order(swept, sample, matrix):
 class Sobol:
     params: list             # parameter of each index, in the estimator's order
     indices: dict            # role -> sensitivity.sobol_indices result
+    failure: dict            # sobol_indices of the failure indicator 1{status not ok}
+    n_base: int              # base samples of the design
+    failure_rho: np.ndarray  # Spearman ρ of each parameter (params order) with the indicator
     summary: dict = field(default_factory=dict)
+
+
+def _sobol_entry(s, params, n_base, why):
+    return {"n_base": n_base, "n_used": s["n_used"], "n_dropped": s["n_dropped"], "dropped_rows": why,
+            "params": {p: {"S1": jnum(s["S1"][i]), "ST": jnum(s["ST"][i]),
+                           "S1_ci": [jnum(x) for x in s["S1_ci"][i]],
+                           "ST_ci": [jnum(x) for x in s["ST_ci"][i]]} for i, p in enumerate(params)}}
+
+
+def _sobol_rows_why(r, v, n_rows):
+    """The rows that make a base sample drop out: non-finite value in a failed
+    run, in an ok run, rows not run, and rows absent from the file (a shard)."""
+    bad = ~np.isfinite(v)
+    return {"failed": int(np.count_nonzero(bad & r.failed)), "ok": int(np.count_nonzero(bad & r.ok)),
+            "not_run": int(np.count_nonzero(~r.done)), "missing": int(n_rows - v.size)}
 
 
 def sobol(d):
@@ -817,30 +882,249 @@ def sobol(d):
     r = d.res
     if "saltelli" not in r.design_kinds():
         return Skip("not_saltelli")
+    if r.boundary() is not None:
+        return Skip("boundary_rows")
     sb = r.saltelli_columns()
     if sb is None:
         return Skip("no_saltelli_columns")
     sample, matrix = sb
-    # a grid or zip around the Saltelli design repeats the base samples:
-    # each (grid point, j) is a base sample of its own
-    outer_paths = set(r.grid_paths()) | set((r.spec.get("zip") or {}).keys())
-    outer = [v for lab, v in d.swept if lab.split("[")[0] in outer_paths]
-    if outer:
-        keys = {}
-        sample = np.array([keys.setdefault((int(j),) + tuple(np.asarray(v[i]).tolist() for v in outer),
-                                           len(keys)) for i, j in enumerate(sample)])
+    sample, inner = per_outer_point(d, sample)
     if len(set(zip(sample.tolist(), matrix.tolist()))) != len(sample):
         return Skip("replicates")
-    inner = [(lab, v) for lab, v in d.swept if lab.split("[")[0] not in outer_paths]
     order = saltelli_param_order(inner, sample, matrix)
     dim = len(order)
     params = [inner[order[i]][0] for i in range(dim)]
+    n_base = int(sample.max()) + 1 if sample.size else 0
     res, out = {}, {}
     for role, (mv, *_r) in d.roles.items():
         fA, fB, fAB = sensitivity.split_saltelli(mv, sample, matrix, dim)
         s = res[role] = sensitivity.sobol_indices(fA, fB, fAB, n_boot=1000, seed=0)
-        out[role] = {"n_used": s["n_used"], "n_dropped": s["n_dropped"], "params": {
-            params[i]: {"S1": jnum(s["S1"][i]), "ST": jnum(s["ST"][i]),
-                        "S1_ci": [jnum(x) for x in s["S1_ci"][i]],
-                        "ST_ci": [jnum(x) for x in s["ST_ci"][i]]} for i in range(dim)}}
-    return Sobol(params, res, {"sobol": out})
+        out[role] = _sobol_entry(s, params, n_base, _sobol_rows_why(r, mv, n_base * (dim + 2)))
+    # which parameters make it fail: the indicator 1{status not ok} of each
+    # run done as the output (NaN for a run not done: its base sample drops)
+    ind = np.where(r.done, r.failed.astype(float), np.nan)
+    fA, fB, fAB = sensitivity.split_saltelli(ind, sample, matrix, dim)
+    fail = sensitivity.sobol_indices(fA, fB, fAB, n_boot=1000, seed=0)
+    rho, fsum = failure_spearman(r, [(p, np.asarray(dict(inner)[p], float)) for p in params])
+    summary = {"sobol": out, "sobol_failure": dict(
+        _sobol_entry(fail, params, n_base, _sobol_rows_why(r, ind, n_base * (dim + 2))),
+        n_failed=int(np.count_nonzero(r.failed)), n_done=int(np.count_nonzero(r.done))),
+        "spearman_failure": fsum}
+    return Sobol(params, res, fail, n_base, rho, summary)
+
+
+@dataclass
+class Morris:
+    factors: list            # name of each factor (a parameter or a group), in the design's order
+    members: list            # the swept columns each factor moves
+    delta: float
+    levels: int
+    trajectories: int
+    indices: dict            # role -> sensitivity.morris_indices result
+    failure: dict            # the same of the failure indicator 1{status not ok}
+    summary: dict = field(default_factory=dict)
+
+
+def morris_factors(inner, traj, step, factor, k, groups):
+    """(name, swept columns moved) of each Morris factor, read off the data: the
+    columns in which a step's run differs from the one before; a group of the
+    spec's random.groups is named by its name."""
+    row_of = {(t, m): i for i, (t, m) in enumerate(zip(traj.tolist(), step.tolist()))}
+    members = [set() for _ in range(k)]
+    for i in np.flatnonzero(factor >= 0):
+        prev = row_of.get((int(traj[i]), int(step[i]) - 1))
+        if prev is None:
+            continue
+        for lab, v in inner:
+            if v[i] != v[prev]:
+                members[factor[i]].add(lab)
+    names = []
+    for f in range(k):
+        paths = {lab.split("[")[0] for lab in members[f]}
+        g = [name for name, ps in groups.items() if paths and paths <= set(ps)]
+        names.append(g[0] if g else " + ".join(sorted(members[f])) or "factor %d" % f)
+    return names, [sorted(m) for m in members]
+
+
+def _morris_entry(m, factors):
+    return {f: {"mu": jnum(m["mu"][i]), "mu_star": jnum(m["mu_star"][i]), "sigma": jnum(m["sigma"][i]),
+                "n_used": int(m["n_used"][i]), "n_dropped": int(m["n_dropped"][i])}
+            for i, f in enumerate(factors)}
+
+
+def morris(d):
+    """Elementary effects of a Morris design (sensitivity.morris_indices)."""
+    import sensitivity  # analysis/sensitivity.py
+    r = d.res
+    if "morris" not in r.design_kinds():
+        return Skip("not_morris")
+    if r.boundary() is not None:
+        return Skip("boundary_rows")
+    cols = r.morris_columns()
+    if cols is None:
+        return Skip("no_morris_columns")
+    traj, step, factor, direction = cols
+    rnd = r.spec.get("random") or {}
+    levels = int(rnd.get("levels", 4))
+    delta = levels / (2.0 * (levels - 1))
+    traj, inner = per_outer_point(d, traj)
+    if len(set(zip(traj.tolist(), step.tolist()))) != len(traj):
+        return Skip("replicates")
+    k = int(factor.max()) + 1 if factor.size else 0
+    names, members = morris_factors(inner, traj, step, factor, k, rnd.get("groups") or {})
+    res, out = {}, {}
+    for role, (mv, *_r) in d.roles.items():
+        res[role] = sensitivity.morris_indices(mv, traj, step, factor, direction, delta, k)
+        out[role] = _morris_entry(res[role], names)
+    ind = np.where(r.done, r.failed.astype(float), np.nan)
+    fail = sensitivity.morris_indices(ind, traj, step, factor, direction, delta, k)
+    n_traj = len(set(traj.tolist()))
+    summary = {"morris": {"levels": levels, "delta": delta, "trajectories": n_traj, "factors": names,
+                          "members": dict(zip(names, members)), "metrics": out,
+                          "failure": {"n_failed": int(np.count_nonzero(r.failed)),
+                                      "n_done": int(np.count_nonzero(r.done)),
+                                      "factors": _morris_entry(fail, names)}}}
+    return Morris(names, members, delta, levels, n_traj, res, fail, summary)
+
+
+@dataclass
+class Boundary:
+    axis: str
+    axis_units: str
+    fails: str
+    attrs: dict              # tolerance, range_lo, range_hi, scan_points, n_points, n_nonmonotone
+    outer: list              # (path, values, units) per outer parameter
+    last_ok: np.ndarray
+    first_failed: np.ndarray
+    edge: np.ndarray
+    monotone: np.ndarray
+    changes: np.ndarray
+    runs: np.ndarray
+    brackets: dict           # point, lo, hi, direction
+    rate: dict               # the status section's failure rate of the runs done
+    subset: object           # {P_f, cov, runs} or None
+    drivers: list            # {method, param, value, ci} from the failure-indicator indices
+    summary: dict = field(default_factory=dict)
+
+
+def failure_drivers(summary, top=5):
+    """The parameters that make runs fail, from the failure-indicator indices the
+    report computed (summary entries sobol_failure, morris, spearman_failure),
+    strongest first: ST, μ*, |ρ|."""
+    out = []
+    sf = summary.get("sobol_failure")
+    if sf and sf.get("n_failed"):
+        ps = sorted(sf["params"].items(), key=lambda kv: -(kv[1]["ST"] if kv[1]["ST"] is not None else -1))
+        out += [{"method": "Sobol total index S_T of 1{failed}", "param": p, "value": v["ST"], "ci": v["ST_ci"]}
+                for p, v in ps[:top]]
+    mo = summary.get("morris")
+    if mo and mo["failure"]["n_failed"]:
+        fs = sorted(mo["failure"]["factors"].items(), key=lambda kv: -(kv[1]["mu_star"] or 0))
+        out += [{"method": "Morris μ* of 1{failed}", "param": p, "value": v["mu_star"], "ci": None}
+                for p, v in fs[:top]]
+    sp = summary.get("spearman_failure")
+    if sp and sp.get("n_failed") and not sf:
+        ps = sorted(sp["params"].items(), key=lambda kv: -abs(kv[1] or 0))
+        out += [{"method": "Spearman ρ with 1{failed}", "param": p, "value": v, "ci": None} for p, v in ps[:top]]
+    return out
+
+
+def edge_sensitivity(d, b, top=5):
+    """Which outer parameters move the boundary: when the points are a Saltelli
+    or Morris design, its indices with the edge as the output (a point whose
+    edge is NaN, failing from the range's start or never, drops out). The
+    points' design columns are those of their rows (/boundary/rows/point)."""
+    import sensitivity
+    r = d.res
+    rows = b["rows"]
+    kinds = r.design_kinds()
+    if not rows or "point" not in rows or not ({"saltelli", "morris"} & kinds):
+        return None
+    n = b["edge"].size
+    pt = np.asarray(rows["point"], np.int64)
+    first = np.full(n, -1)
+    for i in range(pt.size - 1, -1, -1):
+        if 0 <= pt[i] < n:
+            first[pt[i]] = i
+    if (first < 0).any():
+        return None
+    y = b["edge"]
+    axis = b["axis"]
+    swept = [(lab, v[first]) for lab, v in d.swept if lab.split("[")[0] != axis]
+    sub = Data(r, swept, {}, [], None, None, False)
+    unit = b["axis_units"]
+    if "saltelli" in kinds and r.saltelli_columns() is not None:
+        sample, block = (c[first] for c in r.saltelli_columns())
+        sample, inner = per_outer_point(sub, sample)
+        if len(set(zip(sample.tolist(), block.tolist()))) != n or int(block.max()) - 1 > len(inner):
+            return None  # the points are not one Saltelli design
+        order = saltelli_param_order(inner, sample, block)
+        params = [inner[order[i]][0] for i in range(len(order))]
+        fA, fB, fAB = sensitivity.split_saltelli(y, sample, block, len(order))
+        s = sensitivity.sobol_indices(fA, fB, fAB, n_boot=1000, seed=0)
+        n_base = int(sample.max()) + 1 if sample.size else 0
+        entry = dict(_sobol_entry(s, params, n_base, {"nan_edge": int(np.count_nonzero(~np.isfinite(y)))}),
+                     method="sobol", output="edge", units=unit)
+        ps = sorted(entry["params"].items(), key=lambda kv: -(kv[1]["ST"] if kv[1]["ST"] is not None else -1))
+        drivers = [{"method": "Sobol total index S_T of the edge", "param": p, "value": v["ST"], "ci": v["ST_ci"]}
+                   for p, v in ps[:top]]
+        return {"summary": entry, "drivers": drivers}
+    cols = r.morris_columns()
+    if cols is None:
+        return None
+    traj, step, factor, direction = (c[first] for c in cols)
+    traj, inner = per_outer_point(sub, traj)
+    if len(set(zip(traj.tolist(), step.tolist()))) != n:
+        return None  # the points are not one Morris design
+    rnd = r.spec.get("random") or {}
+    levels = int(rnd.get("levels", 4))
+    delta = levels / (2.0 * (levels - 1))
+    k = int(factor.max()) + 1 if factor.size else 0
+    names, _members = morris_factors(inner, traj, step, factor, k, rnd.get("groups") or {})
+    m = sensitivity.morris_indices(y, traj, step, factor, direction, delta, k)
+    entry = {"method": "morris", "output": "edge", "units": unit, "levels": levels, "delta": delta,
+             "factors": _morris_entry(m, names)}
+    fs = sorted(entry["factors"].items(), key=lambda kv: -(kv[1]["mu_star"] or 0))
+    drivers = [{"method": "Morris μ* of the edge (%s per unit coordinate)" % (unit or "axis units"),
+                "param": p, "value": v["mu_star"], "ci": None} for p, v in fs[:top]]
+    return {"summary": entry, "drivers": drivers}
+
+
+def boundary(d, summary):
+    """The boundary scan's /boundary group (results.read_boundary): per outer
+    point the bracket of the first failure along the axis."""
+    r = d.res
+    b = r.boundary()
+    if b is None:
+        return Skip("no_boundary")
+    n = b["edge"].size
+    outer = b["outer"]
+    points = []
+    for i in range(n):
+        points.append({"point": i, "outer": {p: pyval(v[i]) for p, v, _u in outer},
+                       "last_ok": jnum(b["last_ok"][i]), "first_failed": jnum(b["first_failed"][i]),
+                       "edge": jnum(b["edge"][i]), "monotone": bool(b["monotone"][i]),
+                       "changes": jnum(b["changes"][i]), "runs": jnum(b["runs"][i])})
+    attrs = {k: b[k] for k in ("tolerance", "range_lo", "range_hi", "scan_points", "scan_step", "n_points",
+                               "n_nonmonotone", "rounds", "max_runs", "dense_grid_runs")}
+    fin = b["edge"][np.isfinite(b["edge"])]
+    fr = summary.get("failed_runs") or status(d).failed_runs
+    sub = r.subset()
+    info = {"axis": b["axis"], "axis_units": b["axis_units"], "fails": b["fails"],
+            **{k: jnum(v) for k, v in attrs.items()},
+            "n_points": n, "n_nonmonotone": int(np.count_nonzero(~b["monotone"])),
+            "n_fail_at_start": int(np.count_nonzero(~np.isfinite(b["last_ok"]) & np.isfinite(b["first_failed"]))),
+            "n_no_failure": int(np.count_nonzero(~np.isfinite(b["first_failed"]))),
+            "edge_min": jnum(fin.min()) if fin.size else None, "edge_max": jnum(fin.max()) if fin.size else None,
+            "n_brackets": int(b["brackets"]["point"].size), "outer": [p for p, _v, _u in outer],
+            "runs": int(np.nansum(b["runs"])) if np.isfinite(b["runs"]).any() else None,
+            "points": points}
+    edge_idx = edge_sensitivity(d, b)
+    drivers = (edge_idx["drivers"] if edge_idx else []) + failure_drivers(summary)
+    out = {"boundary": info, "failure_drivers": drivers}
+    if edge_idx:
+        out["edge_sensitivity"] = edge_idx["summary"]
+    if sub is not None:
+        out["subset"] = {k: jnum(v) for k, v in sub.items()}
+    return Boundary(b["axis"], b["axis_units"], b["fails"], attrs, outer, b["last_ok"], b["first_failed"],
+                    b["edge"], b["monotone"], b["changes"], b["runs"], b["brackets"], fr, sub, drivers, out)

@@ -72,10 +72,15 @@ TRAJ_UNITS = {"t": "s", "p_uav": "m", "v_uav": "m/s", "euler": "rad", "euler_cmd
               "p_load": "m", "tension": "N", "p_ref": "m"}
 
 
-def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16):
+def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16, fails=None, groups=None):
     """Write a synthetic results file. design: "sim" (1 run with obstacle),
     "grid" (k × rho × replicates 2), "grid3" (k × rho × delta), "random" (LHS-like over inertia scale,
-    load mass and the obstacle centre), "saltelli" (n_base·(d+2) runs).
+    load mass and the obstacle centre), "saltelli" (n_base·(d+2) runs), "morris" (n_base
+    trajectories of k + 1 runs over k, rho and the mass, p = 4 levels; Morris 1991).
+    fails: None, or a function of the params dict giving the runs that fail (status
+    `diverged`; every other run ok) in place of the built-in rules, for a failure
+    set whose sensitivity indices are known. groups: morris only, {name: [paths]}
+    moved together (Campolongo et al. 2007), the spec's `random.groups`.
     Returns a dict with what was written (for tests)."""
     rng = np.random.default_rng(seed)
     spec = {"name": "synthetic_" + design, "base": {}}
@@ -149,6 +154,39 @@ def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16):
         params["_saltelli.block"] = np.array(matrix, dtype=np.int64)
         params["obstacles.0.center"] = np.tile([8.2, 7.4, 9.0], (n, 1))
         varied = list(names) + ["_saltelli.sample", "_saltelli.block"]
+    elif design == "morris":
+        d, p = 3, 4
+        names = ["control.nngdac.k", "control.nngdac.rho", "plant.load.mass"]
+        lo, hi = np.array([4.0, 0.5, 0.05]), np.array([12.0, 2.0, 0.4])
+        spec["random"] = {"trajectories": n_base, "levels": p, "method": "morris", "seed": 3, "vary": {
+            q: {"uniform": [float(a), float(b)]} for q, a, b in zip(names, lo, hi)}}
+        delta = p / (2.0 * (p - 1))
+        # factor of each dimension: its group, else its own; in order of first dimension
+        fname = [next((g for g, ps in (groups or {}).items() if q in ps), q) for q in names]
+        order = list(dict.fromkeys(fname))
+        fac = np.array([order.index(g) for g in fname])
+        if groups:
+            spec["random"]["groups"] = groups
+        rows, book = [], []
+        for t in range(n_base):  # Morris (1991): base on the lower levels, a random order and directions
+            x = rng.integers(0, p // 2, d) / (p - 1.0)
+            sign = rng.choice([-1.0, 1.0], d)
+            x = np.where(sign > 0, x, x + delta)
+            rows.append(x.copy())
+            book.append((t, 0, -1, 0))
+            for m, f in enumerate(rng.permutation(len(order))):
+                dims = np.flatnonzero(fac == f)
+                x[dims] += sign[dims] * delta
+                rows.append(x.copy())
+                book.append((t, m + 1, int(f), int(sign[dims[0]])))
+        X = lo + (hi - lo) * np.array(rows)
+        n = len(X)
+        for i, q in enumerate(names):
+            params[q] = X[:, i]
+        for i, key in enumerate(("trajectory", "step", "factor", "direction")):
+            params["_morris." + key] = np.array([b[i] for b in book], dtype=np.int64)
+        params["obstacles.0.center"] = np.tile([8.2, 7.4, 9.0], (n, 1))
+        varied = list(names) + ["_morris.trajectory", "_morris.step", "_morris.factor", "_morris.direction"]
     else:
         raise ValueError(design)
     params.setdefault("plant.inertia_scale", np.ones(n))
@@ -177,6 +215,8 @@ def write_results(path, design="grid", seed=0, trajectory_runs=(0,), n_base=16):
         status[n - 1] = 2  # one collided replicate in the (12, 2) cell
     if design == "grid3":
         status[(k < 5) & (rho < 0.75) & (params["control.nngdac.delta"] > 1)] = 2
+    if fails is not None:
+        status = np.where(fails(params), 1, 0).astype(np.int8)
     noise = lambda s: 1 + s * rng.standard_normal(n)
     track = 0.08 / (k * rho) * (1 + m) * inert * noise(0.1)
     ab_obs = np.linalg.norm(obs - [8.2, 7.4, 9.0], axis=1)
@@ -301,3 +341,114 @@ def add_tune(path, variables=("control.nngdac.k", "control.nngdac.rho", "control
         for v in variables:
             t["x/" + v] = x[v]
         t["constraints/0"] = fr
+
+
+def boundary_edge(k, rho=None):
+    """The synthetic boundary: the load mass (kg) at which runs start to fail."""
+    return 0.2 + 0.02 * (np.asarray(k, float) - 4.0) + (0.0 if rho is None else 0.05 * (np.asarray(rho, float) - 0.5))
+
+
+def add_boundary(path, n_outer=1, tolerance=0.005, subset=None):
+    """Adds a `/boundary` group (a boundary scan along plant.load.mass over the
+    outer parameters k, or k × rho) to a synthetic file, in the format the C++
+    tool writes (docs/FILE_FORMAT.md). Point 0 fails at the first scan point
+    (last_ok NaN), the last point never fails (first_failed NaN), point 2 is
+    non-monotone (ok → failed → ok → failed). subset: (P_f, cov, runs) for a
+    `/subset` group. Returns what was written."""
+    ks = np.array([4.0, 6.0, 8.0, 10.0, 12.0])
+    if n_outer == 1:
+        outer = {"control.nngdac.k": ks}
+        edge = boundary_edge(ks)
+    else:
+        kk, rr = np.meshgrid(ks, [0.5, 1.0, 2.0], indexing="ij")
+        outer = {"control.nngdac.k": kk.ravel(), "control.nngdac.rho": rr.ravel()}
+        edge = boundary_edge(kk.ravel(), rr.ravel())
+    n = edge.size
+    lo_r, hi_r = 0.05, 0.6
+    last_ok = edge - 0.4 * tolerance
+    first = edge + 0.6 * tolerance
+    last_ok[0], first[0] = np.nan, lo_r
+    last_ok[-1], first[-1] = hi_r, np.nan
+    mono = np.ones(n, np.int64)
+    changes = np.ones(n, np.int64)
+    changes[0] = 0  # failed from the first scan point on: no change, no bracket
+    changes[-1] = 0
+    mono[2], changes[2] = 0, 3
+    br = {"point": [], "lo": [], "hi": [], "direction": []}
+    for i in range(n):
+        if i in (0, n - 1):
+            continue
+        br["point"].append(i), br["lo"].append(last_ok[i]), br["hi"].append(first[i]), br["direction"].append(1)
+        if i == 2:  # back to ok 0.05 kg later, failing again 0.05 kg after that
+            for step, dr in ((0.05, -1), (0.10, 1)):
+                br["point"].append(i), br["lo"].append(last_ok[i] + step)
+                br["hi"].append(first[i] + step), br["direction"].append(dr)
+    runs = np.full(n, 12 + 7, np.int64)
+    edge_w = np.where(np.isfinite(last_ok) & np.isfinite(first), 0.5 * (last_ok + first), np.nan)
+    with h5py.File(path, "a") as f:
+        g = f.create_group("boundary")
+        for k, v in {"axis": "plant.load.mass", "axis_units": "kg", "fails": "status not ok"}.items():
+            g.attrs[k] = v
+        for k, v in {"tolerance": tolerance, "range_lo": lo_r, "range_hi": hi_r, "scan_points": 12.0,
+                     "scan_step": (hi_r - lo_r) / 11, "n_points": float(n),
+                     "n_nonmonotone": float(np.count_nonzero(mono == 0)), "rounds": 5.0,
+                     "max_runs": float(n * 40), "dense_grid_runs": float(n * 111)}.items():
+            g.attrs[k] = v
+
+        def put(grp, name, data, units, desc):
+            ds = grp.create_dataset(name, data=data)
+            ds.attrs["units"] = units
+            ds.attrs["description"] = desc
+
+        put(g, "last_ok", last_ok, "kg", "axis value of the last ok run before the first failure")
+        put(g, "first_failed", first, "kg", "axis value of the first failed run")
+        put(g, "edge", edge_w, "kg", "(last_ok + first_failed)/2")
+        put(g, "monotone", mono, "1", "1: at most one change ok -> failed and none back")
+        put(g, "changes", changes, "1", "status changes along the scan")
+        put(g, "runs", runs, "1", "runs this point took")
+        go = g.create_group("outer")
+        for p, v in outer.items():
+            put(go, p, v, PARAM_UNITS.get(p, ""), "the point's value of " + p)
+        gb = g.create_group("brackets")
+        put(gb, "point", np.array(br["point"], np.int64), "1", "outer point")
+        put(gb, "lo", np.array(br["lo"]), "kg", "axis value below the change")
+        put(gb, "hi", np.array(br["hi"]), "kg", "axis value above the change")
+        put(gb, "direction", np.array(br["direction"], np.int64), "1", "+1 ok -> failed, -1 failed -> ok")
+        nr = int(f.attrs["n_runs"])
+        gr = g.create_group("rows")
+        put(gr, "point", np.arange(nr, dtype=np.int64) % n, "1", "outer point of the row")
+        put(gr, "stage", (np.arange(nr) % 3 == 2).astype(np.int64), "1", "0 scan, 1 bisection")
+        put(gr, "value", np.linspace(lo_r, hi_r, nr), "kg", "the row's axis value")
+        if subset is not None:
+            gs = f.create_group("subset")
+            gs.attrs["P_f"], gs.attrs["cov"], gs.attrs["runs"] = (float(x) for x in subset)
+    return {"outer": outer, "last_ok": last_ok, "first_failed": first, "edge": edge_w, "monotone": mono,
+            "changes": changes, "brackets": br, "n": n}
+
+
+def add_boundary_over_rows(path, edge_fn, tolerance=0.005):
+    """A `/boundary` group with one outer point per row of a synthetic file (a
+    Saltelli or Morris design of points, each row standing for its point's
+    scan), the edge edge_fn(params) of the row's parameters (kg)."""
+    with h5py.File(path, "a") as f:
+        varied = [p for p in json.loads(f.attrs["varied_params"]) if not p.startswith("_")]
+        params = {p: f["params/" + p][()] for p in varied}
+        edge = np.asarray(edge_fn(params), float)
+        n = edge.size
+        g = f.create_group("boundary")
+        g.attrs["axis"], g.attrs["axis_units"], g.attrs["fails"] = "plant.load.height", "m", "status not ok"
+        for k, v in {"tolerance": tolerance, "range_lo": 0.0, "range_hi": 1.0, "scan_points": 11.0,
+                     "n_points": float(n), "n_nonmonotone": 0.0}.items():
+            g.attrs[k] = v
+        cols = {"last_ok": edge - tolerance / 2, "first_failed": edge + tolerance / 2, "edge": edge,
+                "monotone": np.ones(n, np.int64), "changes": np.ones(n, np.int64), "runs": np.full(n, 1)}
+        for k, v in cols.items():
+            ds = g.create_dataset(k, data=v)
+            ds.attrs["units"], ds.attrs["description"] = "", k
+        for p in varied:
+            g.create_dataset("outer/" + p, data=params[p]).attrs["units"] = PARAM_UNITS.get(p, "")
+        for k in ("point", "lo", "hi", "direction"):
+            g.create_dataset("brackets/" + k, data=np.zeros(0))
+        g.create_dataset("rows/point", data=np.arange(n, dtype=np.int64))
+        g.create_dataset("rows/stage", data=np.zeros(n, np.int64))
+    return edge

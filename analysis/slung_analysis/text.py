@@ -10,6 +10,8 @@ import os
 import re
 import struct
 
+import numpy as np
+
 from . import columns
 from .stats import fmt
 
@@ -48,6 +50,11 @@ SKIPS = {
     "not_random": "not a random (monte_carlo / lhs / sobol / halton) design",
     "no_numeric": "no numeric swept parameter or no main metric",
     "not_saltelli": "not a saltelli design",
+    "not_morris": "not a morris design",
+    "no_boundary": "the file has no /boundary group (not a boundary scan)",
+    "boundary_rows": "a boundary search's rows are its scan and bisection runs, not one run per design row; "
+                     "\"Where it fails\" gives the design's indices of the edge",
+    "no_morris_columns": "the file lacks /params/_morris.trajectory, .step, .factor and .direction",
     "no_saltelli_columns": "the file lacks /params/_saltelli.sample and /params/_saltelli.block",
     "replicates": "some (base sample, block) pairs occur more than once (replicates?); "
                   "the estimators need one run each",
@@ -125,8 +132,19 @@ def status(s, st, fig, top):
         s.table(["failure kind", "runs", "share of all runs"],
                 [[c, n, _share(n, st.n_runs)] for c, n in sorted(st.causes.items(), key=lambda kv: -kv[1])])
     if st.fails:
-        s.p("First failed runs (run, kind, message):")
-        s.table(["run", "kind", "message"], [[f.run, f.cause, f.message] for f in st.fails[:top]])
+        s.p("First failed runs (run, kind, its swept parameters, message):")
+        s.table(["run", "kind"] + [lab for lab, _v in st.swept] + ["message"],
+                [[f.run, f.cause] + [fmt(_scalar(v[f.run])) for _lab, v in st.swept] + [f.message]
+                 for f in st.fails[:top]])
+
+
+def _scalar(v):
+    """A parameter's value as a table cell: a number, else its text."""
+    v = v.decode() if isinstance(v, bytes) else v
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return v
 
 
 def _interval(ci):
@@ -290,19 +308,168 @@ def spearman(s, sp, fig):
     s.table(["parameter"] + sp.roles,
             [[lab] + [fmt(sp.rho[a, b], 2) for b in range(len(sp.roles))] for a, lab in enumerate(sp.params)])
     s.fig(fig, "Spearman rank correlations.")
+    s.p("Runs each column left out: the failed ones (status not ok) and the ok ones whose "
+        "metric is not finite.")
+    s.table(["metric", "runs used", "dropped", "of them failed", "of them ok, metric not finite"],
+            [[role, v["n_used"], v["n_dropped"], v["failed"], v["nonfinite"]] for role, v in sp.dropped.items()])
+    failure_spearman(s, sp.params, sp.failure, sp.summary["spearman_failure"])
 
 
-def sobol(s, sb, fig):
-    s.p("First-order (Saltelli 2010) and total (Jansen) indices with 95 % bootstrap intervals "
-        "over the base samples; base samples with a failed run are dropped.")
+def failure_spearman(s, params, rho, fs):
+    """Which parameters make it fail, by rank correlation with the indicator."""
+    if not fs["n_failed"]:
+        s.p("No run failed (0 of %d): the failure indicator is constant and has no correlation." % fs["n_used"])
+        return
+    s.p("Which parameters make it fail: Spearman ρ of each parameter with the failure indicator "
+        "1{status not ok} over the %d runs done (%d failed; ρ > 0: failures grow with the "
+        "parameter)." % (fs["n_used"], fs["n_failed"]))
+    s.table(["parameter", "ρ with failure"], [[p, fmt(rho[a], 2)] for a, p in enumerate(params)])
+
+
+def _dropped_words(d_):
+    w = d_["dropped_rows"]
+    parts = ["%d in failed runs" % w["failed"], "%d in ok runs" % w["ok"]]
+    if w["not_run"]:
+        parts.append("%d not run" % w["not_run"])
+    if w["missing"]:
+        parts.append("%d absent from the file" % w["missing"])
+    return "; rows without a finite value: " + ", ".join(parts)
+
+
+def sobol(s, sb, fig, fig_failure):
+    s.p("First-order (Saltelli 2010) and total (Jansen) indices with 95 %% bootstrap intervals "
+        "over the base samples. A base sample j is dropped when any of its d + 2 rows (A_j, B_j, "
+        "AB_j^(1..d)) has no finite value; a failed run keeps the metrics gathered until it failed "
+        "(MODEL.md §7) and counts where they are finite. Of %d base samples:" % sb.n_base)
+    s.table(["metric", "N used", "N dropped", "why (rows)"],
+            [[role, d_["n_used"], d_["n_dropped"], _dropped_words(d_)[2:]]
+             for role, d_ in sb.summary["sobol"].items()])
     s.fig(fig, "Sobol indices per metric.")
     rows = []
     for role, d_ in sb.summary["sobol"].items():
         for p, v in d_["params"].items():
-            rows.append([role, p, fmt(v["S1"], 3), "[%s, %s]" % (fmt(v["S1_ci"][0], 3), fmt(v["S1_ci"][1], 3)),
-                         fmt(v["ST"], 3), "[%s, %s]" % (fmt(v["ST_ci"][0], 3), fmt(v["ST_ci"][1], 3)),
-                         d_["n_used"], d_["n_dropped"]])
+            rows.append([role, p] + _sobol_cells(v) + [d_["n_used"], d_["n_dropped"]])
     s.table(["metric", "parameter", "S1", "S1 95 % CI", "ST", "ST 95 % CI", "N used", "N dropped"], rows)
+    fs = sb.summary["sobol_failure"]
+    if not fs["n_failed"]:
+        s.p("No run failed: the failure indicator is constant, it has no Sobol index.")
+        return
+    s.p("Which parameters make it fail: first-order and total indices of the failure indicator "
+        "1{status not ok} (%d of %d runs failed), the same estimators and bootstrap; S_Ti is the "
+        "share of the indicator's variance that goes away when parameter i is known with the "
+        "others, S_i with it alone. N = %d base samples used, %d dropped%s." % (
+            fs["n_failed"], fs["n_done"], fs["n_used"], fs["n_dropped"], _dropped_words(fs) if fs["n_dropped"] else ""))
+    s.fig(fig_failure, "Sobol indices of the failure indicator.")
+    s.table(["parameter", "S1", "S1 95 % CI", "ST", "ST 95 % CI", "ρ with failure"],
+            [[p] + _sobol_cells(v) + [fmt(sb.failure_rho[i], 2)] for i, (p, v) in enumerate(fs["params"].items())])
+
+
+def _sobol_cells(v):
+    return [fmt(v["S1"], 3), "[%s, %s]" % (fmt(v["S1_ci"][0], 3), fmt(v["S1_ci"][1], 3)),
+            fmt(v["ST"], 3), "[%s, %s]" % (fmt(v["ST_ci"][0], 3), fmt(v["ST_ci"][1], 3))]
+
+
+def morris(s, mo, fig):
+    s.p("Elementary effects (Morris 1991) of %d trajectories, p = %d levels, Δ = %s of each unit "
+        "coordinate: EE = ±(f(after) − f(before))/Δ of the one factor a step moves; μ* = mean |EE| "
+        "(Campolongo, Cariboni & Saltelli 2007) ranks the factors, σ large against μ* marks a "
+        "non-linear or interacting one. EE are in the output's unit per unit coordinate (the "
+        "parameter's whole range maps to 1). An effect whose two runs do not both have a finite "
+        "value is dropped; a failed run keeps its metrics so far and counts where they are finite."
+        % (mo.trajectories, mo.levels, fmt(mo.delta, 3)))
+    if any(len(m) > 1 for m in mo.members):
+        s.table(["factor (group)", "swept parameters it moves"],
+                [[f, ", ".join(m)] for f, m in zip(mo.factors, mo.members) if len(m) > 1])
+        s.p("A group's dimensions move in their own directions: its μ and σ mix signs; read μ* only.")
+    fs = mo.summary["morris"]["failure"]
+    if fs["n_failed"]:
+        s.p("Which parameters make it fail: the elementary effects of the failure indicator "
+            "1{status not ok} (%d of %d runs failed), ranked by μ* (the share of steps of a "
+            "factor that switch a run between ok and failed, over Δ)." % (fs["n_failed"], fs["n_done"]))
+        rows = sorted(fs["factors"].items(), key=lambda kv: -(kv[1]["mu_star"] or 0))
+        s.table(["factor", "μ*", "μ", "σ", "effects", "dropped"],
+                [[f, fmt(v["mu_star"], 3), fmt(v["mu"], 3), fmt(v["sigma"], 3), v["n_used"], v["n_dropped"]]
+                 for f, v in rows])
+    else:
+        s.p("No run failed: the failure indicator has no elementary effect.")
+    s.fig(fig, "μ* against σ per output; dashed: σ = μ*.")
+    rows = []
+    for role, ent in mo.summary["morris"]["metrics"].items():
+        for f, v in ent.items():
+            rows.append([role, f, fmt(v["mu_star"], 3), fmt(v["mu"], 3), fmt(v["sigma"], 3), v["n_used"],
+                         v["n_dropped"]])
+    s.table(["metric", "factor", "μ*", "μ", "σ", "effects", "dropped"], rows)
+
+
+def boundary(s, bd, fig):
+    info = bd.summary["boundary"]
+    unit = " " + bd.axis_units if bd.axis_units else ""
+    s.p("A boundary scan along `%s` over [%s, %s]%s (%s scan points, then bisection to a tolerance of "
+        "%s%s): a run fails when %s. Per outer point the bracket of its first failure: the last ok "
+        "run before it and the first failed run; the edge is their midpoint." % (
+            bd.axis, fmt(bd.attrs["range_lo"]), fmt(bd.attrs["range_hi"]), unit, fmt(bd.attrs["scan_points"]),
+            fmt(bd.attrs["tolerance"]), unit, bd.fails or "its status is not ok"))
+    n = info["n_points"]
+    words = ["%d outer points" % n]
+    if info["edge_min"] is not None:
+        words.append("edge from %s to %s%s" % (fmt(info["edge_min"]), fmt(info["edge_max"]), unit))
+    if info["n_fail_at_start"]:
+        words.append("failing from the first scan point (the boundary is below the range): %d"
+                     % info["n_fail_at_start"])
+    if info["n_no_failure"]:
+        words.append("never failing in the range (the boundary is above it): %d" % info["n_no_failure"])
+    if info["n_nonmonotone"]:
+        words.append("non-monotone (the status changes back to ok along the scan: every bracket is drawn and "
+                     "listed; the first is the edge): %d" % info["n_nonmonotone"])
+    s.p("; ".join(words) + ".")
+    if info["runs"] is not None:
+        cost = "The search took %d runs" % info["runs"]
+        if np.isfinite(bd.attrs["rounds"]):
+            cost += " in %d rounds" % int(bd.attrs["rounds"])
+        if np.isfinite(bd.attrs["dense_grid_runs"]):
+            cost += "; a grid of the tolerance's resolution over the range would take %d" % int(
+                bd.attrs["dense_grid_runs"])
+        if np.isfinite(bd.attrs["scan_step"]):
+            cost += ". The scan step, %s%s, is its resolution: a failure between two ok scan values closer " \
+                    "than that is not seen" % (fmt(bd.attrs["scan_step"]), unit)
+        s.p(cost + ".")
+    if fig is not None:
+        nonmono = bool((~bd.monotone).any())
+        s.fig(fig, "The %s at failure per outer point: dot = edge, bar = bracket [last ok, first failed]%s."
+              % (bd.axis, ("; colour = edge" + (", red frame = non-monotone" if nonmono else "")) if len(bd.outer) == 2
+                 else ("; hollow = non-monotone (its brackets beside it: red ok → failed, green failed → ok)"
+                       if nonmono else "")))
+    s.table([p for p, _v, _u in bd.outer] + ["last ok", "first failed", "edge", "monotone", "changes", "runs"],
+            [[fmt(_scalar(v)) for v in pt["outer"].values()] +
+             [fmt(pt["last_ok"]), fmt(pt["first_failed"]), fmt(pt["edge"]), "yes" if pt["monotone"] else "**no**",
+              fmt(pt["changes"]), fmt(pt["runs"])] for pt in info["points"]])
+    br = bd.brackets
+    nm = [i for i in range(n) if not bd.monotone[i]]
+    if nm and br["point"].size:
+        rows = [[int(p), fmt(a), fmt(b_), "ok → failed" if dr > 0 else "failed → ok"]
+                for p, a, b_, dr in zip(br["point"], br["lo"], br["hi"], br["direction"]) if int(p) in nm]
+        s.p("Every status change of the non-monotone points (bracket after bisection):")
+        s.table(["point", "lo", "hi", "change"], rows)
+    fr = bd.rate
+    if fr["runs"]:
+        s.p("Failure rate of the runs done: %d of %d = %s; %s. The scan and bisection choose their runs, so "
+            "this is a rate of this sweep's runs, not a failure probability of the outer parameters' "
+            "distribution." % (fr["failed"], fr["runs"], fmt(fr["rate"], 4), _interval_words(fr["ci95"])))
+    if bd.subset is not None:
+        sb = bd.subset
+        cov = sb["cov"]
+        s.p("Subset simulation: P_f = %s ± %s (coefficient of variation %s) from %s runs." % (
+            fmt(sb["P_f"], 4), fmt(sb["P_f"] * cov, 3) if cov == cov else "–", fmt(cov, 3), fmt(sb["runs"])))
+    if bd.drivers:
+        s.p("The parameters that drive failure, strongest first: the outer design's indices of the edge (which "
+            "parameters move the boundary; points failing from the range's start or never drop out) and the "
+            "failure indicator's indices of this report:")
+        s.table(["measure", "parameter", "value", "95 % CI"],
+                [[x["method"], x["param"], fmt(x["value"], 3),
+                  "" if not x["ci"] else "[%s, %s]" % (fmt(x["ci"][0], 3), fmt(x["ci"][1], 3))] for x in bd.drivers])
+    else:
+        s.p("Which parameters drive failure needs points of a saltelli or morris design (their indices of the "
+            "edge), or a random, saltelli or morris design of runs with failures; this file has neither.")
 
 
 # ------------------------------------------------------------- render

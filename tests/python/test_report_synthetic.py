@@ -41,7 +41,7 @@ def test_grid_report_numbers(synthetic, tmp_path):
     check_files(tmp_path, s)
     d = check_numbers(synthetic["grid"], s)
     assert s["uub"]["n_violations"] == 2  # the synthetic file has two, by construction
-    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol"}
+    assert set(s["skipped"]) == {"obstacle", "spearman", "sobol", "morris", "boundary"}
     gm = s["gain_map"]
     assert gm["axes"] == ["control.nngdac.k", "control.nngdac.rho"]
     # medians per cell equal the medians computed directly
@@ -333,3 +333,244 @@ def test_uub_conditions_met_without_a_network_are_called_vacuous(synthetic, tmp_
     s = numbers(h5, tmp_path / "report")
     assert s["uub_hold_without_network"] == int(np.count_nonzero(hold))
     assert "have no network" in (tmp_path / "report" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("rule", ["k", "k_or_rho"])
+def test_failure_indicator_sobol_end_to_end(rule, tmp_path):
+    """A synthetic Saltelli file whose runs fail by a rule with known indicator
+    indices (tests/python/test_sobol.py derives them), through the report's summary.json.
+    k ~ U(4, 12), rho ~ U(0.5, 2), mass ~ U(0.05, 0.4): k > 8 is u1 > 1/2, rho > 1.25 is u2 > 1/2.
+    1{u1 > 1/2}: S = ST = (1, 0, 0). 1{u1 > 1/2 or u2 > 1/2}: S = (1/3, 1/3, 0), ST = (2/3, 2/3, 0)."""
+    from slung_analysis import synthetic as syn
+    if rule == "k":
+        fails = lambda p: p["control.nngdac.k"] > 8.0
+        S, ST = [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]
+    else:
+        fails = lambda p: (p["control.nngdac.k"] > 8.0) | (p["control.nngdac.rho"] > 1.25)
+        S, ST = [1 / 3, 1 / 3, 0.0], [2 / 3, 2 / 3, 0.0]
+    h5 = tmp_path / "salt.h5"
+    d = syn.write_results(str(h5), "saltelli", seed=5, n_base=2048, fails=fails)
+    s = numbers(h5, tmp_path / "r")
+    fs = s["sobol_failure"]
+    assert fs["n_failed"] == int(np.count_nonzero(d["status"] != 0)) > 0
+    assert fs["n_base"] == 2048 and fs["n_used"] == 2048 and fs["n_dropped"] == 0
+    names = ["control.nngdac.k", "control.nngdac.rho", "plant.load.mass"]
+    for i, p in enumerate(names):
+        v = fs["params"][p]
+        # Monte Carlo points (not QMC): N = 2048 gives S1 within ±0.06
+        assert v["S1"] == pytest.approx(S[i], abs=0.06), (p, v)
+        assert v["ST"] == pytest.approx(ST[i], abs=0.06), (p, v)
+        assert v["ST_ci"][0] - 0.02 <= ST[i] <= v["ST_ci"][1] + 0.02, (p, v)
+    # the ranking in Spearman ρ agrees: mass has none
+    rho = s["spearman_failure"]["params"]
+    assert abs(rho["plant.load.mass"]) < 0.05 < rho["control.nngdac.k"]
+    # every metric's Sobol entry says what it dropped: metrics here are all finite
+    for role, e in s["sobol"].items():
+        assert e["n_dropped"] == 0 and e["dropped_rows"] == {"failed": 0, "ok": 0, "not_run": 0, "missing": 0}
+
+
+def test_sobol_and_spearman_dropped_counts(synthetic, tmp_path):
+    """NaN metrics in a few runs: each index counts the runs (Spearman) or base
+    samples (Sobol: any of a sample's d + 2 rows) it dropped, and why."""
+    import shutil
+    import h5py
+    for design in ("saltelli", "random"):
+        h5 = tmp_path / ("%s.h5" % design)
+        shutil.copy(synthetic[design], h5)
+        with h5py.File(h5, "a") as f:
+            t = f["metrics/tracking_settled_max"]
+            v = t[()]
+            st = f["status"][()]
+            ok_rows = np.flatnonzero(st == 0)[:3]
+            bad_rows = np.flatnonzero(st != 0)[:2]
+            v[ok_rows] = np.nan
+            v[bad_rows] = np.nan
+            t[...] = v
+            if design == "saltelli":
+                j = f["params/_saltelli.sample"][()]
+        s = numbers(h5, tmp_path / design)
+        if design == "saltelli":
+            e = s["sobol"]["tracking_settled"]
+            assert e["n_dropped"] == len(set(j[np.r_[ok_rows, bad_rows]].tolist()))
+            assert e["n_used"] + e["n_dropped"] == e["n_base"] == j.max() + 1
+            assert e["dropped_rows"] == {"failed": len(bad_rows), "ok": len(ok_rows), "not_run": 0, "missing": 0}
+            md = open(tmp_path / design / "report.md").read()
+            assert "%d in failed runs, %d in ok runs" % (len(bad_rows), len(ok_rows)) in md
+        else:
+            e = s["spearman_runs"]["tracking_settled"]
+            nf = int(np.count_nonzero(st != 0))
+            assert e == {"n_used": len(st) - nf - len(ok_rows), "n_dropped": nf + len(ok_rows),
+                         "failed": nf, "nonfinite": len(ok_rows)}
+
+
+def test_morris_report_end_to_end(tmp_path):
+    """A synthetic Morris file (p = 4: levels 0, 1/3, 2/3, 1, Δ = 2/3) whose runs
+    fail when k > 8, i.e. u_k > 1/2: every step of k goes 0 ↔ 2/3 or 1/3 ↔ 1 and
+    crosses 1/2, so each k effect of the failure indicator is +1/Δ = 1.5
+    (μ = μ* = 1.5, σ = 0) and the others 0. A metric linear in a parameter's unit
+    coordinate has EE = its coefficient."""
+    import h5py
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / "morris.h5"
+    syn.write_results(str(h5), "morris", seed=2, n_base=12, fails=lambda p: p["control.nngdac.k"] > 8.0)
+    with h5py.File(h5, "a") as f:  # effort = 3 u_k − 2 u_mass: EE 3 and −2
+        k, m = f["params/control.nngdac.k"][()], f["params/plant.load.mass"][()]
+        f["metrics/effort"][...] = 3 * (k - 4) / 8 - 2 * (m - 0.05) / 0.35
+    s = numbers(h5, tmp_path / "r")
+    assert "morris" not in s["skipped"] and "spearman" in s["skipped"]
+    mo = s["morris"]
+    assert mo["factors"] == ["control.nngdac.k", "control.nngdac.rho", "plant.load.mass"]
+    assert mo["trajectories"] == 12 and mo["levels"] == 4 and mo["delta"] == pytest.approx(2 / 3)
+    fk = mo["failure"]["factors"]
+    assert fk["control.nngdac.k"]["mu_star"] == pytest.approx(1.5)
+    assert fk["control.nngdac.k"]["mu"] == pytest.approx(1.5)
+    assert fk["control.nngdac.k"]["sigma"] == pytest.approx(0, abs=1e-12)
+    for p in ("control.nngdac.rho", "plant.load.mass"):
+        assert fk[p]["mu_star"] == 0 and fk[p]["n_used"] == 12
+    e = mo["metrics"]["effort"]
+    assert e["control.nngdac.k"]["mu"] == pytest.approx(3.0)
+    assert e["plant.load.mass"]["mu"] == pytest.approx(-2.0)
+    assert e["control.nngdac.rho"]["mu_star"] == pytest.approx(0, abs=1e-12)
+    md = open(tmp_path / "r" / "report.md").read()
+    assert "Which parameters make it fail: the elementary effects" in md
+
+
+def test_morris_report_groups(tmp_path):
+    """Groups (random.groups) are named in the report; a group {k, rho} that holds
+    the failing k gets every switch (μ* = 1.5), the mass none."""
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / "morris_g.h5"
+    syn.write_results(str(h5), "morris", seed=3, n_base=10, fails=lambda p: p["control.nngdac.k"] > 8.0,
+                      groups={"gains": ["control.nngdac.k", "control.nngdac.rho"]})
+    s = numbers(h5, tmp_path / "r")
+    mo = s["morris"]
+    assert mo["factors"] == ["gains", "plant.load.mass"]
+    assert mo["members"]["gains"] == ["control.nngdac.k", "control.nngdac.rho"]
+    assert mo["failure"]["factors"]["gains"]["mu_star"] == pytest.approx(1.5)
+    assert mo["failure"]["factors"]["plant.load.mass"]["mu_star"] == 0
+    assert "read μ* only" in open(tmp_path / "r" / "report.md").read()
+
+
+def _boundary_file(tmp_path, design="grid", n_outer=1, subset=None):
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / ("b_%s_%d.h5" % (design, n_outer))
+    d = syn.write_results(str(h5), design, seed=4)
+    b = syn.add_boundary(str(h5), n_outer, subset=subset)
+    return h5, d, b
+
+
+@pytest.mark.parametrize("n_outer", [1, 2])
+def test_where_it_fails_section(tmp_path, n_outer):
+    """The /boundary group (synthetic.add_boundary: edge 0.2 + 0.02 (k − 4)
+    [+ 0.05 (rho − 0.5)] kg) read back point by point, with its special points."""
+    from slung_analysis import synthetic as syn
+    h5, d, b = _boundary_file(tmp_path, n_outer=n_outer, subset=(1.2e-3, 0.25, 4000) if n_outer == 1 else None)
+    s = numbers(h5, tmp_path / "r")
+    assert s["sections"].index("boundary") == s["sections"].index("failures") + 1
+    assert "boundary" not in s["skipped"]
+    bd = s["boundary"]
+    assert bd["axis"] == "plant.load.mass" and bd["axis_units"] == "kg" and bd["fails"] == "status not ok"
+    assert bd["n_points"] == b["n"] and bd["n_nonmonotone"] == 1 and bd["n_brackets"] == len(b["brackets"]["point"])
+    assert bd["n_fail_at_start"] == 1 and bd["n_no_failure"] == 1
+    assert bd["outer"] == sorted(b["outer"])
+    for i, pt in enumerate(bd["points"]):
+        for key in ("last_ok", "first_failed", "edge"):
+            want = b[key][i]
+            assert (pt[key] is None) == (not np.isfinite(want)), (i, key)
+            if np.isfinite(want):
+                assert pt[key] == pytest.approx(want)
+        assert pt["monotone"] == bool(b["monotone"][i]) and pt["changes"] == b["changes"][i]
+        k = pt["outer"]["control.nngdac.k"]
+        rho = pt["outer"].get("control.nngdac.rho")
+        if pt["edge"] is not None:  # the edge brackets the synthetic boundary within the tolerance
+            assert abs(pt["edge"] - syn.boundary_edge(k, rho)) < 0.005
+    fins = [syn.boundary_edge(p["outer"]["control.nngdac.k"], p["outer"].get("control.nngdac.rho"))
+            for p in bd["points"] if p["edge"] is not None]
+    assert bd["edge_min"] == pytest.approx(min(fins), abs=0.005)
+    md = open(tmp_path / "r" / "report.md").read()
+    assert "## Where it fails" in md and "failed → ok" in md
+    assert md.count("| 2 | ") >= 3  # the non-monotone point's three brackets are listed
+    if n_outer == 1:
+        assert s["subset"] == {"P_f": pytest.approx(1.2e-3), "cov": pytest.approx(0.25), "runs": 4000}
+        assert "P_f = 0.0012 ± 3.00e-04" in md
+    else:
+        assert "subset" not in s
+    assert s["failure_drivers"] == []  # a grid: no failure-indicator indices
+    assert bd["runs"] == 19 * b["n"]
+    assert "a grid of the tolerance's resolution over the range would take %d" % (111 * b["n"]) in md
+
+
+def test_where_it_fails_names_the_drivers(tmp_path):
+    """With runs of a random design the section lists the parameters that drive
+    failure by the failure indicator's Spearman ρ, strongest |ρ| first, as the
+    Spearman section has them; /boundary points that are not one Saltelli design
+    (rows of a saltelli file, points of their own) give no edge indices."""
+    h5, d, b = _boundary_file(tmp_path, design="random")
+    s = numbers(h5, tmp_path / "r")
+    dr = s["failure_drivers"]
+    sf = s["spearman_failure"]["params"]
+    assert [x["param"] for x in dr] == sorted(sf, key=lambda p: -abs(sf[p]))[:5]
+    assert dr[0]["value"] == pytest.approx(sf[dr[0]["param"]])
+    assert "The parameters that drive failure" in open(tmp_path / "r" / "report.md").read()
+    h5, d, b = _boundary_file(tmp_path, design="saltelli")
+    s = numbers(h5, tmp_path / "s")
+    assert "edge_sensitivity" not in s and s["failure_drivers"] == []
+    assert s["skipped"]["sobol"].startswith("a boundary search")
+
+
+def test_first_failed_runs_list_their_parameters(synthetic, tmp_path):
+    numbers(synthetic["grid"], tmp_path)
+    md = open(tmp_path / "report.md").read()
+    head = "| run | kind | control.nngdac.k | control.nngdac.rho | message |"
+    assert head in md
+    from slung_analysis.results import Results
+    res = Results(str(synthetic["grid"]))
+    first = int(np.flatnonzero(res.failed)[0])
+    k, rho = res.param("control.nngdac.k")[first], res.param("control.nngdac.rho")[first]
+    res.close()
+    after = md[md.index(head):].splitlines()[2]
+    assert after.startswith("| %d | " % first) and "| %g | %g |" % (k, rho) in after, after
+
+
+def test_boundary_layout():
+    """One outer parameter: a line; two: a map; an angle grid beside a zip of
+    two gain sets (sweeps/load_capacity.json): the angle on x, a series per gain set."""
+    from slung_analysis.figures import boundary_layout
+    ang = np.tile(np.arange(15, 61, 5.0), 2)
+    k, rho = np.repeat([8.0, 6.4], 10), np.repeat([1.0, 2.1], 10)
+    assert boundary_layout([])[0] == "none"
+    assert boundary_layout([("a", ang, "deg")]) == ("line", 0)
+    assert boundary_layout([("a", ang, "deg"), ("k", k, "1/s")])[0] == "map"
+    lay = boundary_layout([("k", k, "1/s"), ("a", ang, "deg"), ("rho", rho, "1/s")])
+    assert lay[0] == "series" and lay[1] == 1 and lay[2] == [0, 2] and lay[4] == [(8.0, 1.0), (6.4, 2.1)]
+    assert boundary_layout([("a", ang, ""), ("b", np.arange(20.0), ""), ("c", np.arange(20.0) ** 2, "")])[0] == "panels"
+
+
+@pytest.mark.parametrize("design", ["saltelli", "morris"])
+def test_edge_sensitivity_of_the_outer_design(tmp_path, design):
+    """Points of a Saltelli or Morris design with the edge 0.2 + 0.1 u_k + 0.05 u_rho
+    (u: the unit coordinate; mass plays no part). Sobol of a linear additive
+    output: S_T = (0.1², 0.05², 0)/(0.1² + 0.05²) = (0.8, 0.2, 0). Morris: EE = the
+    coefficients exactly, μ* = (0.1, 0.05, 0)."""
+    from slung_analysis import synthetic as syn
+    h5 = tmp_path / (design + ".h5")
+    syn.write_results(str(h5), design, seed=6, n_base=1024 if design == "saltelli" else 8)
+    uk = lambda p: (p["control.nngdac.k"] - 4) / 8
+    ur = lambda p: (p["control.nngdac.rho"] - 0.5) / 1.5
+    syn.add_boundary_over_rows(str(h5), lambda p: 0.2 + 0.1 * uk(p) + 0.05 * ur(p))
+    s = numbers(h5, tmp_path / "r")
+    assert s["skipped"].get(design if design == "morris" else "sobol", "").startswith("a boundary search")
+    e = s["edge_sensitivity"]
+    assert e["method"] == ("sobol" if design == "saltelli" else "morris") and e["output"] == "edge"
+    if design == "saltelli":
+        st = {p: v["ST"] for p, v in e["params"].items()}
+        assert st["control.nngdac.k"] == pytest.approx(0.8, abs=0.06)
+        assert st["control.nngdac.rho"] == pytest.approx(0.2, abs=0.06)
+        assert st["plant.load.mass"] == pytest.approx(0.0, abs=1e-12)
+    else:
+        ms = {p: v["mu_star"] for p, v in e["factors"].items()}
+        assert ms["control.nngdac.k"] == pytest.approx(0.1)
+        assert ms["control.nngdac.rho"] == pytest.approx(0.05)
+        assert ms["plant.load.mass"] == pytest.approx(0.0, abs=1e-12)
+    assert s["failure_drivers"][0]["param"] == "control.nngdac.k"
+    assert "move the boundary" in open(tmp_path / "r" / "report.md").read()
