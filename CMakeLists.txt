@@ -132,6 +132,10 @@ target_link_libraries(slung_sweep PUBLIC slung_io OpenMP::OpenMP_CXX Boost::head
 slung_module(slung_tune tune)
 target_link_libraries(slung_tune PUBLIC slung_sweep PRIVATE ${SLUNG_NLOPT})
 
+# Subset simulation (Au & Beck 2001) for rare failure probabilities: the estimator and the `subset` block.
+slung_module(slung_subset subset)
+target_link_libraries(slung_subset PUBLIC slung_sweep PRIVATE Boost::headers)
+
 if(SLUNG_HAVE_MPI)
   slung_module(slung_mpi mpi)
   target_link_libraries(slung_mpi PUBLIC slung_sweep MPI::MPI_CXX)
@@ -140,7 +144,7 @@ endif()
 
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(slung ${cli_srcs})
-target_link_libraries(slung PRIVATE slung_sweep slung_tune CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
+target_link_libraries(slung PRIVATE slung_sweep slung_tune slung_subset CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
 # analysis/ of an installed slung, relative to its bin/; in the build tree a
 # file next to the binary names the source tree's (neither is compiled in).
 file(RELATIVE_PATH SLUNG_ANALYSIS_FROM_BIN ${CMAKE_INSTALL_FULL_BINDIR}
