@@ -10,6 +10,7 @@
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
 #include <slung/sweep/statistics.hpp>
+#include <slung/subset/subset.hpp>
 #include <slung/tune/tune.hpp>
 
 #include <algorithm>
@@ -203,7 +204,46 @@ int cmd_run_mpi(const RunOpts& o) {
 }
 #endif
 
+// A spec with a `subset` block: the subset simulation instead of the design's
+// rows (subset/subset.hpp), on this process's threads. Nothing for any other spec.
+std::optional<int> run_subset(const RunOpts& o) {
+  if (o.spec.empty()) return std::nullopt;
+  const sweep::SweepPlan plan = sweep::SweepPlan::from_file(o.spec);
+  if (!subset::subset_spec(plan)) return std::nullopt;
+  refuse_parallel_launch("a subset simulation runs on one process's threads (-j); its MPI executor is not written");
+  if (!o.shard.empty())
+    throw InputError("--shard", o.spec + ": a subset simulation chooses each level's runs from the last: it cannot "
+                                          "be sharded", InputError::Verbatim{});
+  if (!o.junit.empty())
+    throw InputError("--junit", o.spec + ": a subset simulation has no expectations to report",
+                     InputError::Verbatim{});
+  sweep::check_threads(o.threads);
+  plan.validate_all(o.force);  // the design's rows: every distribution's range makes valid scenarios there
+  subset::SubsetOptions so;
+  so.output = sweep::output_file(o.output.empty() ? plan.output().file : o.output, plan.name() + ".h5");
+  if (o.dry_run) {
+    std::printf("spec %s (%s), hash %s\n%s\noutput: %s%s\n(dry run: nothing was run)\n", plan.name().c_str(),
+                o.spec.c_str(), plan.hash().c_str(), subset::describe(plan).c_str(), so.output.c_str(),
+                fs::exists(so.output) ? " (exists: needs --overwrite or --resume)" : "");
+    return 0;
+  }
+  so.threads = o.threads;
+  so.resume = o.resume;
+  so.overwrite = o.overwrite;
+  std::ostringstream quiet_log;
+  if (o.quiet) so.log = &quiet_log;
+  std::ostringstream hint;
+  hint << "slung run " << o.spec << " --resume";
+  if (!o.output.empty()) hint << " -o " << o.output;
+  so.resume_hint = hint.str();
+  const subset::SubsetSummary s = subset::run_subset(plan, so);
+  if (s.interrupted) return 130;
+  if (!s.already_complete && !o.quiet) subset::print_summary(std::cerr, plan, s);
+  return 0;
+}
+
 int cmd_run(const RunOpts& o) {
+  if (const std::optional<int> rc = run_subset(o)) return *rc;
 #ifdef SLUNG_HAVE_MPI
   if (sweep::mpi::launched()) return cmd_run_mpi(o);
 #else
@@ -388,6 +428,7 @@ int cmd_info(const std::string& file) {
               rd.columns().metrics.size(), rd.columns().uub.size(), file.c_str());
   std::fflush(stdout);
   tune::print_tuning_file(std::cout, rd);  // a tuning file: its best candidate and verdict
+  subset::print_subset_file(std::cout, rd);  // a subset simulation's file: P_f, its CoV, the levels
   return 0;
 }
 

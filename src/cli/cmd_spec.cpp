@@ -1,6 +1,7 @@
 // slung validate / expand / schema: look at a sweep spec without running it.
 #include "cli.hpp"
 #include <slung/sweep/spec.hpp>
+#include <slung/subset/subset.hpp>
 #include <slung/tune/spec.hpp>
 
 #include <algorithm>
@@ -78,6 +79,7 @@ int do_validate(const SpecArgs& a) {
             << "  spec hash:   " << plan.hash() << '\n';
   for (const sweep::Expectation& x : plan.expectations())
     std::cout << "  expect:      " << x.name << ": must be " << x.bound.text() << '\n';
+  if (subset::subset_spec(plan)) std::cout << "  subset:      " << subset::describe(plan) << '\n';
   if (const tune::TuneSpec* t = tune::tune_spec(plan)) {  // slung tune: what it searches, and how much it may cost
     std::cout << "  tune:        " << (t->objective.maximize ? "maximize " : "minimize ") << t->objective.name << " by "
               << t->algorithm << ", at most " << t->settings.max_evaluations << " evaluations x " << plan.size()
@@ -102,6 +104,9 @@ std::string csv_escape(const std::string& s) {
 
 int do_expand(const SpecArgs& a) {
   const sweep::SweepPlan plan = sweep::SweepPlan::from_file(a.spec);
+  if (subset::subset_spec(plan))  // on stderr: the listing itself stays what it is for every spec
+    std::cerr << "slung: " << a.spec << " is a " << subset::describe(plan)
+              << "; below: the design's rows (level 0 draws its own)\n";
   const std::size_t n = a.head_set ? std::min(a.head, plan.size()) : plan.size();
   if (a.format == "json") {
     std::cout << "[";

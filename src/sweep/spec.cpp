@@ -486,6 +486,14 @@ std::string SpecContext::label(const std::string& metric, const stats::Statistic
 std::size_t SpecContext::size() const { return m_.size; }
 std::uint64_t SpecContext::seed() const { return m_.seed; }
 std::size_t SpecContext::design_samples() const { return m_.design ? m_.design->samples() : 0; }
+std::string SpecContext::design_method() const { return m_.design ? sweep::to_string(m_.design->method()) : ""; }
+std::vector<std::pair<std::string, const Distribution*>> SpecContext::random_vary() const {
+  std::vector<std::pair<std::string, const Distribution*>> out;
+  for (const RandomParam& rp : m_.random) out.emplace_back(rp.param.path, &rp.dist);
+  return out;
+}
+bool SpecContext::has_expectations() const { return !m_.expect.empty(); }
+bool SpecContext::fail_on_failed_runs() const { return m_.fail_on_failed; }
 
 // One spelling per path, and new entries of an object list (obstacles) take
 // the next indices: `obstacles.K` with K past the base's entries needs K-1
@@ -924,6 +932,19 @@ const SpecExtension* SweepPlan::extension(const std::string& key) const {
   return it == impl_->extensions.end() ? nullptr : it->second.get();
 }
 const nlohmann::json& SweepPlan::canonical_json() const { return impl_->canonical_json; }
+
+PlannedRun SweepPlan::run_at(std::size_t index, const std::vector<double>& unit) const {
+  const Impl& m = *impl_;
+  if (unit.size() != design_dims()) throw std::invalid_argument("run_at: not one unit coordinate per design dimension");
+  PlannedRun r = run(index);
+  for (const auto& rp : m.random) {
+    const nlohmann::json v = rp.dist.value(unit.data() + rp.offset);
+    m.set(r.scenario, rp.param, v);
+    for (auto& [path, value] : r.varied)
+      if (path == rp.param.path) value = v;
+  }
+  return r;
+}
 
 PlannedRun SweepPlan::with_values(PlannedRun r, const std::vector<std::pair<ScenarioKey, nlohmann::json>>& values) const {
   for (const auto& [key, value] : values) impl_->set(r.scenario, Param{key.path, key.info}, value);

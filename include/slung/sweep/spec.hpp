@@ -5,6 +5,7 @@
 /// seed depend only on (spec, i), never on the thread, shard or resume.
 #include <slung/scenario.hpp>
 #include <slung/scenario_schema.hpp>
+#include <slung/sweep/design.hpp>
 #include <slung/sweep/statistics.hpp>
 
 #include <nlohmann/json.hpp>
@@ -147,6 +148,11 @@ class SweepPlan {
   /// `r`, a run of this plan, with each key set to its value as the design
   /// sets a varied path.
   PlannedRun with_values(PlannedRun r, const std::vector<std::pair<ScenarioKey, nlohmann::json>>& values) const;
+  /// Run `index` with its `random.vary` values taken from `unit` (design_dims()
+  /// coordinates in (0, 1), mapped by each distribution's quantile as the
+  /// design's own points are) instead of the design's row: the points of an
+  /// adaptive design (a subset simulation's Markov chains, subset/).
+  PlannedRun run_at(std::size_t index, const std::vector<double>& unit) const;
 
   /// Run index order (outermost first): grid point g (row-major over the
   /// grid's paths in sorted order, first path slowest), zip row z, design
@@ -201,6 +207,11 @@ class SpecContext {
   std::size_t size() const;            ///< runs
   std::uint64_t seed() const;          ///< the spec's
   std::size_t design_samples() const;  ///< `random.samples`; 0 without a random design
+  std::string design_method() const;   ///< `random.method` ("" without a random design)
+  /// `random.vary` in design order: each path and its distribution.
+  std::vector<std::pair<std::string, const Distribution*>> random_vary() const;
+  bool has_expectations() const;       ///< the spec has `expect` entries
+  bool fail_on_failed_runs() const;    ///< spec `fail_on_failed_runs`
 
  private:
   const SweepPlan::Impl& m_;
