@@ -205,12 +205,16 @@ int cmd_run_mpi(const RunOpts& o) {
 #endif
 
 // A spec with a `subset` block: the subset simulation instead of the design's
-// rows (subset/subset.hpp), on this process's threads. Nothing for any other spec.
-std::optional<int> run_subset(const RunOpts& o) {
-  if (o.spec.empty()) return std::nullopt;
-  const sweep::SweepPlan plan = sweep::SweepPlan::from_file(o.spec);
-  if (!subset::subset_spec(plan)) return std::nullopt;
-  refuse_parallel_launch("a subset simulation runs on one process's threads (-j); its MPI executor is not written");
+// rows (subset/subset.hpp); under mpirun/srun rank 0 drives it and every rank
+// runs each batch (keyed sources, as `slung tune`). Nothing for any other spec.
+struct PreparedSubset {
+  sweep::SweepPlan plan;
+  subset::SubsetOptions so;
+  std::ostringstream quiet_log;
+};
+
+// Every rank reads and checks the spec; nothing (exit 0) for --dry-run, printed when `speak`.
+std::unique_ptr<PreparedSubset> prepare_subset(const RunOpts& o, sweep::SweepPlan plan, bool speak) {
   if (!o.shard.empty())
     throw InputError("--shard", o.spec + ": a subset simulation chooses each level's runs from the last: it cannot "
                                           "be sharded", InputError::Verbatim{});
@@ -219,27 +223,61 @@ std::optional<int> run_subset(const RunOpts& o) {
                      InputError::Verbatim{});
   sweep::check_threads(o.threads);
   plan.validate_all(o.force);  // the design's rows: every distribution's range makes valid scenarios there
-  subset::SubsetOptions so;
-  so.output = sweep::output_file(o.output.empty() ? plan.output().file : o.output, plan.name() + ".h5");
+  auto p = std::make_unique<PreparedSubset>(PreparedSubset{std::move(plan), {}, {}});
+  subset::SubsetOptions& so = p->so;
+  so.output = sweep::output_file(o.output.empty() ? p->plan.output().file : o.output, p->plan.name() + ".h5");
   if (o.dry_run) {
-    std::printf("spec %s (%s), hash %s\n%s\noutput: %s%s\n(dry run: nothing was run)\n", plan.name().c_str(),
-                o.spec.c_str(), plan.hash().c_str(), subset::describe(plan).c_str(), so.output.c_str(),
-                fs::exists(so.output) ? " (exists: needs --overwrite or --resume)" : "");
-    return 0;
+    if (speak)
+      std::printf("spec %s (%s), hash %s\n%s\noutput: %s%s\n(dry run: nothing was run)\n", p->plan.name().c_str(),
+                  o.spec.c_str(), p->plan.hash().c_str(), subset::describe(p->plan).c_str(), so.output.c_str(),
+                  fs::exists(so.output) ? " (exists: needs --overwrite or --resume)" : "");
+    return nullptr;
   }
   so.threads = o.threads;
   so.resume = o.resume;
   so.overwrite = o.overwrite;
-  std::ostringstream quiet_log;
-  if (o.quiet) so.log = &quiet_log;
+  if (o.quiet) so.log = &p->quiet_log;
   std::ostringstream hint;
   hint << "slung run " << o.spec << " --resume";
   if (!o.output.empty()) hint << " -o " << o.output;
   so.resume_hint = hint.str();
-  const subset::SubsetSummary s = subset::run_subset(plan, so);
+  return p;
+}
+
+int lead_subset(const RunOpts& o, PreparedSubset& p, sweep::Executor* executor) {
+  p.so.executor = executor;
+  const subset::SubsetSummary s = subset::run_subset(p.plan, p.so);
   if (s.interrupted) return 130;
-  if (!s.already_complete && !o.quiet) subset::print_summary(std::cerr, plan, s);
+  if (!s.already_complete && !o.quiet) subset::print_summary(std::cerr, p.plan, s);
   return 0;
+}
+
+std::optional<int> run_subset(const RunOpts& o) {
+  if (o.spec.empty()) return std::nullopt;
+  sweep::SweepPlan plan = sweep::SweepPlan::from_file(o.spec);
+  if (!subset::subset_spec(plan)) return std::nullopt;
+#ifdef SLUNG_HAVE_MPI
+  if (sweep::mpi::launched()) {
+    std::unique_ptr<PreparedSubset> p;
+    return run_over_mpi(
+        [&](bool root) {
+          p = prepare_subset(o, plan, root);
+          return p != nullptr;
+        },
+        [&](sweep::Executor* executor) { return lead_subset(o, *p, executor); },
+        [&](const sweep::mpi::Session& mpi) {
+          subset::BatchSources sources(p->plan);
+          return sweep::mpi::serve(
+              mpi, [&sources](const std::string& key) -> const sweep::SweepSource& { return sources(key); }, {},
+              o.threads);
+        });
+  }
+#else
+  refuse_parallel_launch("this slung was built without MPI: each task would run the whole simulation into the same "
+                         "file; rebuild with libopenmpi-dev installed, or run one task with -j");
+#endif
+  const std::unique_ptr<PreparedSubset> p = prepare_subset(o, std::move(plan), true);
+  return p ? lead_subset(o, *p, nullptr) : 0;
 }
 
 int cmd_run(const RunOpts& o) {

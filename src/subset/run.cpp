@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <limits>
 #include <sstream>
@@ -62,6 +63,44 @@ sweep::SweepSource points_source(const sweep::SweepPlan& plan, std::vector<Point
   return s;
 }
 
+std::string batch_key(const std::vector<Point>& points) {
+  std::string k(1, 's');
+  for (const Point& p : points) {
+    const std::uint64_t ids[3] = {p.level, p.chain, p.step};
+    k.append(reinterpret_cast<const char*>(ids), sizeof ids);
+    k.append(reinterpret_cast<const char*>(p.u.data()), p.u.size() * sizeof(double));
+  }
+  return k;
+}
+
+BatchSources::BatchSources(const sweep::SweepPlan& plan) : plan_(plan) {
+  const SubsetSpec* s = subset_spec(plan_);
+  if (!s) throw std::logic_error("BatchSources: the plan has no subset block");
+  dims_ = s->dims;
+}
+
+const sweep::SweepSource& BatchSources::operator()(const std::string& key) {
+  if (key == key_ && !key_.empty()) return source_;
+  const std::size_t each = 3 * sizeof(std::uint64_t) + dims_ * sizeof(double);
+  if (key.empty() || key[0] != 's' || (key.size() - 1) % each != 0)
+    throw std::invalid_argument("not a subset simulation batch's key");
+  std::vector<Point> points((key.size() - 1) / each);
+  const char* at = key.data() + 1;
+  for (Point& p : points) {
+    std::uint64_t ids[3];
+    std::memcpy(ids, at, sizeof ids);
+    p.level = ids[0];
+    p.chain = ids[1];
+    p.step = ids[2];
+    p.u.resize(dims_);
+    std::memcpy(p.u.data(), at + sizeof ids, dims_ * sizeof(double));
+    at += each;
+  }
+  source_ = points_source(plan_, std::move(points));
+  key_ = key;
+  return source_;
+}
+
 SubsetSummary run_subset(const sweep::SweepPlan& plan, const SubsetOptions& opt) {
   const auto t_start = clock_type::now();
   const SubsetSpec* sp = subset_spec(plan);
@@ -102,6 +141,7 @@ SubsetSummary run_subset(const sweep::SweepPlan& plan, const SubsetOptions& opt)
     const sweep::SweepSource src = points_source(plan, b);
     sweep::Batch batch;
     batch.source = &src;
+    batch.key = batch_key(b);
     batch.journal_base = first;
     batch.file_base = first;
     batch.trajectories = false;

@@ -1,6 +1,7 @@
 """`mpirun -n 2 slung tune -j 1` (label mpi): the file equals `slung tune -j 2`
 in one process; SIGTERM to mpirun mid-search, then --resume over MPI, gives
-the same file; a bad tune block exits 2 on every rank. Skipped only when
+the same file; a bad tune block exits 2 on every rank; a subset simulation
+(`slung run` of a subset block) over 2 ranks equals one process. Skipped only when
 slung was built without MPI."""
 import copy
 import os
@@ -78,3 +79,17 @@ def test_a_bad_tune_block_exits_2_on_every_rank(tmp_path):
     assert got == {"rank.0": 2, "rank.1": 2, "rank.2": 2}, p.stderr
     assert "tune.vary.control.nngdac.k.bounds" in p.stderr and p.stderr.count("slung: error") == 1, p.stderr
     assert not (tmp_path / "o.h5.ckpt").exists()
+
+
+def test_subset_simulation_over_two_ranks_equals_one_process(tmp_path):
+    # `slung run` of a subset block over MPI (keyed batch sources, as tune's candidates): the same file.
+    from test_subset import with_samples
+    spec = write(tmp_path, with_samples(100))
+    ref, out = tmp_path / "ref.h5", tmp_path / "mpi.h5"
+    assert slung("run", spec, "-o", ref, "-j", 2, "-q").returncode == 0
+    p = mpi_slung(2, "run", spec, "-o", out, "-j", 1)
+    assert p.returncode == 0, p.stderr
+    assert p.stderr.count("slung: subset simulation of") == 1, "one summary, from rank 0: " + p.stderr
+    assert contents(out) == contents(ref)
+    with h5py.File(out, "r") as f:
+        assert int(f.attrs["ranks"]) == 2 and int(f["subset"].attrs["levels"]) >= 2

@@ -4,7 +4,7 @@ Monte Carlo of the same distributions within the two estimates' intervals,
 with a quarter of the runs; -j 1 and -j 2 write the same file; SIGKILL then
 --resume writes the same file; `slung replay` reproduces a chain's row; bad
 subset blocks exit 2 naming the file and the JSON path. The long comparison
-is bench/subset_vs_mc.py (bench/README.md)."""
+is bench/subset_vs_mc.py (bench/README.md); over MPI: test_mpi_tune.py."""
 import copy
 import json
 import math

@@ -62,6 +62,27 @@ struct SubsetSummary {
 /// site's stream_seed (the simulation itself is deterministic).
 sweep::SweepSource points_source(const sweep::SweepPlan& plan, std::vector<Point> points);
 
+/// The key of a batch's points (ExecutionContext::source_key): their
+/// level, chain, step and coordinates, bit for bit, so an MPI worker
+/// rebuilds the batch's source from it (BatchSources).
+std::string batch_key(const std::vector<Point>& points);
+
+/// A batch's SweepSource from its key, as rank 0 built it: what an MPI
+/// worker serves (sweep::mpi::serve with keyed sources, as `slung tune`'s
+/// CandidateSources). Keeps the last source built.
+class BatchSources {
+ public:
+  explicit BatchSources(const sweep::SweepPlan& plan);
+  /// Throws std::invalid_argument for a key batch_key() did not make.
+  const sweep::SweepSource& operator()(const std::string& key);
+
+ private:
+  sweep::SweepPlan plan_;
+  std::size_t dims_;
+  std::string key_;
+  sweep::SweepSource source_;
+};
+
 /// Runs the simulation of `subset_spec(plan)` and writes `options.output`.
 /// Throws InputError (exit 2) before any run for a plan without a subset
 /// block and for every refusal of the engine's.
