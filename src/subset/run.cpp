@@ -112,16 +112,8 @@ SubsetSummary run_subset(const sweep::SweepPlan& plan, const SubsetOptions& opt)
 
   SubsetSummary sum;
   sum.output = opt.output;
-  sweep::RunnerOptions ro;
-  ro.output = opt.output;
-  ro.threads = opt.threads;
-  ro.resume = opt.resume;
-  ro.overwrite = opt.overwrite;
+  sweep::RunnerOptions ro = opt;
   ro.progress = sweep::ProgressMode::none;  // a line per level instead
-  ro.run = opt.run;
-  ro.log = opt.log;
-  ro.resume_hint = opt.resume_hint;
-  ro.executor = opt.executor;
   sweep::JournaledRun engine(
       sweep::JournalIdentity{kJournalHashPrefix + plan.hash(), plan.hash(), max_runs(spec.settings), plan_src.n_uav},
       ro);

@@ -35,16 +35,12 @@ namespace slung::subset {
 /// hash, so a plain sweep's journal of the same spec is refused.
 inline constexpr char kJournalHashPrefix[] = "subset:";
 
-struct SubsetOptions {
-  std::string output;  ///< the .h5 file; the journal is output + ".ckpt"
-  int threads = 0;     ///< 0 = OpenMP's default
-  bool resume = false;
-  bool overwrite = false;
-  std::ostream* log = nullptr;  ///< a line per level, then nothing (print_summary); nullptr = std::cerr
-  sweep::RunFunction run;       ///< empty = simulate (tests inject others)
-  sweep::Executor* executor = nullptr;
-  std::string resume_hint;
-};
+/// What a simulation takes of the runner's options: output (the journal is
+/// output + ".ckpt"), threads, resume, overwrite, log (a line per level;
+/// nullptr = std::cerr), run (tests inject others), executor, resume_hint.
+/// The progress is a line per level, whatever `progress` says; `shard` must
+/// be the whole (the CLI refuses --shard).
+using SubsetOptions = sweep::RunnerOptions;
 
 struct SubsetSummary {
   Result result;
