@@ -361,6 +361,12 @@ int info_checkpoint(const std::string& path) {
     std::printf("inner runs done: %zu (%zu candidates of %zu runs; %zu out-of-sample runs)%s\n", c.rows.size(),
                 search_runs / inner, inner, c.rows.size() - search_runs,
                 c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
+  } else if (c.header.spec_hash.rfind(subset::kJournalHashPrefix, 0) == 0) {
+    std::printf("%s: checkpoint of an unfinished subset simulation (spec hash %s)\n", path.c_str(),
+                c.header.spec_hash.c_str() + sizeof subset::kJournalHashPrefix - 1);
+    std::printf("runs done: %zu (the simulation takes at most %llu)%s\n", c.rows.size(),
+                static_cast<unsigned long long>(c.header.n_runs_total),
+                c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
   } else {
     std::size_t mine = 0;
     for (std::size_t i = 0; i < c.header.n_runs_total; ++i) mine += (i % c.header.shard_count == c.header.shard_index);

@@ -127,6 +127,9 @@ def test_kill9_then_resume_is_identical(tmp_path):
     assert still_running, "the simulation ended before it could be killed: the test proved nothing"
     done = journal_rows(ckpt)
     assert 450 <= done < total
+    info = slung("info", ckpt)
+    assert info.returncode == 0 and "unfinished subset simulation" in info.stdout, info.stdout + info.stderr
+    assert f"runs done: {done} (the simulation takes at most 3640)" in info.stdout, info.stdout
     p = slung("run", spec, "-o", out, "-j", 1, "--quiet")
     assert p.returncode == 2 and "--resume" in p.stderr
     p = slung("run", spec, "-o", out, "--resume", "-j", 2)
