@@ -254,8 +254,14 @@ int lead_subset(const RunOpts& o, PreparedSubset& p, sweep::Executor* executor) 
 
 std::optional<int> run_subset(const RunOpts& o) {
   if (o.spec.empty()) return std::nullopt;
-  sweep::SweepPlan plan = sweep::SweepPlan::from_file(o.spec);
-  if (!subset::subset_spec(plan)) return std::nullopt;
+  std::optional<sweep::SweepPlan> read;
+  try {
+    read = sweep::SweepPlan::from_file(o.spec);
+  } catch (const InputError&) {
+    return std::nullopt;  // the sweep's path refuses it in the same words, once under MPI
+  }
+  if (!subset::subset_spec(*read)) return std::nullopt;
+  sweep::SweepPlan plan = std::move(*read);
 #ifdef SLUNG_HAVE_MPI
   if (sweep::mpi::launched()) {
     std::unique_ptr<PreparedSubset> p;
