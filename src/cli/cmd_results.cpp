@@ -215,6 +215,9 @@ struct PreparedSubset {
 
 // Every rank reads and checks the spec; nothing (exit 0) for --dry-run, printed when `speak`.
 std::unique_ptr<PreparedSubset> prepare_subset(const RunOpts& o, sweep::SweepPlan plan, bool speak) {
+  if (tune::tune_spec(plan))
+    throw InputError("tune", o.spec + ": a spec has a `subset` block or a `tune` block, not both",
+                     InputError::Verbatim{});
   if (!o.shard.empty())
     throw InputError("--shard", o.spec + ": a subset simulation chooses each level's runs from the last: it cannot "
                                           "be sharded", InputError::Verbatim{});

@@ -1,6 +1,7 @@
 // slung tune (include/slung/tune/tune.hpp).
 #include "cli.hpp"
 #include <slung/sweep/runner.hpp>
+#include <slung/subset/spec.hpp>
 #include <slung/tune/tune.hpp>
 #ifdef SLUNG_HAVE_MPI
 #include <slung/sweep/mpi.hpp>
@@ -33,6 +34,9 @@ std::unique_ptr<PreparedTune> prepare_tune(const TuneOpts& o) {
   sweep::SweepPlan plan = sweep::SweepPlan::from_file(o.spec);
   if (!tune::tune_spec(plan))
     throw InputError("tune", o.spec + ": the spec has no `tune` block: nothing to tune (`slung run` runs its design)",
+                     InputError::Verbatim{});
+  if (subset::subset_spec(plan))
+    throw InputError("subset", o.spec + ": a spec has a `tune` block or a `subset` block, not both",
                      InputError::Verbatim{});
   plan.validate_all(false);
   auto p = std::make_unique<PreparedTune>(PreparedTune{std::move(plan), {}, {}});

@@ -172,6 +172,17 @@ def test_bad_subset_blocks_are_refused(tmp_path, name, edit, path, words):
     assert not (tmp_path / "x.h5").exists()
 
 
+def test_tune_and_subset_blocks_are_not_combined(tmp_path):
+    s = copy.deepcopy(CASE)
+    s["tune"] = {"vary": {"control.nngdac.k": {"bounds": [4, 16]}},
+                 "objective": {"metric": "tracking_rms", "statistic": "mean"}}
+    spec = write(tmp_path, s)
+    for cmd in ("run", "tune"):
+        p = slung(cmd, spec, "-o", tmp_path / "x.h5")
+        assert p.returncode == 2 and "not both" in p.stderr and str(spec) in p.stderr, (cmd, p.stderr)
+    assert not (tmp_path / "x.h5").exists()
+
+
 def test_dry_run_and_validate_say_the_most_runs(tmp_path):
     spec = write(tmp_path, CASE)
     for cmd in ("validate", "run"):
