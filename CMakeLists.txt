@@ -135,6 +135,10 @@ target_link_libraries(slung_tune PUBLIC slung_sweep PRIVATE ${SLUNG_NLOPT})
 slung_module(slung_boundary boundary)
 target_link_libraries(slung_boundary PUBLIC slung_sweep)
 
+# Subset simulation (Au & Beck 2001) for rare failure probabilities: the estimator and the `subset` block.
+slung_module(slung_subset subset)
+target_link_libraries(slung_subset PUBLIC slung_sweep PRIVATE Boost::headers)
+
 if(SLUNG_HAVE_MPI)
   slung_module(slung_mpi mpi)
   target_link_libraries(slung_mpi PUBLIC slung_sweep MPI::MPI_CXX)
@@ -143,7 +147,7 @@ endif()
 
 file(GLOB cli_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/cli/*.cpp)
 add_executable(slung ${cli_srcs})
-target_link_libraries(slung PRIVATE slung_sweep slung_tune slung_boundary CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
+target_link_libraries(slung PRIVATE slung_sweep slung_tune slung_boundary slung_subset CLI11::CLI11 slung_warnings $<$<BOOL:${SLUNG_HAVE_MPI}>:slung_mpi>)
 # analysis/ of an installed slung, relative to its bin/; in the build tree a
 # file next to the binary names the source tree's (neither is compiled in).
 file(RELATIVE_PATH SLUNG_ANALYSIS_FROM_BIN ${CMAKE_INSTALL_FULL_BINDIR}

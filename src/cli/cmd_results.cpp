@@ -10,6 +10,7 @@
 #include <slung/sweep/runner.hpp>
 #include <slung/sweep/spec.hpp>
 #include <slung/sweep/statistics.hpp>
+#include <slung/subset/subset.hpp>
 #include <slung/tune/tune.hpp>
 #include <slung/boundary/boundary.hpp>
 
@@ -245,7 +246,97 @@ int cmd_run_mpi(const RunOpts& o) {
 }
 #endif
 
+// A spec with a `subset` block: the subset simulation instead of the design's
+// rows (subset/subset.hpp); under mpirun/srun rank 0 drives it and every rank
+// runs each batch (keyed sources, as `slung tune`). Nothing for any other spec.
+struct PreparedSubset {
+  sweep::SweepPlan plan;
+  subset::SubsetOptions so;
+  std::ostringstream quiet_log;
+};
+
+// Every rank reads and checks the spec; nothing (exit 0) for --dry-run, printed when `speak`.
+std::unique_ptr<PreparedSubset> prepare_subset(const RunOpts& o, sweep::SweepPlan plan, bool speak) {
+  if (tune::tune_spec(plan))
+    throw InputError("tune", o.spec + ": a spec has a `subset` block or a `tune` block, not both",
+                     InputError::Verbatim{});
+  if (boundary::boundary_spec(plan))
+    throw InputError("boundary", o.spec + ": a spec has a `subset` block or a `boundary` block, not both: a boundary "
+                                          "search runs at the points of a design, a subset simulation draws its own",
+                     InputError::Verbatim{});
+  if (!o.shard.empty())
+    throw InputError("--shard", o.spec + ": a subset simulation chooses each level's runs from the last: it cannot "
+                                          "be sharded", InputError::Verbatim{});
+  if (!o.junit.empty())
+    throw InputError("--junit", o.spec + ": a subset simulation has no expectations to report",
+                     InputError::Verbatim{});
+  sweep::check_threads(o.threads);
+  plan.validate_all(o.force);  // the design's rows: every distribution's range makes valid scenarios there
+  auto p = std::make_unique<PreparedSubset>(PreparedSubset{std::move(plan), {}, {}});
+  subset::SubsetOptions& so = p->so;
+  so.output = sweep::output_file(o.output.empty() ? p->plan.output().file : o.output, p->plan.name() + ".h5");
+  if (o.dry_run) {
+    if (speak)
+      std::printf("spec %s (%s), hash %s\n%s\noutput: %s%s\n(dry run: nothing was run)\n", p->plan.name().c_str(),
+                  o.spec.c_str(), p->plan.hash().c_str(), subset::describe(p->plan).c_str(), so.output.c_str(),
+                  fs::exists(so.output) ? " (exists: needs --overwrite or --resume)" : "");
+    return nullptr;
+  }
+  so.threads = o.threads;
+  so.resume = o.resume;
+  so.overwrite = o.overwrite;
+  if (o.quiet) so.log = &p->quiet_log;
+  std::ostringstream hint;
+  hint << "slung run " << o.spec << " --resume";
+  if (!o.output.empty()) hint << " -o " << o.output;
+  so.resume_hint = hint.str();
+  return p;
+}
+
+int lead_subset(const RunOpts& o, PreparedSubset& p, sweep::Executor* executor) {
+  p.so.executor = executor;
+  const subset::SubsetSummary s = subset::run_subset(p.plan, p.so);
+  if (s.interrupted) return 130;
+  if (!s.already_complete && !o.quiet) subset::print_summary(std::cerr, p.plan, s);
+  return 0;
+}
+
+std::optional<int> run_subset(const RunOpts& o) {
+  if (o.spec.empty()) return std::nullopt;
+  std::optional<sweep::SweepPlan> read;
+  try {
+    read = sweep::SweepPlan::from_file(o.spec);
+  } catch (const InputError&) {
+    return std::nullopt;  // the sweep's path refuses it in the same words, once under MPI
+  }
+  if (!subset::subset_spec(*read)) return std::nullopt;
+  sweep::SweepPlan plan = std::move(*read);
+#ifdef SLUNG_HAVE_MPI
+  if (sweep::mpi::launched()) {
+    std::unique_ptr<PreparedSubset> p;
+    return run_over_mpi(
+        [&](bool root) {
+          p = prepare_subset(o, plan, root);
+          return p != nullptr;
+        },
+        [&](sweep::Executor* executor) { return lead_subset(o, *p, executor); },
+        [&](const sweep::mpi::Session& mpi) {
+          subset::BatchSources sources(p->plan);
+          return sweep::mpi::serve(
+              mpi, [&sources](const std::string& key) -> const sweep::SweepSource& { return sources(key); }, {},
+              o.threads);
+        });
+  }
+#else
+  refuse_parallel_launch("this slung was built without MPI: each task would run the whole simulation into the same "
+                         "file; rebuild with libopenmpi-dev installed, or run one task with -j");
+#endif
+  const std::unique_ptr<PreparedSubset> p = prepare_subset(o, std::move(plan), true);
+  return p ? lead_subset(o, *p, nullptr) : 0;
+}
+
 int cmd_run(const RunOpts& o) {
+  if (const std::optional<int> rc = run_subset(o)) return *rc;
 #ifdef SLUNG_HAVE_MPI
   if (sweep::mpi::launched()) return cmd_run_mpi(o);
 #else
@@ -331,6 +422,12 @@ int info_checkpoint(const std::string& path) {
                 c.header.spec_hash.c_str() + sizeof tune::kJournalHashPrefix - 1);
     std::printf("inner runs done: %zu (%zu candidates of %zu runs; %zu out-of-sample runs)%s\n", c.rows.size(),
                 search_runs / inner, inner, c.rows.size() - search_runs,
+                c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
+  } else if (c.header.spec_hash.rfind(subset::kJournalHashPrefix, 0) == 0) {
+    std::printf("%s: checkpoint of an unfinished subset simulation (spec hash %s)\n", path.c_str(),
+                c.header.spec_hash.c_str() + sizeof subset::kJournalHashPrefix - 1);
+    std::printf("runs done: %zu (the simulation takes at most %llu)%s\n", c.rows.size(),
+                static_cast<unsigned long long>(c.header.n_runs_total),
                 c.torn_tail ? " (torn or damaged at a record: it and every record after it will be dropped)" : "");
   } else {
     std::size_t mine = 0;
@@ -438,6 +535,7 @@ int cmd_info(const std::string& file) {
   std::fflush(stdout);
   tune::print_tuning_file(std::cout, rd);  // a tuning file: its best candidate and verdict
   boundary::print_boundary_file(std::cout, rd);  // a boundary search: its brackets
+  subset::print_subset_file(std::cout, rd);  // a subset simulation's file: P_f, its CoV, the levels
   return 0;
 }
 
