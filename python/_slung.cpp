@@ -8,6 +8,7 @@
 #include <slung/sweep/spec.hpp>
 #include <slung/tune/spec.hpp>
 #include <slung/boundary/boundary.hpp>
+#include <slung/subset/subset.hpp>
 
 #include <sstream>
 #include <slung/version.hpp>
@@ -146,6 +147,11 @@ std::string run_plan(const slung::sweep::SweepPlan& plan, const std::string& out
     bo.log = &quiet;
     py::gil_scoped_release release;
     interrupted = slung::boundary::run_boundary(plan, bo).interrupted;
+  } else if (slung::subset::subset_spec(plan)) {  // the simulation, as `slung run` runs it
+    std::ostringstream quiet;
+    options.log = &quiet;
+    py::gil_scoped_release release;
+    interrupted = slung::subset::run_subset(plan, options).interrupted;
   } else {
     py::gil_scoped_release release;
     interrupted = slung::sweep::run_sweep(source, options).interrupted;
