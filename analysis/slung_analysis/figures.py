@@ -93,8 +93,10 @@ def _legend_below(fig, handles, labels, ncol, rect_top=1.0):
     if not labels:
         fig.tight_layout(rect=(0, 0, 1, rect_top))
         return
-    rows = int(np.ceil(len(labels) / ncol))
     w, h = fig.get_size_inches()
+    # columns that fit the width: about 14 characters an inch at 8 pt, a marker's width beside each label
+    ncol = max(1, min(ncol, int(w * 14 // (max(len(str(lb)) for lb in labels) + 6))))
+    rows = int(np.ceil(len(labels) / ncol))
     extra = 0.2 * rows + 0.15
     fig.set_size_inches(w, h + extra)
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
