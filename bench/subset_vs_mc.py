@@ -2,7 +2,7 @@
 """Subset simulation against plain Monte Carlo on bench/subset_case.json
 (bench/README.md "Subset simulation against plain Monte Carlo").
 
-usage: bench/subset_vs_mc.py [--slung build/rel/slung] [--out /tmp/subset_bench]
+usage: bench/subset_vs_mc.py [--slung build/release/slung] [--out /tmp/subset_bench]
                              [--mc-runs 100000] [--big 5000] [--seeds 10] [--small 1000] [-j 2]
 
 Runs the case's distributions as plain Monte Carlo (--mc-runs runs, another
@@ -50,7 +50,7 @@ def lognormal_interval(pf, cov):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--slung", default=os.path.join(HERE, "..", "build", "rel", "slung"))
+    ap.add_argument("--slung", default=os.path.join(HERE, "..", "build", "release", "slung"))
     ap.add_argument("--out", default="/tmp/subset_bench")
     ap.add_argument("--mc-runs", type=int, default=100000)
     ap.add_argument("--big", type=int, default=5000)

@@ -21,10 +21,10 @@ install(FILES ${CMAKE_BINARY_DIR}/slungConfig.cmake ${CMAKE_BINARY_DIR}/slungCon
               cmake/SlungHdf5.cmake
         DESTINATION ${SLUNG_CMAKE_DIR})
 
-# Public headers only: the MPI executor's, the tuner's and subset simulation's libraries are not
-# installed (the CLI links them; tune needs NLopt, which the package would have to find).
+# Public headers only: the MPI executor's, the tuner's, subset simulation's and the boundary search's
+# libraries are not installed (the CLI links them; tune needs NLopt, which the package would have to find).
 install(DIRECTORY include/slung DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN mpi.hpp EXCLUDE PATTERN tune EXCLUDE
-        PATTERN subset EXCLUDE)
+        PATTERN subset EXCLUDE PATTERN boundary EXCLUDE)
 install(FILES ${CMAKE_BINARY_DIR}/generated/slung/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/slung)
 
 install(TARGETS slung RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

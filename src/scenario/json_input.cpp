@@ -17,7 +17,7 @@ namespace {
 using json = nlohmann::json;
 
 [[noreturn]] void fail(const std::string& source, const std::string& path, const std::string& msg) {
-  throw InputError(path, source + ": " + (path.empty() ? msg : "`" + path + "`: " + msg), InputError::Verbatim{});
+  throw InputError::in(source, path, msg);
 }
 
 // The parser's callback sees every key and value before nlohmann builds
@@ -188,6 +188,14 @@ json read_json_file(const std::string& path, const std::string& what) {
   }
   if (in.bad()) refuse("read error");
   return parse_json_text(text, path);
+}
+
+InputError InputError::in(const std::string& source, std::string path, const std::string& message,
+                          std::size_t max_path) {
+  const std::string shown = max_path > 0 ? shorten(path, max_path) : path;
+  InputError e(path, source + ": " + (path.empty() ? message : "`" + shown + "`: " + message), Verbatim{});
+  e.source_ = source;
+  return e;
 }
 
 }  // namespace slung

@@ -16,7 +16,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 [[noreturn]] void fail(const std::string& file, const std::string& path, const std::string& msg) {
-  throw InputError(path, file + ": " + (path.empty() ? "" : "`" + path + "`: ") + msg, InputError::Verbatim{});
+  throw InputError::in(file, path, msg);
 }
 
 // One column at a time, never all rows: a million-run file stays cheap to check.

@@ -11,6 +11,7 @@
 #include <slung/sweep/spec_keys.hpp>
 
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -29,8 +30,7 @@ std::string quote(const std::string& s) { return "`" + shorten(s) + "`"; }
 
 // An InputError whose message starts with the file name.
 [[noreturn]] void fail(const std::string& source, const std::string& path, const std::string& msg) {
-  throw InputError(path, source + ": " + (path.empty() ? msg : quote(path) + ": " + msg),
-                   InputError::Verbatim{});
+  throw InputError::in(source, path, msg, 80);  // as quote() shows a path
 }
 
 std::vector<std::string> split_path(const std::string& p) {
@@ -232,17 +232,6 @@ std::size_t components_of(const ParamInfo& info, const nlohmann::json* resolved,
 bool numeric_scalar(ParamType t) {
   return t == ParamType::number || t == ParamType::integer || t == ParamType::auto_or_number ||
          t == ParamType::null_or_number;
-}
-
-std::string dir_of(const std::string& path) {
-  const auto k = path.find_last_of('/');
-  return k == std::string::npos ? "." : (k == 0 ? "/" : path.substr(0, k));
-}
-
-std::string stem_of(const std::string& path) {
-  std::string f = path.substr(path.find_last_of('/') == std::string::npos ? 0 : path.find_last_of('/') + 1);
-  const auto k = f.rfind('.');
-  return k == std::string::npos || k == 0 ? f : f.substr(0, k);
 }
 
 // `block` names the object's entry in the key table (spec_keys.hpp), which the schema is built from.
@@ -567,7 +556,8 @@ void SweepPlan::Impl::set(nlohmann::json& scenario, const Param& p, const nlohma
 
 SweepPlan SweepPlan::from_file(const std::string& path) {
   const nlohmann::json spec = read_json_file(path, "the sweep spec");
-  return from_json(spec, path, dir_of(path));
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  return from_json(spec, path, dir.empty() ? "." : dir.string());
 }
 
 void SweepPlan::Impl::parse_names(const nlohmann::json& spec) {
@@ -577,7 +567,7 @@ void SweepPlan::Impl::parse_names(const nlohmann::json& spec) {
     if (!v.is_string()) fail(key, std::string("expected a string, got ") + v.type_name());
     return v.get<std::string>();
   };
-  name = get_string("name", stem_of(source == "<spec>" ? "sweep" : source));
+  name = get_string("name", std::filesystem::path(source == "<spec>" ? "sweep" : source).stem().string());
   if (name.empty()) fail("name", "must not be empty");
   if (name.find('\0') != std::string::npos) fail("name", "must not contain NUL (\\u0000): it names the output");
   description = get_string("description", "");

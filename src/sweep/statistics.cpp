@@ -3,6 +3,8 @@
 #include <slung/scenario_schema.hpp>
 #include <slung/sweep/statistics.hpp>
 
+#include <slung/number_text.hpp>
+
 #include <boost/math/special_functions/beta.hpp>
 #include <boost/math/statistics/univariate_statistics.hpp>
 
@@ -21,15 +23,9 @@ bool has_nan(const std::vector<double>& v) {
 }
 
 [[noreturn]] void fail(const std::string& source, const std::string& path, const std::string& msg) {
-  throw InputError(path, source + ": `" + path + "`: " + msg, InputError::Verbatim{});
+  throw InputError::in(source, path, msg);
 }
 
-std::string number_text(double x) {
-  std::ostringstream os;
-  os.precision(6);
-  os << x;
-  return os.str();
-}
 
 }  // namespace
 
@@ -140,7 +136,7 @@ double runs_needed(std::size_t k, std::size_t n, double max, double c) {
 std::string rate_text(std::size_t k, std::size_t n, double confidence) {
   if (n == 0) return "no runs";
   const Interval ci = failure_interval(k, n, confidence);
-  return number_text(double(k) / double(n)) + " [" + number_text(ci.lower) + ", " + number_text(ci.upper) + "]";
+  return format_number(double(k) / double(n)) + " [" + format_number(ci.lower) + ", " + format_number(ci.upper) + "]";
 }
 
 std::string Statistic::text() const {
@@ -148,8 +144,8 @@ std::string Statistic::text() const {
     case Kind::mean: return "mean";
     case Kind::max: return "max";
     case Kind::min: return "min";
-    case Kind::quantile: return "quantile(q=" + number_text(param) + ")";
-    case Kind::cvar: return "cvar(alpha=" + number_text(param) + ")";
+    case Kind::quantile: return "quantile(q=" + format_number(param) + ")";
+    case Kind::cvar: return "cvar(alpha=" + format_number(param) + ")";
   }
   return "";
 }
@@ -201,9 +197,9 @@ Statistic parse_statistic(const nlohmann::json& obj, const std::string& path, co
 
 std::string Bound::text() const {
   const bool lo = std::isfinite(min), hi = std::isfinite(max);
-  if (lo && hi) return "in [" + number_text(min) + ", " + number_text(max) + "]";
-  if (hi) return "<= " + number_text(max);
-  if (lo) return ">= " + number_text(min);
+  if (lo && hi) return "in [" + format_number(min) + ", " + format_number(max) + "]";
+  if (hi) return "<= " + format_number(max);
+  if (lo) return ">= " + format_number(min);
   return "any";
 }
 
