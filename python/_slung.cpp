@@ -138,15 +138,10 @@ std::string run_plan(const slung::sweep::SweepPlan& plan, const std::string& out
   options.progress = slung::sweep::ProgressMode::none;
   bool interrupted = false;
   if (slung::boundary::boundary_spec(plan)) {  // the search, as `slung run` runs it
-    slung::boundary::BoundaryOptions bo;
-    bo.output = options.output;
-    bo.threads = threads;
-    bo.overwrite = overwrite;
-    bo.resume = resume;
     std::ostringstream quiet;
-    bo.log = &quiet;
+    options.log = &quiet;
     py::gil_scoped_release release;
-    interrupted = slung::boundary::run_boundary(plan, bo).interrupted;
+    interrupted = slung::boundary::run_boundary(plan, options).interrupted;
   } else if (slung::subset::subset_spec(plan)) {  // the simulation, as `slung run` runs it
     std::ostringstream quiet;
     options.log = &quiet;

@@ -111,16 +111,8 @@ BoundarySummary run_boundary(const sweep::SweepPlan& plan, const BoundaryOptions
 
   BoundarySummary sum;
   sum.output = opt.output;
-  sweep::RunnerOptions ro;
-  ro.output = opt.output;
-  ro.threads = opt.threads;
-  ro.resume = opt.resume;
-  ro.overwrite = opt.overwrite;
+  sweep::RunnerOptions ro = opt;
   ro.progress = sweep::ProgressMode::none;  // a line per round instead
-  ro.run = opt.run;
-  ro.log = opt.log;
-  ro.resume_hint = opt.resume_hint;
-  ro.executor = opt.executor;
   sweep::JournaledRun engine(
       sweep::JournalIdentity{kJournalHashPrefix + plan.hash(), plan.hash(), max_runs(plan), plan_src.n_uav}, ro);
   if (engine.already_complete()) {

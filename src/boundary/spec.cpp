@@ -26,12 +26,6 @@ constexpr std::size_t kMaxScan = 10000;
 
 std::string quote(const std::string& s) { return "`" + shorten(s) + "`"; }
 std::string json_short(const nlohmann::json& v) { return shorten(v.dump(), 60); }
-// Whether one dotted path is the other or inside it (`a` and `a.b`).
-bool nested(const std::string& u, const std::string& path) {
-  const auto& a = u.size() < path.size() ? u : path;
-  const auto& b = u.size() < path.size() ? path : u;
-  return a == b || (b.compare(0, a.size(), a) == 0 && b[a.size()] == '.');
-}
 
 FailCondition parse_fails(const nlohmann::json& f, const sweep::SpecContext& plan) {
   FailCondition c;
@@ -70,10 +64,9 @@ std::shared_ptr<const sweep::SpecExtension> parse_boundary(const nlohmann::json&
   const ParamType type = s.axis.info->type;
   if (type != ParamType::number && type != ParamType::null_or_number && type != ParamType::auto_or_number)
     plan.fail("boundary.axis", quote(axis) + " is " + s.axis.info->type_text() + ": the axis is a real number");
-  for (const std::string& u : plan.varied())
-    if (nested(u, axis))
-      plan.fail("boundary.axis", quote(axis) + " is also varied by the other designs (as " + quote(u) +
-                                     "): they give the points the search runs at, the axis is searched at each");
+  if (const std::string u = plan.varied_overlapping(axis); !u.empty())
+    plan.fail("boundary.axis", quote(axis) + " is also varied by the other designs (as " + quote(u) +
+                                   "): they give the points the search runs at, the axis is searched at each");
 
   if (!b.contains("range")) plan.fail("boundary.range", "missing: [low, high] of the axis");
   const auto& r = b["range"];

@@ -205,12 +205,7 @@ namespace {
 
 // A spec with a `boundary` block: the search (boundary.hpp) instead of one batch of the plan's runs.
 int lead_boundary(const RunOpts& o, const PreparedRun& p, sweep::Executor* executor) {
-  boundary::BoundaryOptions bo;
-  bo.output = p.ro.output;
-  bo.threads = p.ro.threads;
-  bo.resume = p.ro.resume;
-  bo.overwrite = p.ro.overwrite;
-  bo.resume_hint = p.ro.resume_hint;
+  boundary::BoundaryOptions bo = p.ro;
   bo.executor = executor;
   std::ostringstream quiet;
   if (o.quiet) bo.log = &quiet;

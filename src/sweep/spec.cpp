@@ -459,6 +459,14 @@ void SpecContext::set(nlohmann::json& scenario, const ScenarioKey& key, const nl
 const nlohmann::json& SpecContext::base() const { return m_.base; }
 const nlohmann::json& SpecContext::resolved_base() const { return m_.resolved_base; }
 std::vector<std::string> SpecContext::varied() const { return {m_.varied.begin(), m_.varied.end()}; }
+std::string SpecContext::varied_overlapping(const std::string& path) const {
+  for (const std::string& u : m_.varied) {
+    const std::string& a = u.size() < path.size() ? u : path;
+    const std::string& b = u.size() < path.size() ? path : u;
+    if (a == b || (b.compare(0, a.size(), a) == 0 && b[a.size()] == '.')) return u;
+  }
+  return "";
+}
 Expectation SpecContext::expectation(const nlohmann::json& e, const std::string& spec_path) const {
   return m_.parse_expectation(e, spec_path);
 }

@@ -43,12 +43,6 @@ namespace {
 std::string quote(const std::string& s) { return "`" + shorten(s) + "`"; }
 std::string json_short(const nlohmann::json& v) { return shorten(v.dump(), 60); }
 
-// Whether one dotted path is the other or inside it (`a` and `a.b`).
-bool nested(const std::string& u, const std::string& path) {
-  const auto& a = u.size() < path.size() ? u : path;
-  const auto& b = u.size() < path.size() ? path : u;
-  return a == b || (b.compare(0, a.size(), a) == 0 && b[a.size()] == '.');
-}
 
 // The value at a dotted path of a resolved scenario (array elements by index), or nullptr.
 const nlohmann::json* at(const nlohmann::json& j, const std::string& dotted) {
@@ -79,10 +73,9 @@ std::shared_ptr<const sweep::SpecExtension> parse_tune(const nlohmann::json& t, 
     const sweep::ScenarioKey p = plan.key(it.key(), sp);
     if (it.key() == "n_uav")
       plan.fail(sp, "n_uav cannot be a decision variable (the metric columns depend on it); tune one team size per spec");
-    for (const auto& u : plan.varied())
-      if (nested(u, it.key()))
-        plan.fail(sp, quote(it.key()) + " is also varied by the inner design (as " + quote(u) +
-                     "): a decision variable takes one value for all of a candidate's runs");
+    if (const std::string u = plan.varied_overlapping(it.key()); !u.empty())
+      plan.fail(sp, quote(it.key()) + " is also varied by the inner design (as " + quote(u) +
+                   "): a decision variable takes one value for all of a candidate's runs");
     const ParamInfo& info = *p.info;
     if (info.type != ParamType::number && info.type != ParamType::integer)
       plan.fail(sp, quote(it.key()) + " is " + info.type_text() + ": a decision variable is a number");

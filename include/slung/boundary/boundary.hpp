@@ -113,15 +113,12 @@ class Search {
   std::vector<std::size_t> runs_;
 };
 
-struct BoundaryOptions {
-  std::string output;
-  int threads = 0;
-  bool resume = false, overwrite = false;
-  std::ostream* log = nullptr;  ///< a line per round, then the summary; nullptr = std::cerr
-  sweep::RunFunction run;       ///< empty = simulate
-  sweep::Executor* executor = nullptr;
-  std::string resume_hint;
-};
+/// What a search takes of the runner's options: output (the journal is
+/// output + ".ckpt"), threads, resume, overwrite, log (a line per round;
+/// nullptr = std::cerr), run (tests inject others), executor, resume_hint.
+/// The progress is a line per round, whatever `progress` says; `shard` must
+/// be the whole (the CLI refuses --shard).
+using BoundaryOptions = sweep::RunnerOptions;
 
 struct BoundarySummary {
   std::vector<PointResult> points;

@@ -200,6 +200,9 @@ class SpecContext {
   const nlohmann::json& resolved_base() const;  ///< scenario_to_json of the resolved base
   /// The paths of grid, zip and random.vary.
   std::vector<std::string> varied() const;
+  /// The first of varied() that is `path` or inside it, or holds it (`a` and
+  /// `a.b`), or "": a layer's key that the design also sets.
+  std::string varied_overlapping(const std::string& path) const;
   /// An expectation (as an `expect` entry), a metric and a statistic (as
   /// in one), and the default name of a metric's statistic.
   Expectation expectation(const nlohmann::json& e, const std::string& spec_path) const;
