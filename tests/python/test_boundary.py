@@ -18,6 +18,10 @@ from test_resume_kill import contents, freeze, journal_rows, signal_frozen, wait
 
 SLUNG = os.environ.get("SLUNG_BINARY")
 SOURCE = os.environ.get("SLUNG_SOURCE_DIR", "")
+# A sanitized build runs several times slower: ctest passes the scale of its time limits.
+SCALE = int(os.environ.get("SLUNG_TEST_TIME_SCALE", "1"))
+# The dense grids (850 runs) check numbers, not memory: under the sanitizers they would take an hour.
+dense = pytest.mark.skipif(SCALE > 1, reason="dense-grid comparisons run in the release suite only")
 
 LO, HI, TOL = 0.35, 0.65, 0.001
 SPEC = {
@@ -30,7 +34,7 @@ SPEC = {
 
 def slung(*args):
     assert SLUNG, "SLUNG_BINARY is not set (run through ctest)"
-    return subprocess.run([SLUNG, *map(str, args)], capture_output=True, text=True, timeout=900)
+    return subprocess.run([SLUNG, *map(str, args)], capture_output=True, text=True, timeout=900 * SCALE)
 
 
 def write(tmp_path, spec, name="spec.json"):
@@ -77,6 +81,7 @@ def boundary(path):
             "mass": f["params/plant.load.mass"][:], "row_mass": b["rows/value"][:]}
 
 
+@dense
 def test_the_load_mass_cliff_is_where_a_dense_grid_puts_it_with_a_tenth_of_the_runs(searched, tmp_path):
     _, out, log = searched
     assert "boundary: round 0 (scan)" in log and "ok at" in log
@@ -103,6 +108,7 @@ def test_the_load_mass_cliff_is_where_a_dense_grid_puts_it_with_a_tenth_of_the_r
     assert got["attrs"]["fails"] == "status not ok" and got["attrs"]["axis"] == "plant.load.mass"
 
 
+@dense
 def test_a_fail_condition_on_a_metric_that_rises_with_the_axis(tmp_path):
     spec = copy.deepcopy(SPEC)
     spec["name"] = "py_boundary_tension"
