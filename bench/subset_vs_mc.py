@@ -63,7 +63,7 @@ def main():
         case = json.load(f)
     case["base_file"] = os.path.join(HERE, case["base_file"])
     case.pop("$schema", None)
-    bound = case["subset"]["fails"]["max"]
+    bound = case["subset"]["fails"]["above"]
 
     mc = copy.deepcopy(case)
     del mc["subset"]

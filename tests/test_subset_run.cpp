@@ -38,7 +38,7 @@ nlohmann::json spec(std::uint64_t seed) {
             {"vary",
              {{"plant.load.mass", {{"lognormal", {{"mu", kMu}, {"sigma", kSigma}}}}},
               {"plant.inertia_scale", {{"uniform", {0.8, 1.2}}}}}}}},
-          {"subset", {{"fails", {{"metric", "tension_max"}, {"max", std::exp(kMu + kBeta * kSigma)}}}}}};
+          {"subset", {{"fails", {{"metric", "tension_max"}, {"above", std::exp(kMu + kBeta * kSigma)}}}}}};
 }
 
 // One real run's result with tension_max replaced by the load mass.

@@ -181,7 +181,7 @@ SubsetSummary run_subset(const sweep::SweepPlan& plan, const SubsetOptions& opt)
     runs.push_back(double(l.runs));
     acceptance.push_back(l.acceptance());
   }
-  const std::string margin_text = spec.upper ? "max - " + spec.metric : spec.metric + " - min";
+  const std::string margin_text = spec.upper ? "above - " + spec.metric : spec.metric + " - below";
   g.datasets = {
       {"level", level, true, "", "level of each row (0: the i.i.d. sample)"},
       {"chain", chain, true, "", "Markov chain of each row in its level (level 0: the sample)"},

@@ -45,19 +45,20 @@ std::shared_ptr<const sweep::SpecExtension> parse_subset(const nlohmann::json& b
   if (plan.fail_on_failed_runs())
     plan.fail("fail_on_failed_runs", "a subset simulation looks for failed runs: they cannot fail the command");
 
-  if (!b.contains("fails")) plan.fail("subset.fails", "missing: {metric, max} or {metric, min}");
+  if (!b.contains("fails")) plan.fail("subset.fails", "missing: {metric, above} or {metric, below}");
   const auto& f = b["fails"];
-  if (!f.is_object()) plan.fail("subset.fails", "expected an object {metric, max} or {metric, min}, got " + json_short(f));
+  if (!f.is_object()) plan.fail("subset.fails", "expected an object {metric, above} or {metric, below}, got " + json_short(f));
   plan.check_keys(f, "subset.fails", "subset.fails");
   s.metric = plan.metric(f, "subset.fails");
   if (s.metric == "failure_rate")
     plan.fail("subset.fails.metric", "a margin is a metric of each run (failure_rate is a share of runs; a failed "
                                      "run counts as failing anyway)");
-  if (f.contains("max") == f.contains("min"))
-    plan.fail("subset.fails", "give exactly one of `max` (fails at metric >= max) or `min` (fails at metric <= min)");
-  s.upper = f.contains("max");
-  s.bound = stats::number_at(f, s.upper ? "max" : "min", "subset.fails", plan.source());
-  if (!std::isfinite(s.bound)) plan.fail(std::string("subset.fails.") + (s.upper ? "max" : "min"), "must be finite");
+  // The words of a boundary's `fails`: the side on which the run fails (a margin needs one side).
+  if (f.contains("above") == f.contains("below"))
+    plan.fail("subset.fails", "give exactly one of `above` (fails at metric >= above) or `below` (fails at metric <= below)");
+  s.upper = f.contains("above");
+  s.bound = stats::number_at(f, s.upper ? "above" : "below", "subset.fails", plan.source());
+  if (!std::isfinite(s.bound)) plan.fail(std::string("subset.fails.") + (s.upper ? "above" : "below"), "must be finite");
 
   s.settings.samples_per_level = plan.design_samples();
   s.settings.seed = plan.seed();
@@ -89,11 +90,11 @@ void add_table(sweep::SpecTable& t) {
   using nlohmann::json;
   json metric = t.key("expect.*", "metric").schema;
   t.add("subset.fails",
-        {{"description", "when a run fails: its metric at or beyond the bound (margin g = max - metric, or "
-                         "metric - min; failure g <= 0), or its status not ok"}},
+        {{"description", "when a run fails: its metric at or beyond the bound (margin g = above - metric, or "
+                         "metric - below; failure g <= 0), or its status not ok"}},
         {{"metric", metric},
-         {"max", {{"type", "number"}, {"description", "fails at metric >= max"}}},
-         {"min", {{"type", "number"}, {"description", "fails at metric <= min"}}}});
+         {"above", {{"type", "number"}, {"description", "fails at metric >= above"}}},
+         {"below", {{"type", "number"}, {"description", "fails at metric <= below"}}}});
   t.add("subset",
         {{"description",
           "Subset simulation (Au & Beck 2001) of a rare failure probability over `random.vary` (monte_carlo, "

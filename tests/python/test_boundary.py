@@ -211,7 +211,7 @@ def test_shards_and_a_tune_block_are_refused(tmp_path):
                                               "objective": {"metric": "tracking_rms", "statistic": "mean"}})
     p = slung("run", write(tmp_path, tuned, "t.json"), "-o", tmp_path / "t.h5")
     assert p.returncode == 2 and "`boundary` and `tune`" in p.stderr, p.stderr
-    subset = dict(copy.deepcopy(SPEC), grid={}, subset={"fails": {"metric": "tension_max", "max": 20}},
+    subset = dict(copy.deepcopy(SPEC), grid={}, subset={"fails": {"metric": "tension_max", "above": 20}},
                   random={"samples": 10, "vary": {"plant.load.cable_angle_deg": {"uniform": [20, 40]}}})
     p = slung("run", write(tmp_path, subset, "s.json"), "-o", tmp_path / "s.h5")
     assert p.returncode == 2 and "`boundary` block, not both" in p.stderr, p.stderr

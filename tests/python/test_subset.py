@@ -36,7 +36,7 @@ CASE = {
         "plant.load.mass": {"normal": {"mean": 0.25, "std": 0.05, "truncate": [0.05, 0.6]}},
         "plant.load.cable_angle_deg": {"uniform": [20, 40]},
         "plant.inertia_scale": {"uniform": [0.8, 1.2]}}},
-    "subset": {"fails": {"metric": "tension_max", "max": 24.5}},
+    "subset": {"fails": {"metric": "tension_max", "above": 24.5}},
 }
 
 
@@ -152,8 +152,8 @@ BAD = [
     ("p0 large", lambda s: s["subset"].update(p0=0.6), "`subset.p0`", "(0, 0.5]"),
     ("p0 x N", lambda s: s["subset"].update(p0=0.003), "`subset.p0`", "whole number"),
     ("metric", lambda s: s["subset"]["fails"].update(metric="tension_mux"), "`subset.fails.metric`", "tension_max"),
-    ("both bounds", lambda s: s["subset"]["fails"].update(min=1), "`subset.fails`", "exactly one"),
-    ("no bound", lambda s: s["subset"]["fails"].pop("max"), "`subset.fails`", "exactly one"),
+    ("both bounds", lambda s: s["subset"]["fails"].update(below=1), "`subset.fails`", "exactly one"),
+    ("no bound", lambda s: s["subset"]["fails"].pop("above"), "`subset.fails`", "exactly one"),
     ("expect", lambda s: s.update(expect=[{"metric": "failure_rate", "max": 0.1}]), "`expect`", "not i.i.d."),
     ("unknown key", lambda s: s["subset"].update(samples_per_level=100), "subset", "samples_per_level"),
     ("max_levels", lambda s: s["subset"].update(max_levels=0), "`subset.max_levels`", ""),

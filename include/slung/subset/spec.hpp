@@ -21,7 +21,7 @@ namespace slung::subset {
 
 struct SubsetSpec : sweep::SpecExtension {
   std::string metric;  ///< a /metrics column or `uub.<column>`
-  bool upper = true;   ///< `max` (fails at M ≥ bound) or `min` (fails at M ≤ bound)
+  bool upper = true;   ///< `above` (fails at M ≥ bound) or `below` (fails at M ≤ bound)
   double bound = 0.0;
   Settings settings;   ///< samples_per_level = random.samples, seed = the spec's
   std::size_t dims = 0;  ///< design dimensions (of random.vary)
