@@ -12,12 +12,6 @@
 
 namespace slung {
 
-double radical_inverse(int base, long index) {
-  double inv = 1.0 / base, f = inv, r = 0.0;
-  for (long i = index; i > 0; i /= base, f *= inv) r += f * static_cast<double>(i % base);
-  return r;
-}
-
 Eigen::Matrix<double, Eigen::Dynamic, 6> halton_centres(int m) {
   static constexpr int kBases[6] = {2, 3, 5, 7, 11, 13};
   Eigen::Matrix<double, Eigen::Dynamic, 6> c(m, 6);

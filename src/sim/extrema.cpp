@@ -287,7 +287,7 @@ PointStop MetricAccumulator::locate_stop(double t, const PointGeometry& g, const
 
 void MetricAccumulator::locate_clamps_with(const ClosedLoopModel& model) {
   loop_ = &model;
-  probe_ws_.emplace(model);
+  probe_ws_ = std::make_shared<ClosedLoopWorkspace>(model);
   probe_diag_ = model.make_diagnostics();
 }
 

@@ -46,7 +46,12 @@ void exp_nonpositive(const double* x, double* out, int n);
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 /// Van der Corput radical inverse of `index` (≥ 0) in `base` (≥ 2), in [0, 1).
-double radical_inverse(int base, long index);
+/// Inline: the sweep's Halton design uses it too, in builds without the dynamics (tests/fuzz).
+inline double radical_inverse(int base, long index) {
+  double inv = 1.0 / base, f = inv, r = 0.0;
+  for (long i = index; i > 0; i /= base, f *= inv) r += f * static_cast<double>(i % base);
+  return r;
+}
 
 /// The first m Halton centres mapped to [−1, 1]⁶; row k is centre k (0-based,
 /// i.e. Halton index k + 1).

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -192,7 +193,9 @@ class MetricAccumulator {
   mutable State probe_;           // a state on the dense output
   mutable std::vector<double> probe_tension_;
   const ClosedLoopModel* loop_ = nullptr;  // locate_clamps_with, evaluated in probe_ws_
-  mutable std::optional<ClosedLoopWorkspace> probe_ws_;
+  // shared_ptr, not optional: its deleter is made where it is filled (extrema.cpp), so a build of
+  // metrics.cpp without the dynamics (tests/fuzz) needs no ClosedLoopWorkspace destructor.
+  std::shared_ptr<ClosedLoopWorkspace> probe_ws_;
   mutable Diagnostics probe_diag_;
   /// The time with UAV i's rotors clamped in the segment (t_point_, t] (e0, e1: the clamp excess at its ends).
   double clamped_time(int i, double e0, double e1, double t, const DenseOutput* dense) const;
